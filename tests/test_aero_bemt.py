@@ -15,10 +15,10 @@ from sitl.aero.bemt import (
     inflow_ratio,
     load_rotor,
 )
+from sitl.aero import validation
 from sitl.errors import ParamError
 
 UIUC_DIR = Path(__file__).resolve().parents[2] / "shared" / "data" / "propellers"
-UIUC_DIAMETER_M = 11 * 0.0254
 RHO = 1.225
 
 
@@ -120,46 +120,73 @@ def test_bad_operating_point_raises_param_error(rotor):
         bemt_solve(rotor, 1000.0, 0.0, rho_kg_m3=-1.0)
 
 
-def _uiuc():
-    geom = UIUC_DIR / "uiuc_apcsf_11x4.7_geom.csv"
-    static = np.loadtxt(UIUC_DIR / "uiuc_apcsf_11x4.7_static.csv", delimiter=",", skiprows=1)
-    import csv
-
-    with geom.open() as fh:
-        r_over_r = [float(row["r_over_R"]) for row in csv.DictReader(fh)]
-    # APC: thin slow-flyer blades use the low-Re Eppler E63 inboard, a thin, strongly
-    # cambered section outboard (NACA 6406 stands in for it); see sitl/aero/README.md.
-    airfoils = ["e63" if x <= 0.5 else "naca6406" for x in r_over_r]
-    rotor = load_rotor(geom, diameter_m=UIUC_DIAMETER_M, blades=2, airfoils=airfoils)
-    res = [bemt_solve(rotor, rpm, 0.0) for rpm in static[:, 0]]
-    ct_err = np.array([r.CT for r in res]) / static[:, 1] - 1
-    cp_err = np.array([r.CP for r in res]) / static[:, 2] - 1
-    return static[:, 0], ct_err, cp_err
-
-
 uiuc_missing = pytest.mark.skipif(not (UIUC_DIR / "uiuc_apcsf_11x4.7_static.csv").is_file(),
                                   reason="UIUC measurements not found at ../shared/data/propellers")
 
 
-@uiuc_missing
-def test_uiuc_static_thrust_coefficient_within_10_percent():
-    rpm, ct_err, _ = _uiuc()
-    bad = {int(r): round(100 * e, 1) for r, e in zip(rpm, ct_err) if abs(e) > 0.10}
-    assert not bad, f"CT error above 10 % at rpm: {bad}"
+@pytest.fixture(scope="module")
+def uiuc():
+    data = validation.read_static(UIUC_DIR)
+    elastic = validation.static_errors(validation.uiuc_rotor(UIUC_DIR), data)
+    rigid = validation.static_errors(validation.uiuc_rotor(UIUC_DIR, 0.0), data)
+    return data, elastic, rigid
+
+
+def _over(rpm, err, limit=0.10):
+    return {int(r): round(100 * e, 1) for r, e in zip(rpm, err) if abs(e) > limit}
 
 
 @uiuc_missing
-@pytest.mark.xfail(strict=True, reason="known shortfall: measured CP keeps rising with rpm above ~4000 rpm "
-                                        "(thin flexible blade); rigid-blade BEMT is up to 20 % low there")
-def test_uiuc_static_power_coefficient_within_10_percent():
-    rpm, _, cp_err = _uiuc()
-    bad = {int(r): round(100 * e, 1) for r, e in zip(rpm, cp_err) if abs(e) > 0.10}
-    assert not bad, f"CP error above 10 % at rpm: {bad}"
+def test_uiuc_static_thrust_coefficient_within_10_percent(uiuc):
+    data, (ct_err, _), (ct_rigid, _) = uiuc
+    assert not _over(data.rpm, ct_err), f"CT error above 10 % at rpm: {_over(data.rpm, ct_err)}"
+    assert not _over(data.rpm, ct_rigid), f"rigid-blade CT error above 10 % at rpm: {_over(data.rpm, ct_rigid)}"
 
 
 @uiuc_missing
-def test_uiuc_static_power_coefficient_regression_guard():
-    # Locks in today's agreement: within 10 % up to 4000 rpm, within 22 % at every measured rpm.
-    rpm, _, cp_err = _uiuc()
-    assert np.all(np.abs(cp_err[rpm <= 4000]) <= 0.10)
-    assert np.all(np.abs(cp_err) <= 0.22)
+def test_uiuc_static_power_coefficient_within_10_percent(uiuc):
+    data, (_, cp_err), _ = uiuc
+    assert not _over(data.rpm, cp_err), f"CP error above 10 % at rpm: {_over(data.rpm, cp_err)}"
+
+
+@uiuc_missing
+def test_uiuc_rigid_blade_misses_the_power_rise_that_wash_in_explains(uiuc):
+    # Without wash-in the CP error grows with rpm past 10 %: the elastic model is what closes it.
+    data, (_, cp_err), (_, cp_rigid) = uiuc
+    high = data.rpm > 5000
+    assert np.all(cp_rigid[high] < -0.10)
+    assert np.all(np.abs(cp_err[high]) < np.abs(cp_rigid[high]) / 2)
+
+
+@uiuc_missing
+def test_uiuc_wash_in_fitted_on_half_the_points_predicts_the_other_half():
+    data = validation.read_static(UIUC_DIR)
+    index = np.arange(data.rpm.size)
+    kappa = validation.fit_elastic_twist(UIUC_DIR, validation.subset(data, index[::2]))
+    assert kappa == pytest.approx(validation.ELASTIC_TWIST_DEG_PER_N, rel=0.05)
+    held_out = validation.subset(data, index[1::2])
+    ct_err, cp_err = validation.static_errors(validation.uiuc_rotor(UIUC_DIR, kappa), held_out)
+    assert not _over(held_out.rpm, ct_err) and not _over(held_out.rpm, cp_err), (ct_err, cp_err)
+
+
+def test_elastic_blade_is_self_consistent_and_zero_compliance_is_the_rigid_blade():
+    rigid = load_rotor()
+    assert bemt_solve(load_rotor(elastic_twist_deg_per_N=0.0), 2500.0, 2.0) == bemt_solve(rigid, 2500.0, 2.0)
+    flex = load_rotor(elastic_twist_deg_per_N=0.2)
+    for rpm, v in ((1500.0, 0.0), (3000.0, 0.0), (3000.0, 8.0)):
+        a = bemt_annuli(flex, rpm, v)
+        assert np.all(a["status"] == STATUS_SOLVED)
+        blade_thrust = a["dT_N"].sum() / flex.blades
+        span = (flex.r_m - flex.hub_radius_m) / (flex.radius_m - flex.hub_radius_m)
+        np.testing.assert_allclose(a["elastic_twist_rad"], flex.elastic_twist_rad_per_N * blade_thrust * span,
+                                   rtol=1e-8, atol=1e-12)
+        # wash-in loads the blade more than the rigid one at the same operating point
+        assert bemt_solve(flex, rpm, v).thrust_N > bemt_solve(rigid, rpm, v).thrust_N
+
+
+def test_bad_elastic_twist_is_one_clear_error():
+    from sitl.errors import ConfigError
+
+    for bad in (float("nan"), float("inf"), 50.0, "stiff"):
+        with pytest.raises(ConfigError, match="elastic twist"):
+            load_rotor(elastic_twist_deg_per_N=bad)

@@ -47,6 +47,13 @@ def test_surrogate_and_custom_geometry(tmp_path):
     assert json.loads(custom.stdout)[0]["thrust_N"] > 0
 
 
+def test_elastic_twist_option_raises_thrust_of_the_same_blade():
+    rigid = _sitl("bemt", "--rpm", "3000", "--json")
+    flex = _sitl("bemt", "--rpm", "3000", "--elastic-twist", "0.1", "--json")
+    assert rigid.returncode == 0 and flex.returncode == 0, flex.stderr
+    assert json.loads(flex.stdout)[0]["thrust_N"] > 1.05 * json.loads(rigid.stdout)[0]["thrust_N"]
+
+
 @pytest.mark.parametrize(
     "args, fragment",
     [
@@ -56,6 +63,9 @@ def test_surrogate_and_custom_geometry(tmp_path):
         (["--rpm", "-5"], "--rpm: value must be >= 0"),
         (["--rpm", "1000", "--geometry", "/nonexistent/blade.csv", "--diameter", "0.3"],
          "/nonexistent/blade.csv: geometry file not found"),
+        (["--rpm", "1000", "--elastic-twist", "nan"], "--elastic-twist: value must be finite"),
+        (["--rpm", "1000", "--elastic-twist", "50"], "elastic twist: must be finite, within +-10 deg/N"),
+        (["--rpm", "1000", "--surrogate", "--elastic-twist", "0.5"], "drop --elastic-twist"),
     ],
 )
 def test_bad_input_is_one_error_line_and_exit_2(args, fragment):

@@ -63,6 +63,8 @@ A_SWIRL_MAX = 0.5
 STATUS_SOLVED = 0
 STATUS_FALLBACK = 1  # no bracket found (not expected): no-induction inflow used
 STATUS_IDLE = 2  # rpm <= 0
+STATUS_ELASTIC_UNCONVERGED = 3  # blade thrust / wash-in iteration did not settle
+_MAX_ELASTIC_ITER = 40
 
 
 class BemtResult(NamedTuple):
@@ -121,8 +123,8 @@ def swirl_factor(kp_num, kp_den):
 
 
 @njit(cache=True)
-def _annulus_eval(phi, k, rotor, omega_r, lam, rho, mu_air):
-    """Residual at inflow angle phi of annulus k; returns (residual, cn, ct, W m/s)."""
+def _annulus_eval(phi, k, rotor, omega_r, lam, rho, mu_air, dtwist):
+    """Residual at inflow angle phi of annulus k, pitch raised by dtwist rad; (residual, cn, ct, W m/s)."""
     sp = math.sin(phi)
     cp = math.cos(phi)
     r = rotor.r_m[k]
@@ -130,7 +132,8 @@ def _annulus_eval(phi, k, rotor, omega_r, lam, rho, mu_air):
     sigma = rotor.blades * chord / (2.0 * math.pi * r)
     abs_cp = max(abs(cp), 1e-12)
     w_est = omega_r / abs_cp
-    cl, cd = polar_cl_cd(rotor.polars, rotor.airfoil[k], rotor.twist_rad[k] - phi, rho * w_est * chord / mu_air)
+    cl, cd = polar_cl_cd(rotor.polars, rotor.airfoil[k], rotor.twist_rad[k] + dtwist - phi,
+                         rho * w_est * chord / mu_air)
     cn = cl * cp - cd * sp
     ct = cl * sp + cd * cp
     loss = _prandtl(rotor.blades, r, rotor.radius_m, rotor.hub_radius_m, abs(sp))
@@ -163,7 +166,7 @@ def _scan_node(i):
 
 
 @njit(cache=True)
-def _solve_annulus(k, rotor, omega, v_axial, rho, mu_air):
+def _solve_annulus(k, rotor, omega, v_axial, rho, mu_air, dtwist):
     """Inflow angle of annulus k: (phi, status).
 
     The residual is continuous on (-pi/2, pi/2), positive at +pi/2 and
@@ -175,13 +178,13 @@ def _solve_annulus(k, rotor, omega, v_axial, rho, mu_air):
     omega_r = omega * rotor.r_m[k]
     lam = v_axial / omega_r
     b = _scan_node(2 * _N_SCAN)
-    fb, _, _, _ = _annulus_eval(b, k, rotor, omega_r, lam, rho, mu_air)
+    fb, _, _, _ = _annulus_eval(b, k, rotor, omega_r, lam, rho, mu_air, dtwist)
     a = b
     fa = fb
     found = False
     for i in range(2 * _N_SCAN - 1, -1, -1):
         a = _scan_node(i)
-        fa, _, _, _ = _annulus_eval(a, k, rotor, omega_r, lam, rho, mu_air)
+        fa, _, _, _ = _annulus_eval(a, k, rotor, omega_r, lam, rho, mu_air, dtwist)
         if fa == 0.0:
             return a, STATUS_SOLVED
         if (fa > 0.0) != (fb > 0.0):
@@ -198,7 +201,7 @@ def _solve_annulus(k, rotor, omega, v_axial, rho, mu_air):
         c = b - fb * (b - a) / (fb - fa)
         if not (min(a, b) < c < max(a, b)):
             c = 0.5 * (a + b)
-        fc, _, _, _ = _annulus_eval(c, k, rotor, omega_r, lam, rho, mu_air)
+        fc, _, _, _ = _annulus_eval(c, k, rotor, omega_r, lam, rho, mu_air, dtwist)
         if (fc > 0.0) != (fb > 0.0):
             a = b
             fa = fb
@@ -210,7 +213,36 @@ def _solve_annulus(k, rotor, omega, v_axial, rho, mu_air):
 
 
 @njit(cache=True)
-def _annuli_kernel(rotor, rpm, v_axial, rho, mu_air, d_thrust, d_torque, phi_out, w_out, status):
+def _elastic_twist(rotor, k, blade_thrust_N):
+    """Wash-in of annulus k (rad): kappa T_blade, scaled linearly from 0 at the hub to 1 at the tip."""
+    span = (rotor.r_m[k] - rotor.hub_radius_m) / (rotor.radius_m - rotor.hub_radius_m)
+    return rotor.elastic_twist_rad_per_N * blade_thrust_N * span
+
+
+@njit(cache=True)
+def _blade_pass(rotor, omega, v_axial, rho, mu_air, blade_thrust_N, d_thrust, d_torque, phi_out, w_out,
+                twist_out, status):
+    """Solve every annulus with the wash-in of a blade carrying blade_thrust_N; return the resulting blade thrust."""
+    total = 0.0
+    for k in range(rotor.r_m.shape[0]):
+        dtwist = _elastic_twist(rotor, k, blade_thrust_N)
+        phi, st = _solve_annulus(k, rotor, omega, v_axial, rho, mu_air, dtwist)
+        omega_r = omega * rotor.r_m[k]
+        _, cn, ct, w = _annulus_eval(phi, k, rotor, omega_r, v_axial / omega_r, rho, mu_air, dtwist)
+        # Paper appendix A: dT, dQ = 1/2 rho U_rel^2 c C dr per blade (C = Cn, Ct r).
+        load = 0.5 * rho * w * w * rotor.chord_m[k] * rotor.dr_m[k] * rotor.blades
+        d_thrust[k] = load * cn
+        d_torque[k] = load * ct * rotor.r_m[k]
+        phi_out[k] = phi
+        w_out[k] = w
+        twist_out[k] = dtwist
+        status[k] = st
+        total += d_thrust[k]
+    return total / rotor.blades
+
+
+@njit(cache=True)
+def _annuli_kernel(rotor, rpm, v_axial, rho, mu_air, d_thrust, d_torque, phi_out, w_out, twist_out, status):
     n = rotor.r_m.shape[0]
     if not rpm > 0.0:
         for k in range(n):
@@ -218,35 +250,50 @@ def _annuli_kernel(rotor, rpm, v_axial, rho, mu_air, d_thrust, d_torque, phi_out
             d_torque[k] = 0.0
             phi_out[k] = 0.0
             w_out[k] = 0.0
+            twist_out[k] = 0.0
             status[k] = STATUS_IDLE
         return
     omega = rpm * (2.0 * math.pi / 60.0)
+    t0 = 0.0
+    f0 = _blade_pass(rotor, omega, v_axial, rho, mu_air, t0, d_thrust, d_torque, phi_out, w_out, twist_out, status)
+    if rotor.elastic_twist_rad_per_N == 0.0:
+        return
+    # Elastic blade: the wash-in depends on the blade thrust it produces. Secant iteration on
+    # g(T) = F(T) - T, F the blade thrust of a blade twisted for T; relaxed fixed-point steps
+    # where the secant step is not usable.
+    g0 = f0 - t0
+    t1 = f0
+    for _ in range(_MAX_ELASTIC_ITER):
+        f1 = _blade_pass(rotor, omega, v_axial, rho, mu_air, t1, d_thrust, d_torque, phi_out, w_out, twist_out,
+                         status)
+        g1 = f1 - t1
+        if abs(g1) <= 1e-10 * max(1.0, abs(f1)):
+            return
+        t_next = t1 - g1 * (t1 - t0) / (g1 - g0) if g1 != g0 else t1 + 0.5 * g1
+        if not math.isfinite(t_next) or abs(t_next - t1) > 10.0 * abs(g1) + 1e-12:
+            t_next = t1 + 0.5 * g1
+        t0, g0, t1 = t1, g1, t_next
     for k in range(n):
-        phi, st = _solve_annulus(k, rotor, omega, v_axial, rho, mu_air)
-        omega_r = omega * rotor.r_m[k]
-        _, cn, ct, w = _annulus_eval(phi, k, rotor, omega_r, v_axial / omega_r, rho, mu_air)
-        # Paper appendix A: dT, dQ = 1/2 rho U_rel^2 c C dr per blade (C = Cn, Ct r).
-        load = 0.5 * rho * w * w * rotor.chord_m[k] * rotor.dr_m[k] * rotor.blades
-        d_thrust[k] = load * cn
-        d_torque[k] = load * ct * rotor.r_m[k]
-        phi_out[k] = phi
-        w_out[k] = w
-        status[k] = st
+        status[k] = STATUS_ELASTIC_UNCONVERGED
 
 
 @njit(cache=True)
 def bemt_loads(rotor, rpm, v_axial, rho):
     """(thrust_N, torque_Nm, power_W) at rpm, axial freestream (m/s) and density: the numba entry point.
 
-    Inputs must be finite (``bemt_solve`` checks them); rpm <= 0 gives zeros.
+    Inputs must be finite (``bemt_solve`` checks them); rpm <= 0 gives zeros; NaN
+    where a flexible blade's wash-in iteration does not settle.
     """
     n = rotor.r_m.shape[0]
     d_thrust = np.empty(n)
     d_torque = np.empty(n)
     phi = np.empty(n)
     w = np.empty(n)
+    twist = np.empty(n)
     status = np.empty(n, dtype=np.int64)
-    _annuli_kernel(rotor, rpm, v_axial, rho, MU_AIR_PA_S, d_thrust, d_torque, phi, w, status)
+    _annuli_kernel(rotor, rpm, v_axial, rho, MU_AIR_PA_S, d_thrust, d_torque, phi, w, twist, status)
+    if n > 0 and status[0] == STATUS_ELASTIC_UNCONVERGED:
+        return math.nan, math.nan, math.nan
     thrust = d_thrust.sum()
     torque = d_torque.sum()
     omega = max(rpm, 0.0) * (2.0 * math.pi / 60.0)
@@ -280,10 +327,17 @@ def _check_point(rpm, v_axial_m_s, rho_kg_m3):
         raise ParamError(f"rho_kg_m3: must be > 0, got {rho_kg_m3!r}")
 
 
+def _unconverged(rotor: Rotor, rpm, v_axial_m_s):
+    raise ParamError(f"elastic twist {math.degrees(rotor.elastic_twist_rad_per_N):g} deg/N: blade thrust and "
+                     f"wash-in do not settle at rpm {float(rpm):g}, v {float(v_axial_m_s):g} m/s (blade too flexible)")
+
+
 def bemt_solve(rotor: Rotor, rpm: float, v_axial_m_s: float, rho_kg_m3: float = RHO_SEA_LEVEL) -> BemtResult:
     """Solve one operating point (rpm, axial freestream m/s, climb positive) of ``rotor``."""
     _check_point(rpm, v_axial_m_s, rho_kg_m3)
     t, q, p = bemt_loads(rotor, float(rpm), float(v_axial_m_s), float(rho_kg_m3))
+    if math.isnan(t):
+        _unconverged(rotor, rpm, v_axial_m_s)
     ct, cq, cp = coefficients(t, q, p, rpm, rotor.diameter_m, rho_kg_m3)
     return BemtResult(float(t), float(q), float(p), float(ct), float(cq), float(cp))
 
@@ -295,6 +349,9 @@ def bemt_sweep(rotor: Rotor, rpm, v_axial_m_s, rho_kg_m3: float = RHO_SEA_LEVEL)
     out = np.empty((rpm_a.size, 3))
     _sweep_kernel(rotor, np.ascontiguousarray(rpm_a.ravel()), np.ascontiguousarray(v_a.ravel()),
                   float(rho_kg_m3), out)
+    bad = np.flatnonzero(np.isnan(out[:, 0]))
+    if bad.size:
+        _unconverged(rotor, rpm_a.ravel()[bad[0]], v_a.ravel()[bad[0]])
     t, q, p = (out[:, j].reshape(rpm_a.shape) for j in range(3))
     ct, cq, cp = coefficients(t, q, p, rpm_a, rotor.diameter_m, rho_kg_m3)
     return {"thrust_N": t, "torque_Nm": q, "power_W": p, "CT": ct, "CQ": cq, "CP": cp}
@@ -304,13 +361,15 @@ def bemt_annuli(rotor: Rotor, rpm: float, v_axial_m_s: float, rho_kg_m3: float =
     """Per-annulus diagnostics (arrays over the annuli).
 
     r_m, dT_N, dQ_Nm, phi_rad (inflow angle), u_axial_m_s and u_tangential_m_s
-    (blade-relative velocity components at the disc), status (0 solved,
-    1 fallback, 2 idle).
+    (blade-relative velocity components at the disc), elastic_twist_rad (the
+    wash-in of a flexible blade, 0 when rigid), status (0 solved, 1 fallback,
+    2 idle, 3 elastic twist not converged).
     """
     _check_point(rpm, v_axial_m_s, rho_kg_m3)
     n = rotor.r_m.size
-    d_t, d_q, phi, w = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    d_t, d_q, phi, w, twist = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     status = np.empty(n, dtype=np.int64)
-    _annuli_kernel(rotor, float(rpm), float(v_axial_m_s), float(rho_kg_m3), MU_AIR_PA_S, d_t, d_q, phi, w, status)
-    return {"r_m": rotor.r_m.copy(), "dT_N": d_t, "dQ_Nm": d_q, "phi_rad": phi,
+    _annuli_kernel(rotor, float(rpm), float(v_axial_m_s), float(rho_kg_m3), MU_AIR_PA_S, d_t, d_q, phi, w, twist,
+                   status)
+    return {"r_m": rotor.r_m.copy(), "dT_N": d_t, "dQ_Nm": d_q, "phi_rad": phi, "elastic_twist_rad": twist,
             "u_axial_m_s": w * np.sin(phi), "u_tangential_m_s": w * np.cos(phi), "status": status}

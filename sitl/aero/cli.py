@@ -70,7 +70,8 @@ def _bemt_handler(args: argparse.Namespace) -> int:
     if args.surrogate:
         custom = [opt for opt, val in (("--geometry", args.geometry), ("--diameter", args.diameter),
                                        ("--blades", args.blades), ("--hub", args.hub),
-                                       ("--sections", args.sections), ("--airfoil", args.airfoil)) if val is not None]
+                                       ("--sections", args.sections), ("--airfoil", args.airfoil),
+                                       ("--elastic-twist", args.elastic_twist)) if val is not None]
         if custom:
             raise ConfigError(f"--surrogate answers for the default rotor only; drop {', '.join(custom)}")
         import numpy as np
@@ -92,6 +93,7 @@ def _bemt_handler(args: argparse.Namespace) -> int:
             hub_radius_m=_number(args.hub, "--hub", minimum=0.0),
             n_sections=_whole(args.sections, "--sections"),
             airfoils=args.airfoil,
+            elastic_twist_deg_per_N=_number(args.elastic_twist, "--elastic-twist") or 0.0,
         )
         rows = [{"rpm": r, "v": v, **bemt_solve(rotor, r, v, rho)._asdict()} for r, v in points]
 
@@ -150,6 +152,8 @@ def register(subparsers) -> None:
     p.add_argument("--hub", metavar="R", help="hub radius, m (default: first station)")
     p.add_argument("--sections", metavar="N", help="BEMT annuli (default: 8 for the paper rotor, else one per station)")
     p.add_argument("--airfoil", metavar="NAME", help="section for a CSV without an airfoil column (default clarky)")
+    p.add_argument("--elastic-twist", metavar="DEG_PER_N",
+                   help="flexible blade: tip pitch gained per newton of blade thrust, deg/N (default 0, rigid)")
     p.add_argument("--rpm", metavar="LIST", required=True, help="rotor speeds, rpm, comma-separated")
     p.add_argument("--v", metavar="LIST", default="0",
                    help="axial freestream, m/s, climb positive (default 0); negative lists need '=': --v=-3,0")

@@ -60,6 +60,9 @@ class Rotor(NamedTuple):
     twist_rad: np.ndarray
     airfoil: np.ndarray
     polars: PolarTable
+    # Elastic wash-in (blade pitch gained per newton of blade thrust, at the tip; zero at
+    # the hub, linear in between): 0 for a stiff blade. See sitl/aero/README.md.
+    elastic_twist_rad_per_N: float = 0.0
 
     @property
     def diameter_m(self) -> float:
@@ -156,6 +159,7 @@ def discretise(
     airfoils: str | Sequence[str] | None = None,
     polars: PolarSet | None = None,
     source: str = "geometry",
+    elastic_twist_deg_per_N: float = 0.0,
 ) -> Rotor:
     """Cut the blade into ``n_sections`` equal annuli from hub to tip (module docstring)."""
     diameter_m = _positive(diameter_m, "diameter")
@@ -171,6 +175,12 @@ def discretise(
     if isinstance(n_sections, bool) or int(n_sections) != n_sections or not 1 <= int(n_sections) <= 1000:
         raise ConfigError(f"n_sections: must be a whole number in [1, 1000], got {n_sections!r}")
     n = int(n_sections)
+    try:
+        kappa_deg = float(elastic_twist_deg_per_N)
+    except (TypeError, ValueError):
+        raise ConfigError(f"elastic twist: not a number: {elastic_twist_deg_per_N!r}") from None
+    if not math.isfinite(kappa_deg) or abs(kappa_deg) > 10.0:
+        raise ConfigError(f"elastic twist: must be finite, within +-10 deg/N, got {elastic_twist_deg_per_N!r}")
     polars = polars or load_polars()
 
     if airfoils is None:
@@ -199,6 +209,7 @@ def discretise(
         twist_rad=twist,
         airfoil=station_index[nearest],
         polars=polars.table,
+        elastic_twist_rad_per_N=math.radians(kappa_deg),
     )
 
 
@@ -210,6 +221,7 @@ def load_rotor(
     n_sections: int | None = None,
     *,
     airfoils: str | Sequence[str] | None = None,
+    elastic_twist_deg_per_N: float = 0.0,
 ) -> Rotor:
     """Load a rotor for the BEMT.
 
@@ -219,6 +231,8 @@ def load_rotor(
     first station's radius and ``n_sections`` to the number of stations.
     ``airfoils`` (one name, or one per station) fills or overrides the CSV's
     airfoil column; without either, every section is Clark-Y.
+    ``elastic_twist_deg_per_N``: tip pitch gained per newton of blade thrust
+    (a flexible blade's wash-in; 0, the default, is a rigid blade).
     """
     if geometry_csv is None:
         stations = read_stations(PAPER_ROTOR_CSV)
@@ -244,4 +258,5 @@ def load_rotor(
         n_sections=n_sections,
         airfoils=airfoils,
         source=source,
+        elastic_twist_deg_per_N=elastic_twist_deg_per_N,
     )
