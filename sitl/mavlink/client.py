@@ -34,6 +34,7 @@ from sitl.mavlink.command_service import FORCE_MAGIC, MAV_CMD_SITL_RESET
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_client import FtpClient, FtpError
 from sitl.mavlink.mission_items import MavItem, items_from_mission
+from sitl.mavlink.rtt import RttEstimator
 from sitl.mavlink.telemetry import RECORD_COUNTER_NAME, STREAM_BY_NAME, STREAMS
 from sitl.mavlink.wire import (MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, decode_param_bytes, param_id_str,
                                param_set_message, param_value_bytes, raw_payload, setup_signing)
@@ -111,6 +112,9 @@ class SitlClient:
         self._next_heartbeat = 0.0
         self._rx: deque = deque()  # datagrams received, not yet read
         self._msgq: deque = deque()  # messages parsed, not yet read
+        # Resends wait about a round trip (sitl/mavlink/rtt.py); giving up still takes
+        # (retries + 1) x timeout_s of silence.
+        self.rtt = RttEstimator(max_s=timeout_s)
         self.ftp = FtpClient(self, timeout_s=0.3, retries=retries)
 
     # --- plumbing -------------------------------------------------------------------
@@ -254,11 +258,14 @@ class SitlClient:
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
         started = time.monotonic()
-        for attempt in range(self.retries + 1):
+        budget_end = started + (self.retries + 1) * timeout_s
+        attempt = 0
+        while attempt == 0 or time.monotonic() < budget_end:
+            sent_at = time.monotonic()
             self.send(M.MAVLink_command_long_message(self.target_system, self.target_component, command,
                                                      min(attempt, 255), *p))
             ack = answer = None
-            for m in self.messages(timeout_s):
+            for m in self.messages(min(self.rtt.rto(attempt), timeout_s)):
                 t = m.get_type()
                 if t == "COMMAND_ACK" and m.command == command and m.result != M.MAV_RESULT_IN_PROGRESS:
                     ack = m
@@ -267,13 +274,16 @@ class SitlClient:
                 if ack is not None and (reply is None or answer is not None or ack.result != M.MAV_RESULT_ACCEPTED):
                     break
             if ack is None or (reply is not None and answer is None and ack.result == M.MAV_RESULT_ACCEPTED):
+                attempt += 1
                 continue
+            if attempt == 0:
+                self.rtt.sample(time.monotonic() - sent_at)
             if check and ack.result != M.MAV_RESULT_ACCEPTED:
                 for _ in self.messages(0.02):  # the STATUSTEXT with the reason follows the ACK
                     pass
                 raise CommandError(command, ack.result, self._recent_text(started))
             return (ack.result, answer) if reply is not None else ack.result
-        raise LinkError(f"command {command}: no COMMAND_ACK after {self.retries + 1} tries")
+        raise LinkError(f"command {command}: no COMMAND_ACK after {attempt} tries in {time.monotonic() - started:.1f} s")
 
     def request_message(self, name: str, timeout_s: float | None = None):
         """MAV_CMD_REQUEST_MESSAGE for message ``name`` (e.g. 'AUTOPILOT_VERSION'); returns it."""
@@ -410,17 +420,24 @@ class SitlClient:
         results: dict[str, float] = {}
         refused: dict[str, str] = {}
         started = time.monotonic()
+        budget_end = started + (self.retries + 1) * self.timeout_s
         todo = dict(pending)
-        for _ in range(self.retries + 1):
+        attempt = 0
+        while attempt == 0 or time.monotonic() < budget_end:
+            sent_at = time.monotonic()
             for name, raw in todo.items():
                 is_int = PARAMS[name].is_int if name in PARAMS else False
                 self.send(param_set_message(self.target_system, self.target_component, name, raw,
                                             MAV_PARAM_TYPE_INT32 if is_int else MAV_PARAM_TYPE_REAL32))
-            for m in self.messages(self.timeout_s):
+            first_echo = True
+            for m in self.messages(self.rtt.rto(attempt)):
                 t = m.get_type()
                 if t == "PARAM_VALUE":
                     name = param_id_str(m.param_id)
                     if name in todo:
+                        if attempt == 0 and first_echo:
+                            self.rtt.sample(time.monotonic() - sent_at)
+                            first_echo = False
                         got = raw_payload(m)[0:4]
                         results[name] = decode_param_bytes(got, m.param_type)
                         if got != todo.pop(name):
@@ -434,6 +451,7 @@ class SitlClient:
                     break
             if not todo:
                 break
+            attempt += 1
         if todo:
             raise LinkError(f"no PARAM_VALUE echo for {', '.join(todo)}")
         if refused:
@@ -457,7 +475,8 @@ class SitlClient:
             answered = False
             sent = None  # the last item sent
             while time.monotonic() - last < 1.5:  # devguide default timeout
-                m = self.recv_match(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"), 0.25)
+                m = self.recv_match(("MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"),
+                                    min(0.25, self.rtt.rto()))
                 if m is None:
                     if sent is not None:
                         # The item or the vehicle's answer was lost. A lost request is repeated by the
@@ -526,13 +545,15 @@ class SitlClient:
         if self.records_closed is not None and self.records_closed > after:
             return self.records_closed
         deadline = time.monotonic() + timeout_s
-        next_poll = time.monotonic() + 2.0
+        poll_every = 0.25
+        next_poll = time.monotonic() + poll_every
         while time.monotonic() < deadline:
-            for _ in self.messages(0.2):
+            for _ in self.messages(0.05):
                 if self.records_closed is not None and self.records_closed > after:
                     return self.records_closed
             if time.monotonic() > next_poll:  # the announcement is a UDP packet too: ask now and then
-                next_poll = time.monotonic() + 2.0
+                poll_every = min(2.0, 2.0 * poll_every)  # a long flight is not polled at 4 Hz
+                next_poll = time.monotonic() + poll_every
                 if self.last_record_number() > after:
                     return self.records_closed
         raise LinkError(f"no flight record after {after} within {timeout_s:g} s")

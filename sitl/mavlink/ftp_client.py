@@ -1,10 +1,12 @@
 """MAVLink FTP client: fetch a file completely and verified.
 
-``fetch`` opens the file (OpenFileRO gives its size), reads it with BurstReadFile keeping
-``pipeline`` bursts in flight, tracks which 239-byte chunks arrived (gap detection), asks
-again from the first missing offset when a burst ends short or the link goes quiet, then
-checks the size and the vehicle's CalcFileCRC32 against the bytes received and closes the
-session. Any mismatch raises :class:`FtpError`; nothing unverified is returned.
+``fetch`` opens the file (OpenFileRO gives its size), asks for every 239-byte chunk once
+with BurstReadFile keeping ``pipeline`` bursts in flight, tracks which chunks arrived (gap
+detection), then reads the missing ones with ReadFile, ``read_window`` in flight (a lossy
+link loses chunks here and there: re-bursting from each gap would send mostly chunks
+already held), then checks the size and the vehicle's CalcFileCRC32 against the bytes
+received and closes the session. Silence is judged by the link's round-trip estimate
+(sitl/mavlink/rtt.py), giving up by wall time. Any mismatch raises :class:`FtpError`; nothing unverified is returned.
 
 Burst packets from the vehicle are decoded on a fast path (plain MAVLink 2 frame, CRC
 checked with pymavlink's x25crc) because a flight record is tens of thousands of packets;
@@ -14,9 +16,10 @@ from __future__ import annotations
 
 import struct
 import time
+from collections import deque
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.ftp_service import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, OP_ACK, OP_BURST, OP_CRC32, OP_NAK, OP_OPEN_RO,
+from sitl.mavlink.ftp_service import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, OP_ACK, OP_BURST, OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ,
                                       OP_RESET, OP_TERMINATE, pack_ftp, unpack_ftp)
 from sitl.mavlink.wire import crc32_px4
 
@@ -51,11 +54,12 @@ def fast_ftp_payload(data: bytes, system_id: int) -> bytes | None:
 class FtpClient:
     """FTP over a :class:`sitl.mavlink.client.SitlClient` link."""
 
-    def __init__(self, link, timeout_s: float = 0.5, retries: int = 5, pipeline: int = 4):
+    def __init__(self, link, timeout_s: float = 0.5, retries: int = 5, pipeline: int = 4, read_window: int = 64):
         self.link = link
         self.timeout_s = timeout_s
         self.retries = retries
         self.pipeline = max(1, pipeline)
+        self.read_window = max(1, read_window)  # ReadFile requests in flight while filling gaps
         self._seq = 0
 
     # --- plumbing ------------------------------------------------------------------
@@ -84,18 +88,36 @@ class FtpClient:
                 if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, link.system_id):
                     yield bytes(msg.payload)
 
+    def _rto(self, attempt: int = 0) -> float:
+        """Wait before a resend: the link's round-trip estimate (sitl/mavlink/rtt.py), at most timeout_s."""
+        rtt = getattr(self.link, "rtt", None)
+        return self.timeout_s if rtt is None else min(rtt.rto(attempt), self.timeout_s)
+
+    def _sample(self, rtt_s: float) -> None:
+        rtt = getattr(self.link, "rtt", None)
+        if rtt is not None:
+            rtt.sample(rtt_s)
+
     def _transact(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size=None) -> tuple:
-        """Send a request and return the matching reply; retries on silence."""
-        for _ in range(self.retries + 1):
+        """Send a request and return the matching reply; resent after about a round trip of silence."""
+        started = time.monotonic()
+        budget_end = started + (self.retries + 1) * self.timeout_s
+        attempt = 0
+        while attempt == 0 or time.monotonic() < budget_end:
+            sent_at = time.monotonic()
             seq = self._send(session, opcode, offset, data, size)
-            deadline = time.monotonic() + self.timeout_s
-            for payload in self._replies(self.timeout_s):
+            wait = self._rto(attempt)
+            deadline = sent_at + wait
+            for payload in self._replies(wait):
                 r = unpack_ftp(payload)
                 if r[0] == (seq + 1) & 0xFFFF and r[4] == opcode and r[2] in (OP_ACK, OP_NAK):
+                    if attempt == 0:
+                        self._sample(time.monotonic() - sent_at)
                     return r
                 if time.monotonic() > deadline:
                     break
-        raise FtpError(f"FTP opcode {opcode}: no answer after {self.retries + 1} tries")
+            attempt += 1
+        raise FtpError(f"FTP opcode {opcode}: no answer after {attempt} tries in {time.monotonic() - started:.1f} s")
 
     @staticmethod
     def _check(r, what: str) -> tuple:
@@ -138,42 +160,71 @@ class FtpClient:
         return data
 
     def _read_all(self, session: int, size: int, path: str) -> bytes:
+        """Every byte of the open file: one pass of bursts, then single reads for whatever was lost."""
         if size == 0:
             return b""
         n_chunks = (size + DATA_MAX - 1) // DATA_MAX
         buf = bytearray(size)
         have = bytearray(n_chunks)  # 1 where the 239-byte chunk arrived
+        missing = self._burst_pass(session, size, buf, have, path)
+        if missing:
+            self._fill_gaps(session, size, buf, have, path)
+        return bytes(buf)
+
+    def _quiet_check(self, quiet_since: float, path: str, missing: int, n_chunks: int) -> None:
+        silent = time.monotonic() - quiet_since
+        if silent > (self.retries + 1) * self.timeout_s:
+            raise FtpError(f"{path}: transfer stalled with {missing} of {n_chunks} chunks missing "
+                           f"({silent:.1f} s without data)")
+
+    def _burst_pass(self, session: int, size: int, buf: bytearray, have: bytearray, path: str) -> int:
+        """Ask for every chunk once in bursts, ``pipeline`` in flight; returns how many are still missing.
+
+        A burst whose end was lost, or a request that never arrived, costs one round-trip
+        timeout; the chunks it should have brought are left to ``_fill_gaps``.
+        """
+        n_chunks = len(have)
         missing = n_chunks
         burst_len = None  # chunks per burst, learnt from the first burst
         first_start = 0
-        next_req = 0  # no burst is asked for below this chunk unless a gap sends it back
+        next_req = 0  # the first chunk never asked for
         outstanding = 0
-        quiet = 0
+        quiet = 0  # consecutive silent waits (each about a round trip, doubling)
+        quiet_since = None
+        asked_at = None  # a burst asked for with none in flight: its first packet times the link
+        last_k = -1  # highest chunk seen
         while missing:
-            # Ask for bursts at the next missing chunks, `pipeline` in flight once their length is known.
             while outstanding < (self.pipeline if burst_len else 1):
                 start = have.find(0, next_req)
                 if start < 0:
                     break
+                if outstanding == 0 and quiet == 0:
+                    asked_at = time.monotonic()
                 self._send(session, OP_BURST, offset=start * DATA_MAX, size=DATA_MAX)
                 outstanding += 1
                 if burst_len is None:
                     first_start, next_req = start, n_chunks
                 else:
                     next_req = start + burst_len
+            if outstanding == 0:
+                return missing  # every chunk asked for once
             completed = got = False
-            for payload in self._replies(self.timeout_s):
+            for payload in self._replies(self._rto(quiet)):
                 _seq, _sess, opcode, psize, req_op, burst_done, offset, data = unpack_ftp(payload)
                 if req_op != OP_BURST:
                     continue
                 got = True
+                if asked_at is not None:
+                    self._sample(time.monotonic() - asked_at)
+                    asked_at = None
                 if opcode == OP_NAK:
                     if data and data[0] == ERR_EOF:
                         outstanding, completed = max(0, outstanding - 1), True
                         break
                     raise FtpError(f"{path}: burst read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
                 k, rem = divmod(offset, DATA_MAX)
-                if rem == 0 and k < n_chunks and not have[k] and psize == min(DATA_MAX, size - offset):
+                last_k = max(last_k, k)
+                if rem == 0 and k < n_chunks and not have[k] and psize == min(DATA_MAX, len(buf) - offset):
                     buf[offset:offset + psize] = data
                     have[k] = 1
                     missing -= 1
@@ -185,15 +236,70 @@ class FtpClient:
                     break
                 if not missing:
                     break
-            if not missing:
-                break
             if completed:
-                quiet = 0
-                if outstanding == 0 and have.find(0, next_req) < 0:
-                    next_req = 0  # everything was asked for once: go back for the gaps
+                quiet, quiet_since = 0, None
                 continue
-            quiet = 0 if got else quiet + 1
-            if quiet > self.retries:
-                raise FtpError(f"{path}: transfer stalled with {missing} of {n_chunks} chunks missing")
-            outstanding, next_req = 0, 0  # the link went quiet: start again from the first gap
-        return bytes(buf)
+            if got:
+                quiet, quiet_since = 0, time.monotonic()
+            else:
+                quiet += 1
+                quiet_since = time.monotonic() - self._rto(quiet - 1) if quiet_since is None else quiet_since
+                self._quiet_check(quiet_since, path, missing, n_chunks)
+            asked_at = None  # what comes next may answer an old request: not a round-trip sample
+            outstanding = 0  # the bursts in flight ended short or never came
+            if burst_len is None:
+                if last_k >= first_start:  # the first burst's end was lost: at least this long
+                    burst_len = last_k - first_start + 1
+                    next_req = first_start + burst_len
+                else:
+                    next_req = first_start  # nothing came: ask for the first burst again
+        return missing
+
+    def _fill_gaps(self, session: int, size: int, buf: bytearray, have: bytearray, path: str) -> None:
+        """Read each missing chunk with ReadFile, ``read_window`` in flight; resend the unanswered ones.
+
+        Each answer makes room for the next request (a stream, not rounds); a round-trip
+        timeout of silence means the reads still in flight were lost: they are asked again.
+        """
+        n_chunks = len(have)
+        queue = deque(k for k in range(n_chunks) if not have[k])
+        missing = len(queue)
+        in_flight: set[int] = set()
+        quiet = 0
+        quiet_since = None
+
+        def ask_more():
+            while queue and len(in_flight) < self.read_window:
+                k = queue.popleft()
+                if not have[k] and k not in in_flight:
+                    self._send(session, OP_READ, offset=k * DATA_MAX, size=DATA_MAX)
+                    in_flight.add(k)
+
+        while missing:
+            ask_more()
+            got = False
+            for payload in self._replies(self._rto(quiet)):
+                _seq, _sess, opcode, psize, req_op, _done, offset, data = unpack_ftp(payload)
+                if req_op != OP_READ:
+                    continue
+                if opcode == OP_NAK:
+                    raise FtpError(f"{path}: read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
+                got = True
+                k, rem = divmod(offset, DATA_MAX)
+                if rem == 0 and k < n_chunks and not have[k] and psize == min(DATA_MAX, size - offset):
+                    buf[offset:offset + psize] = data
+                    have[k] = 1
+                    missing -= 1
+                in_flight.discard(k)
+                if not missing:
+                    return
+                ask_more()
+            # Silence: whatever is still in flight was lost (request or answer); ask again.
+            queue.extendleft(sorted(in_flight, reverse=True))
+            in_flight.clear()
+            if got:
+                quiet, quiet_since = 0, None
+                continue
+            quiet += 1
+            quiet_since = time.monotonic() - self._rto(quiet - 1) if quiet_since is None else quiet_since
+            self._quiet_check(quiet_since, path, missing, n_chunks)
