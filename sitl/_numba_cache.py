@@ -3,13 +3,18 @@
 numba's ``cache=True`` keys a compiled function by its own file only: when a
 function it calls (in another module) changes, the stale machine code is still
 loaded. The kernel spans many modules, so the cache directory is keyed by a
-hash of every simulation source file instead. Called from ``sitl/__init__``
-before numba is imported; a user-set NUMBA_CACHE_DIR is left alone.
+hash of every simulation source file instead. Called from ``sitl/__init__``,
+before any jitted sitl module is imported; a user-set NUMBA_CACHE_DIR is left alone.
+If numba was imported first (a script or test that imports it before sitl), its
+config has already read the environment, so the setting is applied there too:
+otherwise numba would use the per-file ``__pycache__`` cache and could load stale
+cross-module machine code.
 """
 from __future__ import annotations
 
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 
@@ -28,4 +33,8 @@ def configure() -> None:
         except OSError:
             continue
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba"
-    os.environ["NUMBA_CACHE_DIR"] = str(base / h.hexdigest()[:16])
+    cache_dir = str(base / h.hexdigest()[:16])
+    os.environ["NUMBA_CACHE_DIR"] = cache_dir
+    config = sys.modules.get("numba.core.config")
+    if config is not None:
+        config.CACHE_DIR = cache_dir

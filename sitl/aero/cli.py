@@ -133,7 +133,10 @@ def _train_handler(args: argparse.Namespace) -> int:
               f"normalised RMSE {report['rmse']:.4f}, MAE {report['mae']:.4f}")
         for name, m in report["per_output"].items():
             print(f"  {name:10s} SMAPE {m['smape_pct']:6.2f} %  RMSE {m['rmse']:.4g}  MAE {m['mae']:.4g}")
-        print(f"speedup over BEMT: {report['speedup_over_bemt']:.0f}x per numba call")
+        sp = report["speedup"]
+        print(f"speedup over the compiled BEMT ({sp['bemt_s_per_point'] * 1e6:.1f} us/point): "
+              f"{report['speedup_over_bemt']:.0f}x per point in a batch, {sp['vs_numba_batch_4']:.0f}x in calls of "
+              f"4 rotors (the simulation's), {sp['vs_numba_call_no_alloc']:.0f}x per single call")
     return 0
 
 

@@ -19,6 +19,16 @@ each output comes from its own head (the heads are trained independently).
 Domain: inputs are clamped to the trained box (``domain``: rpm_min, rpm_max,
 v_min, v_max); rpm <= 0 gives exactly zero for every output. The air density is
 the one the surrogate was trained at (``rotor[1]``).
+
+Fast evaluation. A ReLU network of two inputs is exactly piecewise affine: where
+the on/off pattern of its 64 hidden units is constant, each head's pre-sinh output
+is an affine function of (rpm, V). ``load_surrogate`` lays a grid over the domain
+and proves, per cell, that the pattern is constant (the pattern is the same at the
+four corners: layer by layer each pre-activation is affine on the cell, so its
+sign at the corners holds inside), and stores that region's affine map. A point
+in such a cell costs a table look-up, three affine forms and three sinh; points in
+cells a region boundary crosses run the full network. Same function, to rounding
+(the affine map is the network's own composition, evaluated in float64).
 """
 from __future__ import annotations
 
@@ -30,6 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from sitl.aero.vector_math import fast_sinh
 from sitl.errors import ConfigError
 
 DEFAULT_SURROGATE = Path(__file__).resolve().parent / "data" / "rotor_surrogate.npz"
@@ -37,6 +48,18 @@ OUTPUTS = ("thrust_N", "torque_Nm", "power_W", "CT", "CQ", "CP")
 LAYER_SIZES = (2, 16, 32, 16, 6)
 # Scratch floats needed by surrogate_thrust_torque_power_into (hidden layers 2 and 3).
 WORK_SIZE = LAYER_SIZES[2] + LAYER_SIZES[3]
+# Grid of the piecewise-affine table (rpm cells, V cells): ~9 % of the cells of the shipped
+# network are crossed by a region boundary (sitl.aero.surrogate_table).
+GRID_CELLS = (768, 768)
+MAX_CANDIDATES = 4  # regions tried in a boundary cell (its corners' patterns)
+MAX_CHECKS = 4  # unit signs checked at the point per candidate; more: the full network runs
+BATCH_BLOCK = 1024  # points per pass of surrogate_loads_batch_into (its per-point scratch: 112 kB)
+DENSE_BLOCK = 256  # points per pass of the full network (its scratch: 138 kB)
+_N1, _N2, _N3 = LAYER_SIZES[1], LAYER_SIZES[2], LAYER_SIZES[3]
+N_HIDDEN = _N1 + _N2 + _N3  # 64: one on/off pattern is one uint64
+# Batch scratch (floats): 9 per point of a block, then the full network's inputs, activations, outputs.
+_DENSE_OFF = 9 * BATCH_BLOCK
+_F_SIZE = _DENSE_OFF + DENSE_BLOCK * (2 + _N1 + _N2 + _N3 + 3)
 
 
 class RotorSurrogate(NamedTuple):
@@ -47,6 +70,20 @@ class RotorSurrogate(NamedTuple):
     g is de-standardised with ``out_mean``/``out_std`` and h = out_eps sinh(g)
     (module docstring); ``domain`` = [rpm_min, rpm_max,
     v_min, v_max]; ``rotor`` = [diameter_m, rho_kg_m3].
+
+    Derived at load by sitl.aero.surrogate_table (never saved; empty: every point runs
+    the full network): ``cell_region`` (uint16 per grid cell, rpm-major: its region q,
+    or n_regions + b for boundary cell b), ``region_affine`` (per region, heads T, Q, P: the
+    pre-sinh argument y = c + a_rpm rpm + a_v V as [c, a_rpm, a_v] * 3),
+    ``region_units`` (per region, the 64 hidden pre-activations z as [c, a_rpm, a_v] * 64),
+    ``bnd_cand`` (per boundary cell, up to 4 candidate regions, -1 pad), ``bnd_units``
+    (per candidate 4 entries: the units whose sign must be checked at the point, as
+    u + 64 * active, -1 pad); ``bnd_pair``, ``bnd_pair_check``: the same for the common
+    boundary cell (two candidates, one unit each), in branch-free form: candidate
+    bnd_pair[b, c] holds where its signed pre-activation [c, a_rpm, a_v] at
+    bnd_pair_check[b, 3c:3c+3] is >= 0 (-1: not such a cell; -2 - t: cell t of the
+    three-candidate form ``bnd_tri``, ``bnd_tri_check``, two such checks per candidate);
+    ``grid`` = [n_rpm, n_v, cells per rpm, cells per m/s].
     """
 
     w1t: np.ndarray
@@ -64,9 +101,19 @@ class RotorSurrogate(NamedTuple):
     out_eps: np.ndarray
     domain: np.ndarray
     rotor: np.ndarray
+    cell_region: np.ndarray = np.zeros(0, dtype=np.uint16)
+    region_affine: np.ndarray = np.zeros((0, 9))
+    region_units: np.ndarray = np.zeros((0, 3 * N_HIDDEN))
+    bnd_cand: np.ndarray = np.zeros((0, MAX_CANDIDATES), dtype=np.int32)
+    bnd_units: np.ndarray = np.zeros((0, MAX_CANDIDATES * MAX_CHECKS), dtype=np.int8)
+    bnd_pair: np.ndarray = np.zeros((0, 2), dtype=np.int32)
+    bnd_pair_check: np.ndarray = np.zeros((0, 6))
+    bnd_tri: np.ndarray = np.zeros((0, 3), dtype=np.int32)
+    bnd_tri_check: np.ndarray = np.zeros((0, 18))
+    grid: np.ndarray = np.zeros(4)
 
 
-_FIELDS = RotorSurrogate._fields
+_FIELDS = RotorSurrogate._fields[:15]  # the trained weights and normalisation; the rest is derived
 
 
 def save_surrogate(path: str | Path, s: RotorSurrogate, meta: dict) -> None:
@@ -98,12 +145,20 @@ def load_surrogate(path: str | Path | None = None) -> RotorSurrogate:
     expected = [(LAYER_SIZES[k], LAYER_SIZES[k + 1]) for k in range(4)]
     if [s.w1t.shape, s.w2t.shape, s.w3t.shape, s.w4t.shape] != expected:
         raise ConfigError(f"{p}: layer shapes differ from {LAYER_SIZES}")
+    from sitl.aero.surrogate_table import with_affine_table  # it imports this module
+
+    s = with_affine_table(s)
     if key is not None:
         _LOADED[key] = s
     return s
 
 
 _LOADED: dict = {}
+
+
+def without_affine_table(s: RotorSurrogate) -> RotorSurrogate:
+    """The same network without its piecewise-affine table: every point runs the full network."""
+    return RotorSurrogate(*(getattr(s, name) for name in _FIELDS))
 
 
 def surrogate_meta(path: str | Path | None = None) -> dict:
@@ -113,9 +168,10 @@ def surrogate_meta(path: str | Path | None = None) -> dict:
         return json.loads(str(data["meta_json"])) if "meta_json" in data else {}
 
 
+# --- the network ----------------------------------------------------------------------------
 @njit(cache=True, fastmath=True)
 def _heads3(s, x0, x1, work):
-    """Heads 0..2 (h_T, h_Q, h_P) at standardised inputs; work[:32] and work[32:48] hold layers 2, 3."""
+    """Pre-sinh arguments y of heads 0..2 (T, Q, P) at standardised inputs; work[:32], work[32:48] hold layers 2, 3."""
     n1 = s.b1.shape[0]
     n2 = s.b2.shape[0]
     n3 = s.b3.shape[0]
@@ -142,12 +198,156 @@ def _heads3(s, x0, x1, work):
             o0 += s.w4t[k, 0] * a
             o1 += s.w4t[k, 1] * a
             o2 += s.w4t[k, 2] * a
-    return (s.out_eps[0] * math.sinh(o0 * s.out_std[0] + s.out_mean[0]),
-            s.out_eps[1] * math.sinh(o1 * s.out_std[1] + s.out_mean[1]),
-            s.out_eps[2] * math.sinh(o2 * s.out_std[2] + s.out_mean[2]))
+    return (o0 * s.out_std[0] + s.out_mean[0], o1 * s.out_std[1] + s.out_mean[1],
+            o2 * s.out_std[2] + s.out_mean[2])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def _dense_block(s, x0, x1, m, a1, a2, a3, y):
+    """Full network on m points, structure of arrays (contiguous loops over points vectorise).
+
+    x0, x1: standardised inputs; a1 (16, >=m), a2 (32, >=m), a3 (16, >=m) receive the
+    hidden activations; y (3, >=m) the pre-sinh arguments of heads T, Q, P.
+    """
+    for i in range(_N1):
+        w0 = s.w1t[0, i]
+        w1 = s.w1t[1, i]
+        b = s.b1[i]
+        for p in range(m):
+            z = b + w0 * x0[p] + w1 * x1[p]
+            a1[i, p] = z if z > 0.0 else 0.0
+    for j in range(_N2):
+        b = s.b2[j]
+        for p in range(m):
+            a2[j, p] = b
+        for i in range(_N1):
+            w = s.w2t[i, j]
+            for p in range(m):
+                a2[j, p] += w * a1[i, p]
+        for p in range(m):
+            z = a2[j, p]
+            a2[j, p] = z if z > 0.0 else 0.0
+    for k in range(_N3):
+        b = s.b3[k]
+        for p in range(m):
+            a3[k, p] = b
+        for j in range(_N2):
+            w = s.w3t[j, k]
+            for p in range(m):
+                a3[k, p] += w * a2[j, p]
+        for p in range(m):
+            z = a3[k, p]
+            a3[k, p] = z if z > 0.0 else 0.0
+    for h in range(3):
+        b = s.b4[h]
+        for p in range(m):
+            y[h, p] = b
+        for k in range(_N3):
+            w = s.w4t[k, h]
+            for p in range(m):
+                y[h, p] += w * a3[k, p]
+        sd = s.out_std[h]
+        mu = s.out_mean[h]
+        for p in range(m):
+            y[h, p] = y[h, p] * sd + mu
+
+
+# --- region look-up -----------------------------------------------------------------------
+@njit(cache=True, inline="always")
+def _cell_value(s, r, v):
+    """cell_region entry (as int) of the grid cell holding (r, v), inputs already inside the domain."""
+    g = s.grid
+    n_r = int(g[0])
+    n_v = int(g[1])
+    i = int((r - s.domain[0]) * g[2])
+    j = int((v - s.domain[2]) * g[3])
+    i = i if i < n_r - 1 else n_r - 1
+    j = j if j < n_v - 1 else n_v - 1
+    return int(s.cell_region[i * n_v + j])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _boundary_region(bnd_cand, bnd_units, region_units, b, r, v):
+    """Region holding (r, v) in boundary cell b, or -1 (the full network must run).
+
+    A candidate region P holds at the point when every hidden unit's pre-activation
+    under P has P's sign there (then, layer by layer, the network's own pattern is P);
+    units whose sign under P is constant over the whole cell were settled when the
+    table was built, so only bnd_units are checked. Takes the table's arrays, not the
+    surrogate: reading arrays out of the tuple in a loop costs reference counting.
+    """
+    for c in range(MAX_CANDIDATES):
+        q = bnd_cand[b, c]
+        if q < 0:
+            break
+        ok = True
+        for k in range(MAX_CHECKS):
+            code = int(bnd_units[b, c * MAX_CHECKS + k])
+            if code < 0:
+                break
+            u = code % N_HIDDEN
+            z = region_units[q, 3 * u] + region_units[q, 3 * u + 1] * r + region_units[q, 3 * u + 2] * v
+            if (z > 0.0) != (code >= N_HIDDEN):
+                ok = False
+                break
+        if ok:
+            return q
+    return -1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pair_region(pair, pair_chk, b, r, v):
+    """Region holding (r, v) in boundary cell b if it has the two-candidate form, else -1 (bnd_pair)."""
+    z_a = pair_chk[b, 0] + pair_chk[b, 1] * r + pair_chk[b, 2] * v
+    z_b = pair_chk[b, 3] + pair_chk[b, 4] * r + pair_chk[b, 5] * v
+    return pair[b, 0] if z_a >= 0.0 else (pair[b, 1] if z_b >= 0.0 else -1)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _tri_region(tri, tri_chk, t, r, v):
+    """Region holding (r, v) in boundary cell t of the three-candidate form (bnd_tri), else -1; branch-free."""
+    ok0 = (tri_chk[t, 0] + tri_chk[t, 1] * r + tri_chk[t, 2] * v >= 0.0) & (
+        tri_chk[t, 3] + tri_chk[t, 4] * r + tri_chk[t, 5] * v >= 0.0)
+    ok1 = (tri_chk[t, 6] + tri_chk[t, 7] * r + tri_chk[t, 8] * v >= 0.0) & (
+        tri_chk[t, 9] + tri_chk[t, 10] * r + tri_chk[t, 11] * v >= 0.0)
+    ok2 = (tri_chk[t, 12] + tri_chk[t, 13] * r + tri_chk[t, 14] * v >= 0.0) & (
+        tri_chk[t, 15] + tri_chk[t, 16] * r + tri_chk[t, 17] * v >= 0.0)
+    return tri[t, 0] if ok0 else (tri[t, 1] if ok1 else (tri[t, 2] if ok2 else -1))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _region_at(s, r, v):
+    """Affine region holding (r, v) (inside the domain), or -1: no table, or none proven there."""
+    if s.cell_region.shape[0] == 0:
+        return -1
+    q = _cell_value(s, r, v)
+    n_reg = s.region_affine.shape[0]
+    if q < n_reg:
+        return q
+    b = q - n_reg
+    q = _pair_region(s.bnd_pair, s.bnd_pair_check, b, r, v)
+    if q >= 0:
+        return q
+    t = -2 - s.bnd_pair[b, 0]
+    if t >= 0:
+        q = _tri_region(s.bnd_tri, s.bnd_tri_check, t, r, v)
+        if q >= 0:
+            return q
+    return _boundary_region(s.bnd_cand, s.bnd_units, s.region_units, b, r, v)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _loads(s, y_t, y_q, y_p, r, v):
+    """(thrust_N, torque_Nm, power_W) from the heads' pre-sinh arguments at clamped (rpm, V) (module docstring)."""
+    diameter = s.rotor[0]
+    nd = r * (diameter / 60.0)
+    dyn = s.rotor[1] * diameter * diameter * (v * v + nd * nd)
+    return (s.out_eps[0] * fast_sinh(y_t) * dyn, s.out_eps[1] * fast_sinh(y_q) * dyn * diameter,
+            s.out_eps[2] * fast_sinh(y_p) * dyn * diameter * (2.0 * math.pi / 60.0) * r)
+
+
+# --- single point -------------------------------------------------------------------------
+@njit(cache=True, error_model="numpy")
 def surrogate_thrust_torque_power_into(s, rpm, v_axial_m_s, work):
     """(thrust_N, torque_Nm, power_W) like surrogate_thrust_torque_power, allocation-free.
 
@@ -160,15 +360,15 @@ def surrogate_thrust_torque_power_into(s, rpm, v_axial_m_s, work):
     r = min(max(rpm, dom[0]), dom[1])
     v = v_axial_m_s if v_axial_m_s == v_axial_m_s else dom[2]  # NaN speed reads as the domain's lowest
     v = min(max(v, dom[2]), dom[3])
-    x0 = (r - s.in_mean[0]) / s.in_std[0]
-    x1 = (v - s.in_mean[1]) / s.in_std[1]
-    h_t, h_q, h_p = _heads3(s, x0, x1, work)
-    diameter = s.rotor[0]
-    rho = s.rotor[1]
-    n = r / 60.0
-    u2 = v * v + (n * diameter) ** 2
-    dyn = rho * diameter * diameter * u2
-    return h_t * dyn, h_q * dyn * diameter, h_p * dyn * diameter * 2.0 * math.pi * n
+    q = _region_at(s, r, v)
+    if q >= 0:
+        c = s.region_affine[q]
+        y_t = c[0] + c[1] * r + c[2] * v
+        y_q = c[3] + c[4] * r + c[5] * v
+        y_p = c[6] + c[7] * r + c[8] * v
+    else:
+        y_t, y_q, y_p = _heads3(s, (r - s.in_mean[0]) / s.in_std[0], (v - s.in_mean[1]) / s.in_std[1], work)
+    return _loads(s, y_t, y_q, y_p, r, v)
 
 
 @njit(cache=True)
@@ -180,6 +380,194 @@ def surrogate_thrust_torque_power(s, rpm, v_axial_m_s):
     """
     work = np.empty(WORK_SIZE)
     return surrogate_thrust_torque_power_into(s, rpm, v_axial_m_s, work)
+
+
+# --- many points --------------------------------------------------------------------------
+@njit(cache=True)
+def surrogate_batch_work():
+    """Scratch for surrogate_loads_batch_into (float64, int64); allocate once per thread, reuse."""
+    return np.empty(_F_SIZE), np.empty(5 * BATCH_BLOCK, dtype=np.int64)
+
+
+@njit(cache=True, inline="always")
+def _dense_scratch(fw):
+    """Views of the batch scratch for _dense_block: x0, x1 (DENSE_BLOCK), a1, a2, a3, y (rows of DENSE_BLOCK)."""
+    nd = DENSE_BLOCK
+    off = _DENSE_OFF
+    x0 = fw[off:off + nd]
+    x1 = fw[off + nd:off + 2 * nd]
+    off += 2 * nd
+    a1 = fw[off:off + _N1 * nd].reshape((_N1, nd))
+    off += _N1 * nd
+    a2 = fw[off:off + _N2 * nd].reshape((_N2, nd))
+    off += _N2 * nd
+    a3 = fw[off:off + _N3 * nd].reshape((_N3, nd))
+    off += _N3 * nd
+    y = fw[off:off + 3 * nd].reshape((3, nd))
+    return x0, x1, a1, a2, a3, y
+
+
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def):
+    """The full network on the n_def deferred points (their clamped inputs in the scratch), loads written out."""
+    nb = BATCH_BLOCK
+    d_r = fw[2 * nb:4 * nb]
+    d_v = fw[4 * nb:6 * nb]
+    d_idx = iw[3 * nb:5 * nb]
+    x0, x1, a1, a2, a3, yf = _dense_scratch(fw)
+    for c in range(0, n_def, DENSE_BLOCK):
+        m = min(DENSE_BLOCK, n_def - c)
+        for k in range(m):
+            x0[k] = (d_r[c + k] - s.in_mean[0]) / s.in_std[0]
+            x1[k] = (d_v[c + k] - s.in_mean[1]) / s.in_std[1]
+        _dense_block(s, x0, x1, m, a1, a2, a3, yf)
+        for k in range(m):
+            i = d_idx[c + k]
+            t, q, p = _loads(s, yf[0, k], yf[1, k], yf[2, k], d_r[c + k], d_v[c + k])
+            spinning = rpm[i] > 0.0
+            thrust_N[i] = t if spinning else 0.0
+            torque_Nm[i] = q if spinning else 0.0
+            power_W[i] = p if spinning else 0.0
+
+
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def surrogate_loads_batch_into(s, rpm, v_axial_m_s, thrust_N, torque_Nm, power_W, work):
+    """Thrust (N), torque (N m), power (W) of rotors at rpm[i], v_axial_m_s[i] (m/s, climb +), written to the outputs.
+
+    Same clamping and rpm <= 0 / NaN rules as surrogate_thrust_torque_power, and the
+    same values to rounding (tests: 1e-12 of each output's scale). ``work``:
+    surrogate_batch_work(). Points go in blocks of BATCH_BLOCK: a pass finds each
+    point's grid cell, boundary cells (listed by branch-free compaction) get the
+    candidate region that holds at the point, and a last pass evaluates each point's
+    region's affine map, sinh and the physical scaling. The passes over all points
+    are contiguous loops without data-dependent branches (they vectorise, nothing
+    mispredicts). The few points that need the full network are deferred and run in
+    batches.
+    """
+    fw, iw = work
+    nb = BATCH_BLOCK
+    rb = fw[0:nb]  # clamped inputs of the block
+    vb = fw[nb:2 * nb]
+    d_r = fw[2 * nb:4 * nb]  # deferred to the full network: clamped inputs, global index
+    d_v = fw[4 * nb:6 * nb]
+    y0 = fw[6 * nb:7 * nb]  # the heads' sinh arguments
+    y1 = fw[7 * nb:8 * nb]
+    y2 = fw[8 * nb:9 * nb]
+    cellb = iw[0:nb]
+    bidx = iw[nb:2 * nb]
+    gidx = iw[2 * nb:3 * nb]
+    d_idx = iw[3 * nb:5 * nb]
+
+    dom = s.domain
+    r_lo, r_hi, v_lo, v_hi = dom[0], dom[1], dom[2], dom[3]
+    g = s.grid
+    n_r = int(g[0])
+    n_v = int(g[1])
+    cells_per_rpm, cells_per_v = g[2], g[3]
+    # Arrays read out of the tuple once: in loops each read would cost reference counting.
+    cells = s.cell_region
+    aff = s.region_affine
+    pair, pair_chk = s.bnd_pair, s.bnd_pair_check
+    tri, tri_chk = s.bnd_tri, s.bnd_tri_check
+    bnd_cand, bnd_units, region_units = s.bnd_cand, s.bnd_units, s.region_units
+    have_table = cells.shape[0] > 0
+    n_reg = aff.shape[0]
+    diameter = s.rotor[0]
+    c_dyn = s.rotor[1] * diameter * diameter
+    c_nd = diameter / 60.0
+    c_pow = diameter * 2.0 * math.pi / 60.0
+    eps_t, eps_q, eps_p = s.out_eps[0], s.out_eps[1], s.out_eps[2]
+    n_total = rpm.shape[0]
+    n_def = 0
+    for start in range(0, n_total, nb):
+        m = min(nb, n_total - start)
+        # Block views indexed from 0: indices provably >= 0, no wrap-around checks, so loops vectorise.
+        rpm_b = rpm[start:start + m]
+        v_in = v_axial_m_s[start:start + m]
+        t_out = thrust_N[start:start + m]
+        q_out = torque_Nm[start:start + m]
+        p_out = power_W[start:start + m]
+        # Clamp to the domain with comparisons (NaN rpm reads as rpm_min and is zeroed at
+        # the end; NaN speed reads as v_min), then each point's grid cell.
+        for p in range(m):
+            r = rpm_b[p]
+            r = r if r > r_lo else r_lo
+            r = r if r < r_hi else r_hi
+            v = v_in[p]
+            v = v if v > v_lo else v_lo
+            v = v if v < v_hi else v_hi
+            rb[p] = r
+            vb[p] = v
+            i = int((r - r_lo) * cells_per_rpm)
+            j = int((v - v_lo) * cells_per_v)
+            i = i if i < n_r - 1 else n_r - 1
+            j = j if j < n_v - 1 else n_v - 1
+            cellb[p] = cells[i * n_v + j] if have_table else n_reg  # no table: all to the full network
+        if have_table:
+            # Boundary cells, listed without branches: the two-candidate form, then the
+            # three-candidate form, then every candidate (bnd_*), else the full network.
+            # Each resolved point gets its region in cellb.
+            n_bnd = 0
+            for p in range(m):
+                bidx[n_bnd] = p
+                n_bnd += 1 if cellb[p] >= n_reg else 0
+            n_gen = 0
+            for k in range(n_bnd):
+                p = bidx[k]
+                c = cellb[p]
+                q = _pair_region(pair, pair_chk, c - n_reg, rb[p], vb[p])
+                cellb[p] = q if q >= 0 else c
+                gidx[n_gen] = p
+                n_gen += 1 if q < 0 else 0
+            for k in range(n_gen):
+                p = gidx[k]
+                r = rb[p]
+                v = vb[p]
+                b = cellb[p] - n_reg
+                t = -2 - pair[b, 0]
+                q = _tri_region(tri, tri_chk, t, r, v) if t >= 0 else -1
+                if q < 0:
+                    q = _boundary_region(bnd_cand, bnd_units, region_units, b, r, v)
+                if q < 0:
+                    d_idx[n_def] = start + p
+                    d_r[n_def] = r
+                    d_v[n_def] = v
+                    n_def += 1
+                cellb[p] = q if q >= 0 else 0  # deferred points: overwritten by the flush
+        else:
+            for p in range(m):
+                d_idx[n_def] = start + p
+                d_r[n_def] = rb[p]
+                d_v[n_def] = vb[p]
+                n_def += 1
+                cellb[p] = 0
+        # The region's affine map gives the heads' sinh arguments (module docstring); then
+        # the physical loads (as _loads); rpm <= 0 or NaN: exact zeros. Two loops: fused,
+        # the gathers keep LLVM from vectorising the sinh.
+        for p in range(m if have_table else 0):
+            q = cellb[p]
+            r = rb[p]
+            v = vb[p]
+            y0[p] = aff[q, 0] + aff[q, 1] * r + aff[q, 2] * v
+            y1[p] = aff[q, 3] + aff[q, 4] * r + aff[q, 5] * v
+            y2[p] = aff[q, 6] + aff[q, 7] * r + aff[q, 8] * v
+        for p in range(m if have_table else 0):
+            r = rb[p]
+            v = vb[p]
+            nd = r * c_nd
+            dyn = c_dyn * (v * v + nd * nd)
+            spinning = rpm_b[p] > 0.0
+            t = eps_t * fast_sinh(y0[p]) * dyn
+            qq = eps_q * fast_sinh(y1[p]) * dyn * diameter
+            pw = eps_p * fast_sinh(y2[p]) * dyn * (c_pow * r)
+            t_out[p] = t if spinning else 0.0
+            q_out[p] = qq if spinning else 0.0
+            p_out[p] = pw if spinning else 0.0
+        if n_def >= nb:  # the deferred list holds up to 2 blocks' worth
+            _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def)
+            n_def = 0
+    if n_def > 0:
+        _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def)
 
 
 _CHUNK = 1024  # rows per matrix product: skinny products stay in cache and beat BLAS threading

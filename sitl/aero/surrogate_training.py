@@ -140,11 +140,31 @@ def _to_surrogate(params, in_mean, in_std, out_mean, out_std, out_eps, diameter_
     )
 
 
-def time_surrogate(s: RotorSurrogate, n_calls: int = 200_000) -> dict:
-    """Seconds per point: numba single calls (allocating and work-buffer forms) and numpy batch."""
+def time_surrogate(s: RotorSurrogate, n_calls: int = 200_000, repeats: int = 5) -> dict:
+    """Seconds per point of each way to evaluate the surrogate, best of ``repeats`` (the machine is shared).
+
+    Keys: numba_call_s (single call, allocating its scratch), numba_call_no_alloc_s
+    (single call with the caller's scratch), numba_batch_s (surrogate_loads_batch_into on
+    all points at once), numba_batch_1024_s / numba_batch_64_s (the same in calls of 1024
+    or 64 points), numba_batch_4_s (calls of 4 points, as the simulation makes for its four
+    rotors each step), numba_full_network_batch_s (the batch with no affine table: every
+    point runs the whole network), numpy_batch_s (surrogate_predict, all six outputs).
+    The points are the same for all: uniform over the trained domain, fixed seed.
+    """
     from numba import njit
 
-    from sitl.aero.surrogate import surrogate_thrust_torque_power, surrogate_thrust_torque_power_into
+    from sitl.aero.surrogate import (
+        surrogate_batch_work,
+        surrogate_loads_batch_into,
+        surrogate_thrust_torque_power,
+        surrogate_thrust_torque_power_into,
+        without_affine_table,
+    )
+    from sitl.aero.surrogate_table import with_affine_table
+
+    if s.cell_region.size == 0:  # fresh from training: build the table load_surrogate builds
+        s = with_affine_table(s)
+    dense = without_affine_table(s)
 
     @njit(cache=False)
     def loop_alloc(s, rpm, v):
@@ -162,23 +182,52 @@ def time_surrogate(s: RotorSurrogate, n_calls: int = 200_000) -> dict:
             acc += t + q + p
         return acc
 
+    @njit(cache=False)
+    def loop_batch(s, rpm, v, chunk, t, q, p, work):
+        for i in range(0, rpm.shape[0], chunk):
+            j = min(i + chunk, rpm.shape[0])
+            surrogate_loads_batch_into(s, rpm[i:j], v[i:j], t[i:j], q[i:j], p[i:j], work)
+
+    @njit(cache=False)
+    def loop_four(s, rpm, v, work):
+        # What the simulation does per step: fill 4-rotor arrays, one call, read them back.
+        r4, v4, t4, q4, p4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+        acc = 0.0
+        for i in range(0, rpm.shape[0] - 3, 4):
+            for k in range(4):
+                r4[k] = rpm[i + k]
+                v4[k] = v[i + k]
+            surrogate_loads_batch_into(s, r4, v4, t4, q4, p4, work)
+            for k in range(4):
+                acc += t4[k] + q4[k] + p4[k]
+        return acc
+
     rng = np.random.default_rng(0)
     rpm = rng.uniform(*RPM_RANGE, n_calls)
     v = rng.uniform(*V_RANGE_M_S, n_calls)
     work = np.empty(WORK_SIZE)
-    loop_alloc(s, rpm[:10], v[:10])
+    bwork = surrogate_batch_work()
+    t_o, q_o, p_o = np.empty(n_calls), np.empty(n_calls), np.empty(n_calls)
+    runs = {
+        "numba_call_s": lambda: loop_alloc(s, rpm, v),
+        "numba_call_no_alloc_s": lambda: loop_buf(s, rpm, v, work),
+        "numba_batch_s": lambda: surrogate_loads_batch_into(s, rpm, v, t_o, q_o, p_o, bwork),
+        "numba_batch_1024_s": lambda: loop_batch(s, rpm, v, 1024, t_o, q_o, p_o, bwork),
+        "numba_batch_64_s": lambda: loop_batch(s, rpm, v, 64, t_o, q_o, p_o, bwork),
+        "numba_batch_4_s": lambda: loop_four(s, rpm, v, bwork),
+        "numba_full_network_batch_s": lambda: surrogate_loads_batch_into(dense, rpm, v, t_o, q_o, p_o, bwork),
+        "numpy_batch_s": lambda: surrogate_predict(s, rpm, v),
+    }
+    loop_alloc(s, rpm[:10], v[:10])  # compile before timing
     loop_buf(s, rpm[:10], v[:10], work)
-    best = {"numba_call_s": np.inf, "numba_call_no_alloc_s": np.inf, "numpy_batch_s": np.inf}
-    for _ in range(3):  # best of 3: the machine is shared
-        t0 = time.perf_counter()
-        loop_alloc(s, rpm, v)
-        best["numba_call_s"] = min(best["numba_call_s"], (time.perf_counter() - t0) / n_calls)
-        t0 = time.perf_counter()
-        loop_buf(s, rpm, v, work)
-        best["numba_call_no_alloc_s"] = min(best["numba_call_no_alloc_s"], (time.perf_counter() - t0) / n_calls)
-        t0 = time.perf_counter()
-        surrogate_predict(s, rpm, v)
-        best["numpy_batch_s"] = min(best["numpy_batch_s"], (time.perf_counter() - t0) / n_calls)
+    loop_batch(s, rpm[:10], v[:10], 4, t_o, q_o, p_o, bwork)
+    loop_four(s, rpm[:10], v[:10], bwork)
+    best = {key: np.inf for key in runs}
+    for _ in range(repeats):  # interleaved, so a busy spell on the shared machine hits all alike
+        for key, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            best[key] = min(best[key], (time.perf_counter() - t0) / n_calls)
     return best
 
 
@@ -234,6 +283,8 @@ def train_surrogate(out: Path = DEFAULT_SURROGATE, samples: int = DEFAULT_SAMPLE
         "vs_numba_call": bemt_per_point / timing["numba_call_s"],
         "vs_numba_call_no_alloc": bemt_per_point / timing["numba_call_no_alloc_s"],
         "vs_numpy_batch": bemt_per_point / timing["numpy_batch_s"],
+        "vs_numba_batch": bemt_per_point / timing["numba_batch_s"],
+        "vs_numba_batch_4": bemt_per_point / timing["numba_batch_4_s"],
     }
     cv = {key: {"mean": float(np.mean([f[key] for f in fold_reports])),
                 "std": float(np.std([f[key] for f in fold_reports]))} for key in ("smape_pct", "rmse", "mae")}
@@ -256,7 +307,8 @@ def train_surrogate(out: Path = DEFAULT_SURROGATE, samples: int = DEFAULT_SAMPLE
         "fold_reports": [{k: f[k] for k in ("fold", "smape_pct", "rmse", "mae", "epochs", "train_seconds")}
                          for f in fold_reports],
         "speedup": speedup,
-        "speedup_over_bemt": speedup["vs_numba_call"],
+        # Like for like: the compiled BEMT batch against the compiled surrogate batch, per point.
+        "speedup_over_bemt": speedup["vs_numba_batch"],
         "total_seconds": time.perf_counter() - t_start,
     }
     out = Path(out)

@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sitl.aero.surrogate import WORK_SIZE, surrogate_thrust_torque_power_into
+from sitl.aero.surrogate import surrogate_batch_work, surrogate_loads_batch_into
 from sitl.control.allocation import allocate
 from sitl.control.attitude_control import attitude_control
 from sitl.control.navigator import navigate, set_hold_here
@@ -82,9 +82,11 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
     thrust_i = np.empty(4)
     torque_i = np.empty(4)
     rpm_i = np.empty(4)
+    power_i = np.empty(4)
     rbody = np.empty((3, 3))
     turb = np.zeros(3)
-    aero_work = np.empty(WORK_SIZE)
+    aero_work = surrogate_batch_work()
+    v_axial_i = np.empty(4)
     wind_mean = np.zeros(3)
     wind_dir_n = -math.cos(fp.wind_from_rad)
     wind_dir_e = -math.sin(fp.wind_from_rad)
@@ -171,19 +173,21 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         moment[2] = 0.0
         hz = 0.0
         for i in range(4):
-            om = st.omega_rotor[i]
             rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
             # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
-            v_axial = -(vb2 + p_ * ry - q_ * rx)
-            rpm = om * RPM_PER_RAD_S
-            t_i, q_i, p_i = surrogate_thrust_torque_power_into(surrogate, rpm, v_axial, aero_work)
+            v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
+            rpm_i[i] = st.omega_rotor[i] * RPM_PER_RAD_S
+        # The four rotors in one call (one pass of the batch evaluation, not four calls).
+        surrogate_loads_batch_into(surrogate, rpm_i, v_axial_i, thrust_i, torque_i, power_i, aero_work)
+        for i in range(4):
+            om = st.omega_rotor[i]
+            rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
+            t_i, q_i, p_i = thrust_i[i], torque_i[i], power_i[i]
             if fp.wind_on:
                 # Paper eq. (dryden_int) / T_turb: per-rotor thrust increment from the gust.
                 t_i += rotor_turbulence_thrust_N(gb0, gb1, -gb2, om, fp.rotor_root_m, fp.rotor_tip_m,
                                                  fp.rho_kg_m3, fp.rotor_blades, fp.rotor_mean_chord_m)
             thrust_i[i] = t_i
-            torque_i[i] = q_i
-            rpm_i[i] = rpm
             thrust_total += t_i
             power += p_i
             moment[0] += -ry * t_i
