@@ -62,6 +62,9 @@ def test_heartbeat_and_autopilot_version_identify_a_px4_quadrotor(link):
     status = link.request_message("SYS_STATUS")
     assert status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert status.onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_GPS
+    # no geofence: not present, and healthy (ground stations read a clear health bit as a breach)
+    assert not status.onboard_control_sensors_present & M.MAV_SYS_STATUS_GEOFENCE
+    assert status.onboard_control_sensors_health & M.MAV_SYS_STATUS_GEOFENCE
 
 
 def test_param_list_is_complete_and_consistent(link):

@@ -258,7 +258,9 @@ class TelemetryService:
     def sys_status(self, s):
         v = self.vehicle
         enabled = _SENSORS | (_CONTROL if v.armed else 0)
-        health = _SENSORS | _CONTROL
+        # No geofence (not present): reported healthy, i.e. not breached, which is how ground
+        # stations read that bit (MAVProxy announces "fence breach" otherwise).
+        health = _SENSORS | _CONTROL | M.MAV_SYS_STATUS_GEOFENCE
         present = _SENSORS | _CONTROL | _PREARM
         if not v.prearm_failures():
             health |= _PREARM
