@@ -202,6 +202,23 @@ def _heads3(s, x0, x1, work):
             o2 * s.out_std[2] + s.out_mean[2])
 
 
+@njit(cache=True, fastmath={"contract"}, error_model="numpy", inline="always")
+def _dense_layer(wt, b, a_in, n_in, a_out, n_out, m, relu):
+    """a_out[:n_out, :m] = (relu of) b + wt^T a_in[:n_in, :m]; the inner loops run over points (vectorise)."""
+    for j in range(n_out):
+        bj = b[j]
+        for p in range(m):
+            a_out[j, p] = bj
+        for i in range(n_in):
+            w = wt[i, j]
+            for p in range(m):
+                a_out[j, p] += w * a_in[i, p]
+        if relu:
+            for p in range(m):
+                z = a_out[j, p]
+                a_out[j, p] = z if z > 0.0 else 0.0
+
+
 @njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def _dense_block(s, x0, x1, m, a1, a2, a3, y):
     """Full network on m points, structure of arrays (contiguous loops over points vectorise).
@@ -216,36 +233,10 @@ def _dense_block(s, x0, x1, m, a1, a2, a3, y):
         for p in range(m):
             z = b + w0 * x0[p] + w1 * x1[p]
             a1[i, p] = z if z > 0.0 else 0.0
-    for j in range(_N2):
-        b = s.b2[j]
-        for p in range(m):
-            a2[j, p] = b
-        for i in range(_N1):
-            w = s.w2t[i, j]
-            for p in range(m):
-                a2[j, p] += w * a1[i, p]
-        for p in range(m):
-            z = a2[j, p]
-            a2[j, p] = z if z > 0.0 else 0.0
-    for k in range(_N3):
-        b = s.b3[k]
-        for p in range(m):
-            a3[k, p] = b
-        for j in range(_N2):
-            w = s.w3t[j, k]
-            for p in range(m):
-                a3[k, p] += w * a2[j, p]
-        for p in range(m):
-            z = a3[k, p]
-            a3[k, p] = z if z > 0.0 else 0.0
+    _dense_layer(s.w2t, s.b2, a1, _N1, a2, _N2, m, True)
+    _dense_layer(s.w3t, s.b3, a2, _N2, a3, _N3, m, True)
+    _dense_layer(s.w4t, s.b4, a3, _N3, y, 3, m, False)
     for h in range(3):
-        b = s.b4[h]
-        for p in range(m):
-            y[h, p] = b
-        for k in range(_N3):
-            w = s.w4t[k, h]
-            for p in range(m):
-                y[h, p] += w * a3[k, p]
         sd = s.out_std[h]
         mu = s.out_mean[h]
         for p in range(m):
