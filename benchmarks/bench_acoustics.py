@@ -2,7 +2,7 @@
 ground map of the whole mission.
 
 Targets (issue 3): emission adds at most 20 % to the simulation-core benchmark (one 150-s
-flight, target ~0.1-0.25 s), i.e. <= 20-50 ms; the ground map of a 150-s mission <= 1 s.
+flight, bench_simulation.py, measured in the same run); the ground map of a 150-s mission <= 1 s.
 
 The flight is synthesised (the composite training mission flown at 5 m/s along straight
 legs with 2-s smoothed corners, attitude from the acceleration, rotor speeds from the
@@ -117,9 +117,18 @@ def main() -> None:
           f"rpm {rec['rotor_rpm'].min():.0f}-{rec['rotor_rpm'].max():.0f}, {model.bands.n} bands "
           f"({model.bands.name}), model {cfg.emission.model}")
     print(f"emission model build (cached per config): {1e3 * t_build:.1f} ms; numba load/compile: {t_jit:.2f} s")
+    # The baseline, in this run: bench_simulation's 150-s composite flight (median of 5).
+    import statistics
+    import sys
+
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    from bench_simulation import fly
+
+    fly(True)
+    t_sim = statistics.median(fly(True)[0] for _ in range(5))
     print(f"emission, {n} steps x {rec['rotor_rpm'].shape[1]} rotors (source_spectra): {1e3 * t_emis:.1f} ms "
-          f"= {100 * t_emis / 0.25:.0f}-{100 * t_emis / 0.10:.0f} % of a 0.25-0.10 s simulation benchmark "
-          f"(target <= 20 %)")
+          f"= {100 * t_emis / t_sim:.0f} % of the simulation benchmark measured now ({1e3 * t_sim:.1f} ms for "
+          f"150 s; target <= 20 %)")
     print(f"ground map, {grid.n} x {grid.n} cells at {grid.spacing_m:g} m, radius {cfg.grid.radius_m:g} m, "
           f"{n_frames} frames of {cfg.frame_dt_s:g} s (emission + propagation + maps): {t_total:.3f} s "
           f"(target <= 1 s); {res.n_receivers.mean():.0f} receivers per frame")

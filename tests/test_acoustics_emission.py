@@ -96,6 +96,34 @@ def test_source_spectra_use_each_rotor_speed_and_the_tilt(third_model):
     assert np.allclose(total, 10 * np.log10(np.maximum(e_total, 1.0)))  # empty bands read the 0 dB floor
 
 
+def test_flight_kernel_equals_the_per_rotor_path_tones_stopped_rotors_and_all(third_model):
+    # GIVEN 700 steps (several of the kernel's blocks): random speeds, some rotors stopped or NaN,
+    # random tilts, thrust and torque (tones on), and a few supersonic-tip steps whose Bessel
+    # argument is beyond the fixed series (the general one takes over)
+    rng = np.random.default_rng(3)
+    n = 700
+    rpm = rng.uniform(800.0, 3200.0, (n, 4))
+    rpm[rng.random((n, 4)) < 0.05] = 0.0
+    rpm[17, 2] = np.nan
+    rpm[400:405] = 40000.0
+    thrust = rng.uniform(5.0, 25.0, (n, 4))
+    torque = rng.uniform(0.1, 0.8, (n, 4))
+    tilt = rng.uniform(0.0, math.radians(60.0), n)
+    q = np.stack([np.cos(tilt / 2), np.sin(tilt / 2), np.zeros(n), np.zeros(n)], axis=1)
+    e_total, e_rotor = source_energy(rpm, q, third_model, thrust, torque, per_rotor=True)
+    # THEN each rotor's energies are the single-rotor path's at the nadir angle, to rounding
+    zeta = nadir_zeta(q)
+    for r in range(4):
+        speed = np.nan_to_num(rpm[:, r], nan=0.0)
+        ref = to_energy(third_model.rotor_spectrum_dB(zeta, speed, thrust[:, r], torque[:, r]))
+        ref[speed <= 0.0] = 0.0  # a stopped rotor is silent (the dB path reads the floor)
+        got = e_rotor[:, r]
+        assert np.allclose(got, np.where(ref <= 1.0, got, ref), rtol=1e-9), r  # bands above the 0 dB floor
+        assert np.all(got[speed <= 0.0] == 0.0)
+    assert np.allclose(e_total, e_rotor.sum(axis=1), rtol=1e-12)
+    assert np.all(np.isfinite(e_total))
+
+
 def test_bessel_series_matches_scipy():
     from scipy.special import jv
 

@@ -26,7 +26,7 @@ from sitl.aero.surrogate import (
     without_affine_table,
 )
 from sitl.aero.surrogate_table import affine_table_coverage
-from sitl.aero.vector_math import expm1_fast, fast_sinh
+from sitl.vector_math import expm1_fast, fast_sinh
 from sitl.errors import ConfigError
 
 PAPER_SMAPE_PCT = 5.75

@@ -40,6 +40,7 @@ from sitl.acoustics.atmosphere import air_density_kg_m3, sound_speed_m_s
 from sitl.acoustics.bands import (MEASURED_K, BandSet, aggregation_matrix, fine_edges_Hz, fine_grid_for,
                                   to_dB, to_energy)
 from sitl.acoustics.geometry import RotorGeometry, nadir_zeta
+from sitl.vector_math import energy_to_dB_inplace, expm1_fast, log_fast
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 ROTOR_SHARE = 0.25  # paper: one rotor = vehicle - 6 dB (exactly 10 log10 4)
@@ -139,9 +140,9 @@ def _broadband_into(out, j, u, rpm, table, shift_min, rpm_ref, kexp, share):
     c01 = g * (1.0 - w) * u
     c10 = g * w * (1.0 - u)
     c11 = g * w * u
-    t00, t01, t10, t11 = table[n, j], table[n, j + 1], table[n + 1, j], table[n + 1, j + 1]
-    for b in range(nb):
-        out[b] += c00 * t00[b] + c01 * t01[b] + c10 * t10[b] + c11 * t11[b]
+    for b in range(nb):  # indexed in place: four row views per call would cost more than the sum
+        out[b] += (c00 * table[n, j, b] + c01 * table[n, j + 1, b] + c10 * table[n + 1, j, b]
+                   + c11 * table[n + 1, j + 1, b])
 
 
 @njit(cache=True)
@@ -177,29 +178,128 @@ def _rotor_points(cos_zeta, rpm, thrust, torque, with_tones, out, table, zstep, 
                           rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
 
 
-@njit(cache=True)
+_BLOCK_STEPS = 256  # steps per pass of _source_kernel (its scratch stays in cache)
+_SHIFT_PER_LN = -12.0 / math.log(2.0)  # fine bands (1/12 octave) of downward shift per unit ln(rpm/rpm_ref)
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, keep_rotors, table, zstep, shift_min,
                    rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi):
+    """Every step's vehicle band energies toward the nadir (and per rotor when keep_rotors).
+
+    The same sums as _broadband_into/_tones_into per rotor, arranged in passes over a block
+    of steps: the speed scaling (a log and an exp per rotor and step) runs as one
+    contiguous, branch-free loop (sitl.vector_math, vectorised), then the table rows are
+    summed per step. Rotors at rpm <= 0 (or NaN) are silent.
+    """
     n_steps, n_rot = rpm.shape
-    nb = out.shape[1]
-    tmp = np.zeros(nb)
+    nsh, nz, nb = table.shape
     tones_on = with_tones and n_harm > 0
-    for i in range(n_steps):
-        j, u = _zeta_node(cos_zeta[i], zstep, table.shape[1])  # the nadir: one angle for every rotor
-        for r in range(n_rot):
-            if rpm[i, r] <= 0.0:
-                continue
-            dst = tmp if keep_rotors else out[i]
-            if keep_rotors:
-                tmp[:] = 0.0
-            _broadband_into(dst, j, u, rpm[i, r], table, shift_min, rpm_ref, kexp, share)
-            if tones_on:
-                _tones_into(dst, cos_zeta[i], rpm[i, r], thrust[i, r], torque[i, r], n_harm, n_blades, r_eff,
-                            blade_vol, c0, rho0, band_lo, band_hi)
-            if keep_rotors:
-                for b in range(nb):
-                    out[i, b] += tmp[b]
-                    per_rotor[i, r, b] = tmp[b]
+    rpm_flat = rpm.reshape(-1)
+    thrust_flat = thrust.reshape(-1)
+    torque_flat = torque.reshape(-1)
+    m_max = _BLOCK_STEPS * n_rot
+    sig = np.empty(m_max)
+    gain = np.empty(m_max)
+    cz_p = np.empty(m_max)
+    sz_p = np.empty(m_max)
+    x_p = np.empty(m_max)
+    term = np.empty(m_max)
+    total = np.empty(m_max)
+    tone_e = np.zeros((max(n_harm, 1), m_max))  # > 0: energy; 0: none; < 0: compute it the slow way
+    f_lo = band_lo[0]
+    f_hi = band_hi[nb - 1]
+    sig_hi = nsh - 1.000001
+    c_gain = 0.1 * kexp  # sound power ~ rpm^(K/10)
+    for start in range(0, n_steps, _BLOCK_STEPS):
+        m = min(_BLOCK_STEPS, n_steps - start)
+        rf = rpm_flat[start * n_rot:(start + m) * n_rot]
+        for p in range(m * n_rot):
+            r = rf[p]
+            on = r > 0.0
+            lr = log_fast(r / rpm_ref if on else 1.0)
+            sg = _SHIFT_PER_LN * lr - shift_min  # downward shift in fine bands
+            sg = sg if sg > 0.0 else 0.0
+            sig[p] = sg if sg < sig_hi else sig_hi
+            g = share * (expm1_fast(c_gain * lr) + 1.0)
+            gain[p] = g if on else 0.0
+        if tones_on:
+            for k in range(m):
+                for r in range(n_rot):
+                    cz_p[k * n_rot + r] = cos_zeta[start + k]
+            tf = thrust_flat[start * n_rot:(start + m) * n_rot]
+            qf = torque_flat[start * n_rot:(start + m) * n_rot]
+            for h in range(n_harm):  # _tones_into's sums, one harmonic over the block at a time
+                mb = (h + 1) * n_blades
+                mp = m * n_rot
+                for p in range(mp):
+                    cz = cz_p[p]
+                    sz_p[p] = math.sqrt(max(0.0, 1.0 - cz * cz))
+                    x = mb * (rf[p] * (2.0 * math.pi / 60.0)) * r_eff * sz_p[p] / c0
+                    x_p[p] = x if x <= tones.BESSEL_FIXED_X_MAX else 0.0
+                    term[p] = 1.0
+                # J_mB(x): bessel_jn's series with BESSEL_FIXED_TERMS terms, term by term over
+                # the block (the loops over points vectorise; an early exit per point would not).
+                for k in range(1, mb + 1):
+                    c = 0.5 * tones.INV[k]
+                    for p in range(mp):
+                        term[p] *= c * x_p[p]
+                for p in range(mp):
+                    total[p] = term[p]
+                for k in range(1, tones.BESSEL_FIXED_TERMS + 1):
+                    c = -0.25 * (tones.INV[k] * tones.INV[mb + k])
+                    for p in range(mp):
+                        term[p] *= c * (x_p[p] * x_p[p])
+                        total[p] += term[p]
+                for p in range(mp):
+                    r = rf[p]
+                    cz = cz_p[p]
+                    omega = r * (2.0 * math.pi / 60.0)
+                    e = tones.tone_energy_from_bessel(total[p], mb, omega, tf[p], qf[p], cz, n_blades, r_eff,
+                                                      blade_vol, c0, rho0)
+                    f = mb * r / 60.0
+                    audible = (r > 0.0) & (sz_p[p] > 0.0) & (f >= f_lo) & (f < f_hi)
+                    small = mb * omega * r_eff * sz_p[p] / c0 <= tones.BESSEL_FIXED_X_MAX
+                    tone_e[h, p] = (e if small else -1.0) if audible else 0.0
+        for k in range(m):
+            i = start + k
+            j, u = _zeta_node(cos_zeta[i], zstep, nz)  # the nadir: one angle for every rotor
+            for r in range(n_rot):
+                p = k * n_rot + r
+                if gain[p] == 0.0:
+                    continue
+                n = int(sig[p])
+                w = sig[p] - n
+                g = gain[p]
+                c00 = g * (1.0 - w) * (1.0 - u)
+                c01 = g * (1.0 - w) * u
+                c10 = g * w * (1.0 - u)
+                c11 = g * w * u
+                # Indexed in place, no row views: four views per rotor and step would cost more than the sum.
+                if keep_rotors:
+                    for b in range(nb):
+                        per_rotor[i, r, b] = (c00 * table[n, j, b] + c01 * table[n, j + 1, b]
+                                              + c10 * table[n + 1, j, b] + c11 * table[n + 1, j + 1, b])
+                else:
+                    for b in range(nb):
+                        out[i, b] += (c00 * table[n, j, b] + c01 * table[n, j + 1, b] + c10 * table[n + 1, j, b]
+                                      + c11 * table[n + 1, j + 1, b])
+                if tones_on:
+                    for h in range(n_harm):
+                        e = tone_e[h, p]
+                        if e == 0.0:
+                            continue
+                        b = np.searchsorted(band_hi, (h + 1) * n_blades * rpm[i, r] / 60.0, side="right")
+                        if e < 0.0:  # beyond the fixed series' range: the general one
+                            e = tones.tone_energy(h + 1, n_blades, rpm[i, r] * (2.0 * math.pi / 60.0), thrust[i, r],
+                                                  torque[i, r], cos_zeta[i], r_eff, blade_vol, c0, rho0)
+                        if keep_rotors:
+                            per_rotor[i, r, b] += e
+                        else:
+                            out[i, b] += e
+                if keep_rotors:
+                    for b in range(nb):
+                        out[i, b] += per_rotor[i, r, b]
 
 
 def source_energy(rotor_rpm, quaternion_wxyz, model: EmissionModel, rotor_thrust_N=None, rotor_torque_Nm=None,
@@ -229,5 +329,13 @@ def source_spectra(rotor_rpm, quaternion_wxyz, model: EmissionModel, rotor_thrus
     """
     total, rot = source_energy(rotor_rpm, quaternion_wxyz, model, rotor_thrust_N, rotor_torque_Nm, per_rotor)
     if per_rotor:
-        return to_dB(total, DB_FLOOR), to_dB(rot, DB_FLOOR)
-    return to_dB(total, DB_FLOOR)
+        return _dB(total), _dB(rot)
+    return _dB(total)
+
+
+def _dB(energy: np.ndarray) -> np.ndarray:
+    """bands.to_dB(energy, DB_FLOOR), in place (the energies are ours), in a vectorised numba loop
+    (numpy's log10 is ~10x slower, and a second flight-sized array costs its page faults)."""
+    flat = energy.reshape(-1)
+    energy_to_dB_inplace(flat, 10.0 ** (DB_FLOOR / 10.0))
+    return energy

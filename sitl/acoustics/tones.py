@@ -36,23 +36,46 @@ P_REF_PA = 2e-5
 FOUR_PI_DB = 10.0 * math.log10(4.0 * math.pi)
 
 
+# 1/i for the series below: a multiply instead of a division per term (a flight evaluates
+# ~10^5-10^6 Bessel functions; divisions dominated them).
+INV = 1.0 / np.maximum(np.arange(512, dtype=np.float64), 1.0)
+
+
 @njit(cache=True)
 def bessel_jn(n, x):
-    """J_n(x) for integer n >= 0 by its power series (accurate for |x| < ~10)."""
+    """J_n(x) for integer n >= 0 by its power series (accurate for |x| < ~10; n < 450)."""
     if x == 0.0:
         return 1.0 if n == 0 else 0.0
     half = 0.5 * x
     term = 1.0
     for k in range(1, n + 1):
-        term *= half / k
+        term *= half * INV[k]
     total = term
     h2 = half * half
     for k in range(1, 60):
-        term *= -h2 / (k * (n + k))
+        term *= -h2 * (INV[k] * INV[n + k])
         total += term
         if abs(term) < 1e-13 * abs(total):
             break
     return total
+
+
+# Terms of the fixed-length series that emission's flight kernel sums (bessel_jn's series
+# without its early exit, so that it vectorises): for x <= BESSEL_FIXED_X_MAX the last one
+# is below 1e-16 of the sum for every order (a rotor tip would have to be supersonic to exceed it).
+BESSEL_FIXED_TERMS = 24
+BESSEL_FIXED_X_MAX = 6.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def tone_energy_from_bessel(j, mb, omega_rad_s, thrust_N, torque_Nm, cos_zeta, n_blades, r_eff_m,
+                            blade_volume_m3, c0_m_s, rho0_kg_m3):
+    """Sound power (energy re 1 pW) of the harmonic of order mb = m B, given j = J_mB(x) (module docstring)."""
+    w = mb * omega_rad_s
+    load = w / (2.0 * math.sqrt(2.0) * math.pi * c0_m_s) * abs(
+        abs(thrust_N) * cos_zeta + abs(torque_Nm) * c0_m_s / (omega_rad_s * r_eff_m * r_eff_m)) * j
+    thick = rho0_kg_m3 * n_blades * blade_volume_m3 * w * w * j / (2.0 * math.sqrt(2.0) * math.pi)
+    return (load * load + thick * thick) / (P_REF_PA * P_REF_PA) * 4.0 * math.pi
 
 
 @njit(cache=True)
@@ -63,12 +86,9 @@ def tone_energy(m, n_blades, omega_rad_s, thrust_N, torque_Nm, cos_zeta, r_eff_m
     if omega_rad_s <= 0.0 or sin_zeta == 0.0:
         return 0.0  # steady-rotor tones vanish on the axis
     mb = m * n_blades
-    w = mb * omega_rad_s
-    j = bessel_jn(mb, w * r_eff_m * sin_zeta / c0_m_s)
-    load = w / (2.0 * math.sqrt(2.0) * math.pi * c0_m_s) * abs(
-        abs(thrust_N) * cos_zeta + abs(torque_Nm) * c0_m_s / (omega_rad_s * r_eff_m * r_eff_m)) * j
-    thick = rho0_kg_m3 * n_blades * blade_volume_m3 * w * w * j / (2.0 * math.sqrt(2.0) * math.pi)
-    return (load * load + thick * thick) / (P_REF_PA * P_REF_PA) * 4.0 * math.pi
+    j = bessel_jn(mb, mb * omega_rad_s * r_eff_m * sin_zeta / c0_m_s)
+    return tone_energy_from_bessel(j, mb, omega_rad_s, thrust_N, torque_Nm, cos_zeta, n_blades, r_eff_m,
+                                   blade_volume_m3, c0_m_s, rho0_kg_m3)
 
 
 def n_unmeasured_harmonics(n_blades: int, rpm_ref: float, f_lowest_measured_Hz: float) -> int:

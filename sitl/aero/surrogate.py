@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from sitl.aero.vector_math import fast_sinh
+from sitl.vector_math import fast_sinh
 from sitl.errors import ConfigError
 
 DEFAULT_SURROGATE = Path(__file__).resolve().parent / "data" / "rotor_surrogate.npz"
