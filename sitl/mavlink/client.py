@@ -34,7 +34,7 @@ from sitl.mavlink.command_service import FORCE_MAGIC, MAV_CMD_SITL_RESET
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_client import FtpClient, FtpError
 from sitl.mavlink.mission_items import MavItem, items_from_mission
-from sitl.mavlink.rtt import RttEstimator
+from sitl.mavlink.rtt import Resends, RttEstimator
 from sitl.mavlink.telemetry import RECORD_COUNTER_NAME, STREAM_BY_NAME, STREAMS
 from sitl.mavlink.wire import (MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, decode_param_bytes, param_id_str,
                                param_set_message, param_value_bytes, raw_payload, setup_signing)
@@ -258,14 +258,13 @@ class SitlClient:
         p = [float(x) for x in params] + [0.0] * (7 - len(params))
         timeout_s = self.timeout_s if timeout_s is None else timeout_s
         started = time.monotonic()
-        budget_end = started + (self.retries + 1) * timeout_s
-        attempt = 0
-        while attempt == 0 or time.monotonic() < budget_end:
+        sends = Resends(self.rtt, timeout_s, self.retries)
+        for attempt, wait in sends:
             sent_at = time.monotonic()
             self.send(M.MAVLink_command_long_message(self.target_system, self.target_component, command,
                                                      min(attempt, 255), *p))
             ack = answer = None
-            for m in self.messages(min(self.rtt.rto(attempt), timeout_s)):
+            for m in self.messages(wait):
                 t = m.get_type()
                 if t == "COMMAND_ACK" and m.command == command and m.result != M.MAV_RESULT_IN_PROGRESS:
                     ack = m
@@ -274,16 +273,14 @@ class SitlClient:
                 if ack is not None and (reply is None or answer is not None or ack.result != M.MAV_RESULT_ACCEPTED):
                     break
             if ack is None or (reply is not None and answer is None and ack.result == M.MAV_RESULT_ACCEPTED):
-                attempt += 1
                 continue
-            if attempt == 0:
-                self.rtt.sample(time.monotonic() - sent_at)
+            sends.answered(attempt, sent_at)
             if check and ack.result != M.MAV_RESULT_ACCEPTED:
                 for _ in self.messages(0.02):  # the STATUSTEXT with the reason follows the ACK
                     pass
                 raise CommandError(command, ack.result, self._recent_text(started))
             return (ack.result, answer) if reply is not None else ack.result
-        raise LinkError(f"command {command}: no COMMAND_ACK after {attempt} tries in {time.monotonic() - started:.1f} s")
+        raise LinkError(f"command {command}: no COMMAND_ACK after {sends.tries} tries in {sends.elapsed_s():.1f} s")
 
     def request_message(self, name: str, timeout_s: float | None = None):
         """MAV_CMD_REQUEST_MESSAGE for message ``name`` (e.g. 'AUTOPILOT_VERSION'); returns it."""
@@ -420,23 +417,22 @@ class SitlClient:
         results: dict[str, float] = {}
         refused: dict[str, str] = {}
         started = time.monotonic()
-        budget_end = started + (self.retries + 1) * self.timeout_s
         todo = dict(pending)
-        attempt = 0
-        while attempt == 0 or time.monotonic() < budget_end:
+        sends = Resends(self.rtt, self.timeout_s, self.retries)
+        for attempt, wait in sends:
             sent_at = time.monotonic()
             for name, raw in todo.items():
                 is_int = PARAMS[name].is_int if name in PARAMS else False
                 self.send(param_set_message(self.target_system, self.target_component, name, raw,
                                             MAV_PARAM_TYPE_INT32 if is_int else MAV_PARAM_TYPE_REAL32))
             first_echo = True
-            for m in self.messages(self.rtt.rto(attempt)):
+            for m in self.messages(wait):
                 t = m.get_type()
                 if t == "PARAM_VALUE":
                     name = param_id_str(m.param_id)
                     if name in todo:
-                        if attempt == 0 and first_echo:
-                            self.rtt.sample(time.monotonic() - sent_at)
+                        if first_echo:
+                            sends.answered(attempt, sent_at)
                             first_echo = False
                         got = raw_payload(m)[0:4]
                         results[name] = decode_param_bytes(got, m.param_type)
@@ -451,7 +447,6 @@ class SitlClient:
                     break
             if not todo:
                 break
-            attempt += 1
         if todo:
             raise LinkError(f"no PARAM_VALUE echo for {', '.join(todo)}")
         if refused:

@@ -21,6 +21,7 @@ from collections import deque
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, OP_ACK, OP_BURST, OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ,
                                       OP_RESET, OP_TERMINATE, pack_ftp, unpack_ftp)
+from sitl.mavlink.rtt import Resends
 from sitl.mavlink.wire import crc32_px4
 
 _FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL
@@ -90,34 +91,23 @@ class FtpClient:
 
     def _rto(self, attempt: int = 0) -> float:
         """Wait before a resend: the link's round-trip estimate (sitl/mavlink/rtt.py), at most timeout_s."""
-        rtt = getattr(self.link, "rtt", None)
-        return self.timeout_s if rtt is None else min(rtt.rto(attempt), self.timeout_s)
-
-    def _sample(self, rtt_s: float) -> None:
-        rtt = getattr(self.link, "rtt", None)
-        if rtt is not None:
-            rtt.sample(rtt_s)
+        return min(self.link.rtt.rto(attempt), self.timeout_s)
 
     def _transact(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size=None) -> tuple:
         """Send a request and return the matching reply; resent after about a round trip of silence."""
-        started = time.monotonic()
-        budget_end = started + (self.retries + 1) * self.timeout_s
-        attempt = 0
-        while attempt == 0 or time.monotonic() < budget_end:
+        sends = Resends(self.link.rtt, self.timeout_s, self.retries)
+        for attempt, wait in sends:
             sent_at = time.monotonic()
             seq = self._send(session, opcode, offset, data, size)
-            wait = self._rto(attempt)
             deadline = sent_at + wait
             for payload in self._replies(wait):
                 r = unpack_ftp(payload)
                 if r[0] == (seq + 1) & 0xFFFF and r[4] == opcode and r[2] in (OP_ACK, OP_NAK):
-                    if attempt == 0:
-                        self._sample(time.monotonic() - sent_at)
+                    sends.answered(attempt, sent_at)
                     return r
                 if time.monotonic() > deadline:
                     break
-            attempt += 1
-        raise FtpError(f"FTP opcode {opcode}: no answer after {attempt} tries in {time.monotonic() - started:.1f} s")
+        raise FtpError(f"FTP opcode {opcode}: no answer after {sends.tries} tries in {sends.elapsed_s():.1f} s")
 
     @staticmethod
     def _check(r, what: str) -> tuple:
@@ -166,18 +156,12 @@ class FtpClient:
         n_chunks = (size + DATA_MAX - 1) // DATA_MAX
         buf = bytearray(size)
         have = bytearray(n_chunks)  # 1 where the 239-byte chunk arrived
-        missing = self._burst_pass(session, size, buf, have, path)
+        missing = self._burst_pass(session, buf, have, path)
         if missing:
-            self._fill_gaps(session, size, buf, have, path)
+            self._fill_gaps(session, buf, have, path)
         return bytes(buf)
 
-    def _quiet_check(self, quiet_since: float, path: str, missing: int, n_chunks: int) -> None:
-        silent = time.monotonic() - quiet_since
-        if silent > (self.retries + 1) * self.timeout_s:
-            raise FtpError(f"{path}: transfer stalled with {missing} of {n_chunks} chunks missing "
-                           f"({silent:.1f} s without data)")
-
-    def _burst_pass(self, session: int, size: int, buf: bytearray, have: bytearray, path: str) -> int:
+    def _burst_pass(self, session: int, buf: bytearray, have: bytearray, path: str) -> int:
         """Ask for every chunk once in bursts, ``pipeline`` in flight; returns how many are still missing.
 
         A burst whose end was lost, or a request that never arrived, costs one round-trip
@@ -189,8 +173,7 @@ class FtpClient:
         first_start = 0
         next_req = 0  # the first chunk never asked for
         outstanding = 0
-        quiet = 0  # consecutive silent waits (each about a round trip, doubling)
-        quiet_since = None
+        silence = _Silence(self, path, n_chunks)
         asked_at = None  # a burst asked for with none in flight: its first packet times the link
         last_k = -1  # highest chunk seen
         while missing:
@@ -198,7 +181,7 @@ class FtpClient:
                 start = have.find(0, next_req)
                 if start < 0:
                     break
-                if outstanding == 0 and quiet == 0:
+                if outstanding == 0 and silence.count == 0:
                     asked_at = time.monotonic()
                 self._send(session, OP_BURST, offset=start * DATA_MAX, size=DATA_MAX)
                 outstanding += 1
@@ -209,25 +192,22 @@ class FtpClient:
             if outstanding == 0:
                 return missing  # every chunk asked for once
             completed = got = False
-            for payload in self._replies(self._rto(quiet)):
+            for payload in self._replies(silence.wait_s()):
                 _seq, _sess, opcode, psize, req_op, burst_done, offset, data = unpack_ftp(payload)
                 if req_op != OP_BURST:
                     continue
                 got = True
                 if asked_at is not None:
-                    self._sample(time.monotonic() - asked_at)
+                    self.link.rtt.sample(time.monotonic() - asked_at)
                     asked_at = None
                 if opcode == OP_NAK:
                     if data and data[0] == ERR_EOF:
                         outstanding, completed = max(0, outstanding - 1), True
                         break
                     raise FtpError(f"{path}: burst read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
-                k, rem = divmod(offset, DATA_MAX)
+                k = offset // DATA_MAX
                 last_k = max(last_k, k)
-                if rem == 0 and k < n_chunks and not have[k] and psize == min(DATA_MAX, len(buf) - offset):
-                    buf[offset:offset + psize] = data
-                    have[k] = 1
-                    missing -= 1
+                missing -= _store_chunk(buf, have, offset, psize, data)
                 if burst_done:
                     outstanding, completed = max(0, outstanding - 1), True
                     if burst_len is None:
@@ -237,14 +217,12 @@ class FtpClient:
                 if not missing:
                     break
             if completed:
-                quiet, quiet_since = 0, None
+                silence.heard()
                 continue
             if got:
-                quiet, quiet_since = 0, time.monotonic()
+                silence.heard(silent_from=time.monotonic())  # data came, then stopped
             else:
-                quiet += 1
-                quiet_since = time.monotonic() - self._rto(quiet - 1) if quiet_since is None else quiet_since
-                self._quiet_check(quiet_since, path, missing, n_chunks)
+                silence.silent(missing)
             asked_at = None  # what comes next may answer an old request: not a round-trip sample
             outstanding = 0  # the bursts in flight ended short or never came
             if burst_len is None:
@@ -255,7 +233,7 @@ class FtpClient:
                     next_req = first_start  # nothing came: ask for the first burst again
         return missing
 
-    def _fill_gaps(self, session: int, size: int, buf: bytearray, have: bytearray, path: str) -> None:
+    def _fill_gaps(self, session: int, buf: bytearray, have: bytearray, path: str) -> None:
         """Read each missing chunk with ReadFile, ``read_window`` in flight; resend the unanswered ones.
 
         Each answer makes room for the next request (a stream, not rounds); a round-trip
@@ -265,8 +243,7 @@ class FtpClient:
         queue = deque(k for k in range(n_chunks) if not have[k])
         missing = len(queue)
         in_flight: set[int] = set()
-        quiet = 0
-        quiet_since = None
+        silence = _Silence(self, path, n_chunks)
 
         def ask_more():
             while queue and len(in_flight) < self.read_window:
@@ -278,19 +255,15 @@ class FtpClient:
         while missing:
             ask_more()
             got = False
-            for payload in self._replies(self._rto(quiet)):
+            for payload in self._replies(silence.wait_s()):
                 _seq, _sess, opcode, psize, req_op, _done, offset, data = unpack_ftp(payload)
                 if req_op != OP_READ:
                     continue
                 if opcode == OP_NAK:
                     raise FtpError(f"{path}: read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
                 got = True
-                k, rem = divmod(offset, DATA_MAX)
-                if rem == 0 and k < n_chunks and not have[k] and psize == min(DATA_MAX, size - offset):
-                    buf[offset:offset + psize] = data
-                    have[k] = 1
-                    missing -= 1
-                in_flight.discard(k)
+                missing -= _store_chunk(buf, have, offset, psize, data)
+                in_flight.discard(offset // DATA_MAX)
                 if not missing:
                     return
                 ask_more()
@@ -298,8 +271,44 @@ class FtpClient:
             queue.extendleft(sorted(in_flight, reverse=True))
             in_flight.clear()
             if got:
-                quiet, quiet_since = 0, None
-                continue
-            quiet += 1
-            quiet_since = time.monotonic() - self._rto(quiet - 1) if quiet_since is None else quiet_since
-            self._quiet_check(quiet_since, path, missing, n_chunks)
+                silence.heard()
+            else:
+                silence.silent(missing)
+
+
+def _store_chunk(buf: bytearray, have: bytearray, offset: int, psize: int, data: bytes) -> int:
+    """Keep a data packet if it is a whole chunk not held yet (1), else ignore it (0)."""
+    k, rem = divmod(offset, DATA_MAX)
+    if rem or k >= len(have) or have[k] or psize != min(DATA_MAX, len(buf) - offset):
+        return 0
+    buf[offset:offset + psize] = data
+    have[k] = 1
+    return 1
+
+
+class _Silence:
+    """Consecutive silent waits of a transfer (each about a round trip, doubling) and since when.
+
+    ``silent`` raises FtpError once the link has been quiet for the wall-clock budget,
+    (retries + 1) x timeout_s.
+    """
+
+    def __init__(self, ftp: FtpClient, path: str, n_chunks: int):
+        self.ftp, self.path, self.n_chunks = ftp, path, n_chunks
+        self.count = 0
+        self.since: float | None = None
+
+    def wait_s(self) -> float:
+        return self.ftp._rto(self.count)
+
+    def heard(self, silent_from: float | None = None) -> None:
+        self.count, self.since = 0, silent_from
+
+    def silent(self, missing: int) -> None:
+        self.count += 1
+        now = time.monotonic()
+        if self.since is None:
+            self.since = now - self.ftp._rto(self.count - 1)
+        if now - self.since > (self.ftp.retries + 1) * self.ftp.timeout_s:
+            raise FtpError(f"{self.path}: transfer stalled with {missing} of {self.n_chunks} chunks missing "
+                           f"({now - self.since:.1f} s without data)")

@@ -13,6 +13,7 @@ unanswered before the link is declared dead does not change: that stays a wall-c
 from __future__ import annotations
 
 import math
+import time
 
 MIN_RTO_S = 0.03
 
@@ -46,3 +47,34 @@ class RttEstimator:
             return self.max_s
         base = min(max(self.srtt_s + self.K * self.rttvar_s, self.min_s), self.max_s)
         return min(base * 2.0 ** min(attempt, 16), self.max_s)
+
+
+class Resends:
+    """The sends of one request-reply transaction: ``for attempt, wait_s in Resends(rtt, timeout_s, retries)``.
+
+    Yields (attempt, seconds to wait for the answer) for the first send and every resend,
+    the wait being ``rtt``'s RTO for that attempt, at most ``timeout_s``; stops once
+    (retries + 1) x timeout_s have passed since the first send. ``answered(sent_at)``
+    feeds the round trip back to ``rtt`` when the first send was the one answered (Karn).
+    ``tries`` and ``elapsed_s()`` are for the error message when nothing came.
+    """
+
+    def __init__(self, rtt: RttEstimator, timeout_s: float, retries: int):
+        self.rtt = rtt
+        self.timeout_s = timeout_s
+        self.started = time.monotonic()
+        self.budget_end = self.started + (retries + 1) * timeout_s
+        self.tries = 0
+
+    def __iter__(self):
+        while self.tries == 0 or time.monotonic() < self.budget_end:
+            attempt = self.tries
+            self.tries += 1
+            yield attempt, min(self.rtt.rto(attempt), self.timeout_s)
+
+    def answered(self, attempt: int, sent_at: float) -> None:
+        if attempt == 0:
+            self.rtt.sample(time.monotonic() - sent_at)
+
+    def elapsed_s(self) -> float:
+        return time.monotonic() - self.started
