@@ -19,3 +19,16 @@ class ConfigError(SitlError):
 
 class MissionError(ConfigError):
     """Malformed mission definition."""
+
+
+def finite_float(value, where: str, error: type[SitlError] = ConfigError) -> float:
+    """``value`` as a finite float, or ``error`` naming ``where`` (a file/line/column, an option)."""
+    import math
+
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{where}: not a number: {value!r}") from None
+    if not math.isfinite(v):
+        raise error(f"{where}: value must be finite, got {value!r}")
+    return v

@@ -17,6 +17,15 @@ def shared_data() -> Path:
     return d
 
 
+def one_line_error(r, *fragments, program: str = "tuner"):
+    """A user error: exit 2, one stderr line '<program>: error: ...' holding every fragment."""
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{program}: error: "), r.stderr
+    for frag in fragments:
+        assert frag in lines[0], lines[0]
+
+
 def sitl_cmd(*args: str) -> list[str]:
     import sys
 

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import one_line_error
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -70,9 +72,7 @@ def test_elastic_twist_option_raises_thrust_of_the_same_blade():
 )
 def test_bad_input_is_one_error_line_and_exit_2(args, fragment):
     proc = _sitl("bemt", *args, "--json")
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("sitl: error: ") and fragment in lines[0], proc.stderr
+    one_line_error(proc, fragment, program="sitl")
     assert proc.stdout == ""
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CONFIGS, REPO
+from conftest import CONFIGS, REPO, one_line_error
 
 TUNER = [sys.executable, "-m", "tuner"]
 
@@ -150,14 +150,6 @@ def test_a_torn_history_line_is_cut_off_and_flown_again(tmp_path):
 def run_cli(*args, cwd=REPO):
     return subprocess.run(TUNER + list(args), cwd=cwd, capture_output=True, text=True, timeout=120,
                           env=dict(os.environ, PYTHONPATH=str(REPO)))
-
-
-def one_line_error(r, *fragments):
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("tuner: error: "), r.stderr
-    for frag in fragments:
-        assert frag in lines[0], lines[0]
 
 
 def test_user_errors_are_one_line_and_exit_2(tmp_path):

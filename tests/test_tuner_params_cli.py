@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import CONFIGS, REPO
+from conftest import CONFIGS, REPO, one_line_error
 from mavlink_helpers import SitlProcess, require_simulation
 
 TUNER = [sys.executable, "-m", "tuner"]
@@ -26,14 +26,6 @@ def vehicle():
 def params(url, *args):
     return subprocess.run(TUNER + ["params", "--connect", url, *args], cwd=REPO, capture_output=True, text=True,
                           timeout=60, env=dict(os.environ, PYTHONPATH=str(REPO)))
-
-
-def one_line_error(r, *fragments):
-    assert r.returncode == 2, (r.stdout, r.stderr)
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("tuner: error: "), r.stderr
-    for frag in fragments:
-        assert frag in lines[0], lines[0]
 
 
 def test_list_groups_every_parameter_with_the_vehicles_metadata(vehicle):

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from sitl.acoustics.bands import MEASURED_K, fine_centres_Hz
-from sitl.errors import ConfigError
+from sitl.errors import ConfigError, finite_float
 
 RPM_COLS = ("RPM1", "RPM2", "RPM3", "RPM4")
 DELTA_RPM_COLS = ("delta_RPM1", "delta_RPM2", "delta_RPM3", "delta_RPM4")
@@ -77,13 +77,7 @@ class MeasurementSet:
 
 
 def _float(path, row, line, col, text) -> float:
-    try:
-        v = float(text)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{path}: row {row} (line {line}): column '{col}' is not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise ConfigError(f"{path}: row {row} (line {line}): column '{col}' is {text!r} (must be finite)")
-    return v
+    return finite_float(text, f"{path}: row {row} (line {line}): column '{col}'")
 
 
 def _band_list(path, row, line, col, text, freqs) -> np.ndarray:

@@ -7,9 +7,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 
-from sitl.errors import ConfigError
+from sitl.errors import ConfigError, finite_float
 
 _OUT_KEYS = ("thrust_N", "torque_Nm", "power_W", "CT", "CQ", "CP")
 
@@ -21,12 +20,7 @@ def _number_list(text: str, option: str, *, minimum: float | None = None) -> lis
         raise ConfigError(f"{option}: expected comma-separated numbers, got {text!r}")
     values = []
     for item in items:
-        try:
-            value = float(item)
-        except ValueError:
-            raise ConfigError(f"{option}: not a number: {item!r}") from None
-        if not math.isfinite(value):
-            raise ConfigError(f"{option}: value must be finite, got {item!r}")
+        value = finite_float(item, option)
         if minimum is not None and value < minimum:
             raise ConfigError(f"{option}: value must be >= {minimum:g}, got {item!r}")
         values.append(value)
@@ -36,12 +30,7 @@ def _number_list(text: str, option: str, *, minimum: float | None = None) -> lis
 def _number(text: str | None, option: str, *, positive: bool = False, minimum: float | None = None):
     if text is None:
         return None
-    try:
-        value = float(text)
-    except ValueError:
-        raise ConfigError(f"{option}: not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise ConfigError(f"{option}: value must be finite, got {text!r}")
+    value = finite_float(text, option)
     if positive and value <= 0.0:
         raise ConfigError(f"{option}: must be > 0, got {text!r}")
     if minimum is not None and value < minimum:

@@ -23,7 +23,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from sitl.aero.polars import PolarSet, PolarTable, load_polars
-from sitl.errors import ConfigError
+from sitl.errors import ConfigError, finite_float
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
@@ -79,13 +79,7 @@ class BladeStations(NamedTuple):
 
 
 def _number(text: str, path: Path, column: str, row: int) -> float:
-    try:
-        value = float(text)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{path}: line {row}, column {column}: not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise ConfigError(f"{path}: line {row}, column {column}: value must be finite, got {text!r}")
-    return value
+    return finite_float(text, f"{path}: line {row}, column {column}")
 
 
 def read_stations(path: str | Path) -> BladeStations:
