@@ -126,23 +126,45 @@ def _zeta_node(cos_zeta, zstep, nz):
     return j, min(u - j, 1.0)
 
 
+_SHIFT_PER_LN = -12.0 / math.log(2.0)  # fine bands (1/12 octave) of downward shift per unit ln(rpm/rpm_ref)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _speed_scaling(rpm, rpm_ref, sigma_max, shift_min, kexp, share):
+    """(sigma, g) of one rotor: its spectrum's downward shift in fine bands (clamped to the
+    table) and its power relative to the table's (rpm^(K/10) similarity x share); g = 0 for
+    rpm <= 0 or NaN. Branch-free (sitl.vector_math), so loops over rotors vectorise."""
+    on = rpm > 0.0
+    log_ratio = log_fast(rpm / rpm_ref if on else 1.0)
+    sigma = _SHIFT_PER_LN * log_ratio - shift_min
+    sigma = sigma if sigma > 0.0 else 0.0
+    g = share * (expm1_fast(0.1 * kexp * log_ratio) + 1.0)
+    return (sigma if sigma < sigma_max else sigma_max), (g if on else 0.0)
+
+
+@njit(cache=True, inline="always")
+def _corner_weights(sigma, u, g):
+    """(n, c00, c01, c10, c11): table shift row n and the bilinear weights (x g) of shift sigma, angle fraction u."""
+    n = int(sigma)
+    w = sigma - n
+    return n, g * (1.0 - w) * (1.0 - u), g * (1.0 - w) * u, g * w * (1.0 - u), g * w * u
+
+
+@njit(cache=True, inline="always")
+def _table_value(table, n, j, b, c00, c01, c10, c11):
+    """Band b of the interpolated table, indexed in place: row views per rotor would cost more than the sum."""
+    return (c00 * table[n, j, b] + c01 * table[n, j + 1, b] + c10 * table[n + 1, j, b]
+            + c11 * table[n + 1, j + 1, b])
+
+
 @njit(cache=True)
 def _broadband_into(out, j, u, rpm, table, shift_min, rpm_ref, kexp, share):
     """Add the surrogate part of one rotor (angle node j + u, speed rpm) to out (n_bands,)."""
     nsh, nz, nb = table.shape
-    log_ratio = math.log(rpm / rpm_ref)
-    sigma = -12.0 / math.log(2.0) * log_ratio - shift_min  # downward shift in fine bands
-    sigma = min(max(sigma, 0.0), nsh - 1.000001)
-    n = int(sigma)
-    w = sigma - n
-    g = share * math.exp(0.1 * kexp * log_ratio)  # sound power ~ rpm^(K/10)
-    c00 = g * (1.0 - w) * (1.0 - u)
-    c01 = g * (1.0 - w) * u
-    c10 = g * w * (1.0 - u)
-    c11 = g * w * u
-    for b in range(nb):  # indexed in place: four row views per call would cost more than the sum
-        out[b] += (c00 * table[n, j, b] + c01 * table[n, j + 1, b] + c10 * table[n + 1, j, b]
-                   + c11 * table[n + 1, j + 1, b])
+    sigma, g = _speed_scaling(rpm, rpm_ref, nsh - 1.000001, shift_min, kexp, share)
+    n, c00, c01, c10, c11 = _corner_weights(sigma, u, g)
+    for b in range(nb):
+        out[b] += _table_value(table, n, j, b, c00, c01, c10, c11)
 
 
 @njit(cache=True)
@@ -179,7 +201,6 @@ def _rotor_points(cos_zeta, rpm, thrust, torque, with_tones, out, table, zstep, 
 
 
 _BLOCK_STEPS = 256  # steps per pass of _source_kernel (its scratch stays in cache)
-_SHIFT_PER_LN = -12.0 / math.log(2.0)  # fine bands (1/12 octave) of downward shift per unit ln(rpm/rpm_ref)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -189,8 +210,8 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
 
     The same sums as _broadband_into/_tones_into per rotor, arranged in passes over a block
     of steps: the speed scaling (a log and an exp per rotor and step) runs as one
-    contiguous, branch-free loop (sitl.vector_math, vectorised), then the table rows are
-    summed per step. Rotors at rpm <= 0 (or NaN) are silent.
+    contiguous loop (vectorised), then the table rows are summed per step. Rotors at
+    rpm <= 0 (or NaN) are silent.
     """
     n_steps, n_rot = rpm.shape
     nsh, nz, nb = table.shape
@@ -209,20 +230,12 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
     tone_e = np.zeros((max(n_harm, 1), m_max))  # > 0: energy; 0: none; < 0: compute it the slow way
     f_lo = band_lo[0]
     f_hi = band_hi[nb - 1]
-    sig_hi = nsh - 1.000001
-    c_gain = 0.1 * kexp  # sound power ~ rpm^(K/10)
+    sigma_max = nsh - 1.000001
     for start in range(0, n_steps, _BLOCK_STEPS):
         m = min(_BLOCK_STEPS, n_steps - start)
         rf = rpm_flat[start * n_rot:(start + m) * n_rot]
         for p in range(m * n_rot):
-            r = rf[p]
-            on = r > 0.0
-            lr = log_fast(r / rpm_ref if on else 1.0)
-            sg = _SHIFT_PER_LN * lr - shift_min  # downward shift in fine bands
-            sg = sg if sg > 0.0 else 0.0
-            sig[p] = sg if sg < sig_hi else sig_hi
-            g = share * (expm1_fast(c_gain * lr) + 1.0)
-            gain[p] = g if on else 0.0
+            sig[p], gain[p] = _speed_scaling(rf[p], rpm_ref, sigma_max, shift_min, kexp, share)
         if tones_on:
             for k in range(m):
                 for r in range(n_rot):
@@ -235,11 +248,11 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
                 for p in range(mp):
                     cz = cz_p[p]
                     sz_p[p] = math.sqrt(max(0.0, 1.0 - cz * cz))
-                    x = mb * (rf[p] * (2.0 * math.pi / 60.0)) * r_eff * sz_p[p] / c0
-                    x_p[p] = x if x <= tones.BESSEL_FIXED_X_MAX else 0.0
+                    x_p[p] = mb * (rf[p] * (2.0 * math.pi / 60.0)) * r_eff * sz_p[p] / c0
                     term[p] = 1.0
                 # J_mB(x): bessel_jn's series with BESSEL_FIXED_TERMS terms, term by term over
                 # the block (the loops over points vectorise; an early exit per point would not).
+                # Beyond BESSEL_FIXED_X_MAX the sum is not used (marked for the general series).
                 for k in range(1, mb + 1):
                     c = 0.5 * tones.INV[k]
                     for p in range(mp):
@@ -259,8 +272,7 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
                                                       blade_vol, c0, rho0)
                     f = mb * r / 60.0
                     audible = (r > 0.0) & (sz_p[p] > 0.0) & (f >= f_lo) & (f < f_hi)
-                    small = mb * omega * r_eff * sz_p[p] / c0 <= tones.BESSEL_FIXED_X_MAX
-                    tone_e[h, p] = (e if small else -1.0) if audible else 0.0
+                    tone_e[h, p] = (e if x_p[p] <= tones.BESSEL_FIXED_X_MAX else -1.0) if audible else 0.0
         for k in range(m):
             i = start + k
             j, u = _zeta_node(cos_zeta[i], zstep, nz)  # the nadir: one angle for every rotor
@@ -268,22 +280,13 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
                 p = k * n_rot + r
                 if gain[p] == 0.0:
                     continue
-                n = int(sig[p])
-                w = sig[p] - n
-                g = gain[p]
-                c00 = g * (1.0 - w) * (1.0 - u)
-                c01 = g * (1.0 - w) * u
-                c10 = g * w * (1.0 - u)
-                c11 = g * w * u
-                # Indexed in place, no row views: four views per rotor and step would cost more than the sum.
+                n, c00, c01, c10, c11 = _corner_weights(sig[p], u, gain[p])
                 if keep_rotors:
                     for b in range(nb):
-                        per_rotor[i, r, b] = (c00 * table[n, j, b] + c01 * table[n, j + 1, b]
-                                              + c10 * table[n + 1, j, b] + c11 * table[n + 1, j + 1, b])
+                        per_rotor[i, r, b] = _table_value(table, n, j, b, c00, c01, c10, c11)
                 else:
                     for b in range(nb):
-                        out[i, b] += (c00 * table[n, j, b] + c01 * table[n, j + 1, b] + c10 * table[n + 1, j, b]
-                                      + c11 * table[n + 1, j + 1, b])
+                        out[i, b] += _table_value(table, n, j, b, c00, c01, c10, c11)
                 if tones_on:
                     for h in range(n_harm):
                         e = tone_e[h, p]
