@@ -245,16 +245,34 @@ def _dense_block(s, x0, x1, m, a1, a2, a3, y):
 
 # --- region look-up -----------------------------------------------------------------------
 @njit(cache=True, inline="always")
-def _cell_value(s, r, v):
-    """cell_region entry (as int) of the grid cell holding (r, v), inputs already inside the domain."""
-    g = s.grid
-    n_r = int(g[0])
-    n_v = int(g[1])
-    i = int((r - s.domain[0]) * g[2])
-    j = int((v - s.domain[2]) * g[3])
+def _clamped(rpm, v_axial_m_s, r_lo, r_hi, v_lo, v_hi):
+    """(rpm, V) held inside the trained domain [r_lo, r_hi] x [v_lo, v_hi]; NaN reads as the minimum."""
+    r = rpm if rpm > r_lo else r_lo
+    r = r if r < r_hi else r_hi
+    v = v_axial_m_s if v_axial_m_s > v_lo else v_lo
+    v = v if v < v_hi else v_hi
+    return r, v
+
+
+@njit(cache=True, inline="always")
+def _grid_cell(n_r, n_v, r_lo, v_lo, cells_per_rpm, cells_per_v, r, v):
+    """Flat index of the table cell holding (r, v), inputs already inside the domain.
+
+    Scalars, not the grid array: a caller's loop then holds them in registers (stores to
+    its output arrays could alias the grid array's, forcing a reload per point).
+    """
+    i = int((r - r_lo) * cells_per_rpm)
+    j = int((v - v_lo) * cells_per_v)
     i = i if i < n_r - 1 else n_r - 1
     j = j if j < n_v - 1 else n_v - 1
-    return int(s.cell_region[i * n_v + j])
+    return i * n_v + j
+
+
+@njit(cache=True, inline="always")
+def _affine_heads(aff, q, r, v):
+    """Pre-sinh arguments of heads T, Q, P in affine region q (the network there, exactly)."""
+    return (aff[q, 0] + aff[q, 1] * r + aff[q, 2] * v, aff[q, 3] + aff[q, 4] * r + aff[q, 5] * v,
+            aff[q, 6] + aff[q, 7] * r + aff[q, 8] * v)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -311,7 +329,8 @@ def _region_at(s, r, v):
     """Affine region holding (r, v) (inside the domain), or -1: no table, or none proven there."""
     if s.cell_region.shape[0] == 0:
         return -1
-    q = _cell_value(s, r, v)
+    g = s.grid
+    q = int(s.cell_region[_grid_cell(int(g[0]), int(g[1]), s.domain[0], s.domain[2], g[2], g[3], r, v)])
     n_reg = s.region_affine.shape[0]
     if q < n_reg:
         return q
@@ -328,13 +347,17 @@ def _region_at(s, r, v):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _loads(s, y_t, y_q, y_p, r, v):
-    """(thrust_N, torque_Nm, power_W) from the heads' pre-sinh arguments at clamped (rpm, V) (module docstring)."""
-    diameter = s.rotor[0]
+def _loads(rotor, out_eps, y_t, y_q, y_p, r, v):
+    """(thrust_N, torque_Nm, power_W) from the heads' pre-sinh arguments at clamped (rpm, V) (module docstring).
+
+    ``rotor``, ``out_eps``: the surrogate's fields, passed as arrays so that a loop over
+    points does not read them out of the tuple each time.
+    """
+    diameter = rotor[0]
     nd = r * (diameter / 60.0)
-    dyn = s.rotor[1] * diameter * diameter * (v * v + nd * nd)
-    return (s.out_eps[0] * fast_sinh(y_t) * dyn, s.out_eps[1] * fast_sinh(y_q) * dyn * diameter,
-            s.out_eps[2] * fast_sinh(y_p) * dyn * diameter * (2.0 * math.pi / 60.0) * r)
+    dyn = rotor[1] * diameter * diameter * (v * v + nd * nd)
+    return (out_eps[0] * fast_sinh(y_t) * dyn, out_eps[1] * fast_sinh(y_q) * dyn * diameter,
+            out_eps[2] * fast_sinh(y_p) * dyn * diameter * (2.0 * math.pi / 60.0) * r)
 
 
 # --- single point -------------------------------------------------------------------------
@@ -348,18 +371,13 @@ def surrogate_thrust_torque_power_into(s, rpm, v_axial_m_s, work):
     if not rpm > 0.0:  # also catches NaN
         return 0.0, 0.0, 0.0
     dom = s.domain
-    r = min(max(rpm, dom[0]), dom[1])
-    v = v_axial_m_s if v_axial_m_s == v_axial_m_s else dom[2]  # NaN speed reads as the domain's lowest
-    v = min(max(v, dom[2]), dom[3])
+    r, v = _clamped(rpm, v_axial_m_s, dom[0], dom[1], dom[2], dom[3])
     q = _region_at(s, r, v)
     if q >= 0:
-        c = s.region_affine[q]
-        y_t = c[0] + c[1] * r + c[2] * v
-        y_q = c[3] + c[4] * r + c[5] * v
-        y_p = c[6] + c[7] * r + c[8] * v
+        y_t, y_q, y_p = _affine_heads(s.region_affine, q, r, v)
     else:
         y_t, y_q, y_p = _heads3(s, (r - s.in_mean[0]) / s.in_std[0], (v - s.in_mean[1]) / s.in_std[1], work)
-    return _loads(s, y_t, y_q, y_p, r, v)
+    return _loads(s.rotor, s.out_eps, y_t, y_q, y_p, r, v)
 
 
 @njit(cache=True)
@@ -414,7 +432,7 @@ def _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def):
         _dense_block(s, x0, x1, m, a1, a2, a3, yf)
         for k in range(m):
             i = d_idx[c + k]
-            t, q, p = _loads(s, yf[0, k], yf[1, k], yf[2, k], d_r[c + k], d_v[c + k])
+            t, q, p = _loads(s.rotor, s.out_eps, yf[0, k], yf[1, k], yf[2, k], d_r[c + k], d_v[c + k])
             spinning = rpm[i] > 0.0
             thrust_N[i] = t if spinning else 0.0
             torque_Nm[i] = q if spinning else 0.0
@@ -450,10 +468,9 @@ def surrogate_loads_batch_into(s, rpm, v_axial_m_s, thrust_N, torque_Nm, power_W
     d_idx = iw[3 * nb:5 * nb]
 
     dom = s.domain
-    r_lo, r_hi, v_lo, v_hi = dom[0], dom[1], dom[2], dom[3]
     g = s.grid
-    n_r = int(g[0])
-    n_v = int(g[1])
+    n_r, n_v = int(g[0]), int(g[1])
+    r_lo, r_hi, v_lo, v_hi = dom[0], dom[1], dom[2], dom[3]
     cells_per_rpm, cells_per_v = g[2], g[3]
     # Arrays read out of the tuple once: in loops each read would cost reference counting.
     cells = s.cell_region
@@ -481,19 +498,11 @@ def surrogate_loads_batch_into(s, rpm, v_axial_m_s, thrust_N, torque_Nm, power_W
         # Clamp to the domain with comparisons (NaN rpm reads as rpm_min and is zeroed at
         # the end; NaN speed reads as v_min), then each point's grid cell.
         for p in range(m):
-            r = rpm_b[p]
-            r = r if r > r_lo else r_lo
-            r = r if r < r_hi else r_hi
-            v = v_in[p]
-            v = v if v > v_lo else v_lo
-            v = v if v < v_hi else v_hi
+            r, v = _clamped(rpm_b[p], v_in[p], r_lo, r_hi, v_lo, v_hi)
             rb[p] = r
             vb[p] = v
-            i = int((r - r_lo) * cells_per_rpm)
-            j = int((v - v_lo) * cells_per_v)
-            i = i if i < n_r - 1 else n_r - 1
-            j = j if j < n_v - 1 else n_v - 1
-            cellb[p] = cells[i * n_v + j] if have_table else n_reg  # no table: all to the full network
+            cell = _grid_cell(n_r, n_v, r_lo, v_lo, cells_per_rpm, cells_per_v, r, v)
+            cellb[p] = cells[cell] if have_table else n_reg  # no table: all to the full network
         if have_table:
             # Boundary cells, listed without branches: the two-candidate form, then the
             # three-candidate form, then every candidate (bnd_*), else the full network.
@@ -536,18 +545,14 @@ def surrogate_loads_batch_into(s, rpm, v_axial_m_s, thrust_N, torque_Nm, power_W
         # the physical loads (as _loads); rpm <= 0 or NaN: exact zeros. Two loops: fused,
         # the gathers keep LLVM from vectorising the sinh.
         for p in range(m if have_table else 0):
-            q = cellb[p]
-            r = rb[p]
-            v = vb[p]
-            y0[p] = aff[q, 0] + aff[q, 1] * r + aff[q, 2] * v
-            y1[p] = aff[q, 3] + aff[q, 4] * r + aff[q, 5] * v
-            y2[p] = aff[q, 6] + aff[q, 7] * r + aff[q, 8] * v
+            y0[p], y1[p], y2[p] = _affine_heads(aff, cellb[p], rb[p], vb[p])
         for p in range(m if have_table else 0):
             r = rb[p]
             v = vb[p]
             nd = r * c_nd
             dyn = c_dyn * (v * v + nd * nd)
             spinning = rpm_b[p] > 0.0
+            # _loads, with its constants hoisted out of the loop (it then vectorises).
             t = eps_t * fast_sinh(y0[p]) * dyn
             qq = eps_q * fast_sinh(y1[p]) * dyn * diameter
             pw = eps_p * fast_sinh(y2[p]) * dyn * (c_pow * r)
