@@ -19,6 +19,7 @@ import numpy as np
 
 from sitl.aero import validation
 from sitl.aero.bemt import bemt_annuli
+from sitl.errors import SitlError
 
 DEFAULT_DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "propellers"
 
@@ -34,7 +35,7 @@ def main() -> int:
     try:
         data = validation.read_static(data_dir)
         rigid_rotor = validation.uiuc_rotor(data_dir, 0.0)
-    except Exception as exc:  # missing shared data: one line, not a traceback
+    except SitlError as exc:  # missing or malformed shared data: one line, not a traceback
         print(f"bemt_uiuc_validation: {exc}", file=sys.stderr)
         return 2
     flex_rotor = validation.uiuc_rotor(data_dir)

@@ -12,7 +12,6 @@ tests show it predicts rather than merely interpolates (sitl/aero/README.md).
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import NamedTuple
@@ -20,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.aero.bemt import bemt_solve
-from sitl.aero.geometry import Rotor, load_rotor
+from sitl.aero.geometry import Rotor, load_rotor, read_stations
 from sitl.errors import ConfigError
 
 UIUC_DIAMETER_M = 11 * 0.0254
@@ -58,13 +57,7 @@ def read_static(data_dir: str | Path) -> StaticData:
 def uiuc_rotor(data_dir: str | Path, elastic_twist_deg_per_N: float = ELASTIC_TWIST_DEG_PER_N) -> Rotor:
     """The APC 11x4.7 SF rotor (one annulus per measured station)."""
     geom = Path(data_dir) / GEOMETRY_FILE
-    try:
-        with geom.open(newline="") as fh:
-            r_over_r = [float(row["r_over_R"]) for row in csv.DictReader(fh)]
-    except FileNotFoundError:
-        raise ConfigError(f"{geom}: UIUC blade geometry not found") from None
-    except (KeyError, ValueError) as exc:
-        raise ConfigError(f"{geom}: cannot read column r_over_R ({exc})") from None
+    r_over_r = read_stations(geom).r_over_R  # ConfigError naming the file if missing or malformed
     airfoils = [INBOARD_AIRFOIL if x <= AIRFOIL_SPLIT_R_OVER_R else OUTBOARD_AIRFOIL for x in r_over_r]
     return load_rotor(geom, diameter_m=UIUC_DIAMETER_M, blades=UIUC_BLADES, airfoils=airfoils,
                       elastic_twist_deg_per_N=elastic_twist_deg_per_N)
