@@ -26,7 +26,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 from bench_mavlink_mission import evaluation, free_port  # noqa: E402
 from udp_relay import LossyRelay  # noqa: E402
 
-from sitl.mavlink.client import SitlClient  # noqa: E402
+from tuner.link.system import udp_system  # noqa: E402
 from sitl.mavlink.rtt import RttEstimator  # noqa: E402
 from sitl.mission.mission import load_mission  # noqa: E402
 
@@ -37,11 +37,11 @@ TIMEOUT_S = 0.5  # what the tuner's MAVLink backend uses
 def _runs(port: int, drop: float, fixed: bool, runs: int, mission) -> tuple[float, dict]:
     relay = LossyRelay(port, drop=drop, seed=3)
     try:
-        link = SitlClient(f"127.0.0.1:{relay.port}", timeout_s=TIMEOUT_S)
+        link = udp_system(f"127.0.0.1:{relay.port}", timeout_s=TIMEOUT_S)
         if fixed:
             link.rtt = RttEstimator(max_s=TIMEOUT_S, min_s=TIMEOUT_S)
         link.wait_heartbeat(60)
-        link.quiet()
+        link.commands.quiet()
         results = [evaluation(link, mission, seed) for seed in range(1, runs + 1)]
         link.close()
     finally:
@@ -60,9 +60,9 @@ def main() -> None:
     proc = subprocess.Popen([sys.executable, "-m", "sitl", "--udp", str(port), "--speedup", "max"], cwd=REPO,
                             stderr=subprocess.DEVNULL)
     try:
-        warm = SitlClient(f"127.0.0.1:{port}")
+        warm = udp_system(f"127.0.0.1:{port}")
         warm.wait_heartbeat(240)
-        warm.quiet()
+        warm.commands.quiet()
         mission = load_mission(MISSION)
         evaluation(warm, mission, 0)  # warm-up (numba cache, first record)
         warm.close()

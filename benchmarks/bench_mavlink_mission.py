@@ -2,8 +2,9 @@
 
 Starts ``sitl --udp PORT --speedup max`` and, per evaluation: SITL reset (seed, 150-s
 limit) -> 3 parameters set and echo-checked -> mission uploaded (10 items) -> armed ->
-MAV_CMD_MISSION_START -> flight -> record-closed announcement -> flight record fetched over
-MAVLink FTP, size and CRC-32 verified, loaded as a FlightRecord. Issue 4 target: <= 3 s
+AUTO.MISSION -> flight -> record-closed announcement -> flight record fetched over
+MAVLink FTP, size and CRC-32 verified, loaded as a FlightRecord: the tuner's own sequence,
+:func:`tuner.link.flight_sequence.fly`. Issue 4 target: <= 3 s
 wall (50x real time), aim 1.5 s. Prints the median of 5 after a warm-up, the phases of the
 median run, the first-HEARTBEAT latency of the launch, and checks the record against
 ``sitl.simulate`` (same rows, bit for bit).
@@ -22,8 +23,9 @@ sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
 
-from sitl.mavlink.client import SitlClient  # noqa: E402
 from sitl.mission.mission import load_mission  # noqa: E402
+from tuner.link.flight_sequence import fly  # noqa: E402
+from tuner.link.system import udp_system  # noqa: E402
 
 MISSION = REPO / "configs" / "missions" / "composite_train.yaml"
 PARAMS = {"MC_ROLLRATE_P": 0.14, "MC_PITCHRATE_P": 0.14, "MPC_XY_P": 0.9}
@@ -35,7 +37,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def evaluation(link: SitlClient, mission, seed: int) -> tuple[float, dict, object]:
+def evaluation(link, mission, seed: int) -> tuple[float, dict, object]:
     phases = {}
     t0 = last = time.perf_counter()
 
@@ -45,20 +47,7 @@ def evaluation(link: SitlClient, mission, seed: int) -> tuple[float, dict, objec
         phases[name] = now - last
         last = now
 
-    link.reset(seed=seed, time_limit_s=mission.time_limit_s)
-    lap("reset")
-    link.param_set_many(PARAMS)
-    lap("parameters")
-    link.mission_upload(mission)
-    lap("mission upload")
-    before = link.last_record_number()
-    link.arm()
-    link.mission_start()
-    lap("arm + start")
-    number = link.wait_record(before, timeout_s=60)
-    lap("flight")
-    record = link.fetch_record(number)
-    lap("record (FTP, verified, loaded)")
+    record = fly(link, mission, PARAMS, seed=seed, time_limit_s=mission.time_limit_s, timeout_s=60, lap=lap)
     return time.perf_counter() - t0, phases, record
 
 
@@ -68,12 +57,12 @@ def main() -> None:
     proc = subprocess.Popen([sys.executable, "-m", "sitl", "--udp", str(port), "--speedup", "max"], cwd=REPO,
                             stderr=subprocess.DEVNULL)
     try:
-        link = SitlClient(f"127.0.0.1:{port}")
+        link = udp_system(f"127.0.0.1:{port}")
         link.wait_heartbeat(240, ready=False)
         first_hb = time.perf_counter() - launched
         link.wait_heartbeat(240)
         ready = time.perf_counter() - launched
-        link.quiet()
+        link.commands.quiet()
         mission = load_mission(MISSION)
         evaluation(link, mission, 0)  # warm-up
         runs = [evaluation(link, mission, seed) for seed in range(1, 6)]
@@ -88,7 +77,7 @@ def main() -> None:
               f"{flown_s / median:.0f}x real time ({150.0 / median:.0f}x for the 150-s budget)")
         for name, dt in phases.items():
             print(f"  {name:>32}: {dt * 1e3:7.1f} ms")
-        size = link.list_records()["records"][-1]["size"]
+        size = link.records.index()["records"][-1]["size"]
         print(f"  record: {len(record)} rows, {size / 1e6:.2f} MB npz, "
               f"{size / phases['record (FTP, verified, loaded)'] / 1e6:.1f} MB/s over MAVLink FTP")
         from sitl.sim.api import simulate

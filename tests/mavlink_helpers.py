@@ -71,9 +71,9 @@ class SitlProcess:
                                      stdout=subprocess.DEVNULL, stderr=self._log, text=True)
 
     def client(self, **kw):
-        from sitl.mavlink.client import SitlClient
+        from tuner.link.system import udp_system
 
-        link = SitlClient(self.address, **kw)
+        link = udp_system(self.address, **kw)
         try:
             link.wait_heartbeat(READY_TIMEOUT_S)
         except Exception:

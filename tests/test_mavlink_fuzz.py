@@ -11,6 +11,7 @@ from sitl.mavlink.dialect import mavlink as M
 from sitl.mavlink.wire import RawMessage
 from sitl.mission.mission import load_mission
 from sitl.params.table import PARAM_NAMES
+from tuner.link.flight_sequence import fly
 
 
 def _random_valid(rng: random.Random, codec) -> bytes:
@@ -57,7 +58,7 @@ def sitl():
 
 def test_fuzzing_never_crashes_or_stalls_the_vehicle(sitl):
     link = sitl.client()
-    link.quiet()
+    link.commands.quiet()
     rng = random.Random(20240607)
     codec = M.MAVLink(None, 77, 1)
     senders = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(3)]
@@ -78,17 +79,17 @@ def test_fuzzing_never_crashes_or_stalls_the_vehicle(sitl):
                     s.sendto(bytes(rng.getrandbits(8) for _ in range(min(n, 64))) * max(1, n // 64), target)
                     sent += 1
             # While the flood goes on, the vehicle keeps answering.
-            assert link.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
+            assert link.commands.command(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION,
                                 reply="AUTOPILOT_VERSION")[0] == M.MAV_RESULT_ACCEPTED
         assert sent >= 12000
         assert sitl.alive(), sitl.log()[-2000:]
         # And afterwards it is still a correct vehicle.
-        link.reset(restore_params=True, clear_mission=True)
-        link.quiet()
-        assert list(link.param_list()) == list(PARAM_NAMES)
-        assert link.param_set("MPC_XY_P", 0.9) == pytest.approx(0.9)
+        link.commands.reset(restore_params=True, clear_mission=True)
+        link.commands.quiet()
+        assert list(link.params.list()) == list(PARAM_NAMES)
+        assert link.params.set("MPC_XY_P", 0.9) == pytest.approx(0.9)
         hold = load_mission({"items": [{"type": "takeoff", "alt": 5}, {"type": "waypoint", "x": 2, "y": 0, "z": 5}]})
-        record = link.fly(hold, seed=1, time_limit_s=60)
+        record = fly(link, hold, seed=1, time_limit_s=60)
         assert record.meta["completed"] and len(record) > 100
         assert "Traceback" not in sitl.log()
     finally:

@@ -7,12 +7,13 @@ import time
 import pytest
 
 from mavlink_helpers import SitlProcess, free_udp_port, require_simulation
-from sitl.mavlink.client import CommandError, SitlClient
 from sitl.mavlink.dialect import mavlink as M
 from sitl.mavlink.mission_items import items_from_mission
 from sitl.mission.mission import load_mission
 from sitl.params.store import read_params_file
 from sitl.sim.record import FlightRecord
+from tuner.link.commands import CommandError
+from tuner.link.system import udp_system
 
 CRASHING_GAINS = {"MC_ROLL_P": 12.0, "MC_ROLLRATE_P": 0.01, "MC_ROLLRATE_I": 10.0, "MC_RR_INT_LIM": 1.0}
 
@@ -29,7 +30,7 @@ def test_first_heartbeat_within_2s_and_instance_offsets_port_and_system_id(tmp_p
     gcs.settimeout(0.05)
     proc = SitlProcess("--instance", "1", "--gcs", f"127.0.0.1:{gcs.getsockname()[1]}", port=base, launch=False)
     proc.port = base + 1  # instance 1 listens on PORT + 1
-    link = SitlClient(proc.address, target_system=2)
+    link = udp_system(proc.address, target_system=2)
     try:
         proc.start()
         first = link.recv_match("HEARTBEAT", 10.0)
@@ -45,7 +46,7 @@ def test_first_heartbeat_within_2s_and_instance_offsets_port_and_system_id(tmp_p
                 pass
         assert data is not None and data[0] == 0xFD  # the --gcs endpoint gets telemetry unasked
         link.wait_heartbeat(240)
-        assert link.request_message("AUTOPILOT_VERSION").uid & 0xFF == 2
+        assert link.commands.request_message("AUTOPILOT_VERSION").uid & 0xFF == 2
     finally:
         link.close()
         gcs.close()
@@ -56,10 +57,10 @@ def test_speedup_paces_simulation_time_to_the_wall_clock():
     with SitlProcess("--speedup", "20") as proc:
         link = proc.client()
         try:
-            t0 = link.request_message("SYSTEM_TIME").time_boot_ms
+            t0 = link.commands.request_message("SYSTEM_TIME").time_boot_ms
             w0 = time.monotonic()
             time.sleep(1.0)
-            t1 = link.request_message("SYSTEM_TIME").time_boot_ms
+            t1 = link.commands.request_message("SYSTEM_TIME").time_boot_ms
             rate = (t1 - t0) / 1000.0 / (time.monotonic() - w0)
             assert 14.0 < rate < 22.0, rate
         finally:
@@ -71,9 +72,9 @@ def test_parameters_persist_between_runs_when_asked(tmp_path):
     with SitlProcess("--speedup", "max", "--param-store", str(store)) as proc:
         link = proc.client()
         try:
-            link.param_set("MPC_XY_P", 0.7)
-            link.param_set("SIM_SEED", 123456)
-            assert link.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1) == M.MAV_RESULT_ACCEPTED
+            link.params.set("MPC_XY_P", 0.7)
+            link.params.set("SIM_SEED", 123456)
+            assert link.commands.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1) == M.MAV_RESULT_ACCEPTED
         finally:
             link.close()
     stored = read_params_file(store)
@@ -81,17 +82,17 @@ def test_parameters_persist_between_runs_when_asked(tmp_path):
     with SitlProcess("--speedup", "max", "--param-store", str(store)) as proc:
         link = proc.client()
         try:
-            assert link.param_get("MPC_XY_P") == pytest.approx(0.7)
-            assert link.param_get("SIM_SEED") == 123456
+            assert link.params.get("MPC_XY_P") == pytest.approx(0.7)
+            assert link.params.get("SIM_SEED") == 123456
         finally:
             link.close()
     with SitlProcess("--speedup", "max") as proc:  # no store: nothing to write to
         link = proc.client()
         try:
             with pytest.raises(CommandError) as err:
-                link.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1)
+                link.commands.command(M.MAV_CMD_PREFLIGHT_STORAGE, 1)
             assert err.value.result == M.MAV_RESULT_DENIED
-            assert link.param_get("MPC_XY_P") != pytest.approx(0.7)
+            assert link.params.get("MPC_XY_P") != pytest.approx(0.7)
         finally:
             link.close()
 
@@ -101,14 +102,14 @@ def test_a_crash_is_a_state_clients_see_and_reset_recovers(tmp_path):
         link = proc.client()
         watcher = proc.client()  # a ground station beside the tuner
         try:
-            link.quiet()
-            link.param_set_many(CRASHING_GAINS)
-            link.mission_upload(items_from_mission(load_mission("configs/missions/composite_train.yaml")))
-            before = link.last_record_number()
-            link.arm()
-            link.mission_start()
-            number = link.wait_record(before, timeout_s=60)
-            record = link.fetch_record(number)
+            link.commands.quiet()
+            link.params.set_many(CRASHING_GAINS)
+            link.missions.upload(items_from_mission(load_mission("configs/missions/composite_train.yaml")))
+            before = link.records.last_number()
+            link.commands.arm()
+            link.commands.mission_start()
+            number = link.records.wait_new(before, timeout_s=60)
+            record = link.records.fetch(number)
             assert record.meta["crashed"] and record.meta["record_closed_by"] == "crashed"
             on_disk = FlightRecord.load(tmp_path / f"flight_{number:04d}.npz")  # --record-dir keeps a copy
             assert len(on_disk) == len(record) and on_disk.meta["crash_reason"] == record.meta["crash_reason"]
@@ -118,13 +119,13 @@ def test_a_crash_is_a_state_clients_see_and_reset_recovers(tmp_path):
             texts = [t for _, _, t in watcher.statustexts] + [t for _, _, t in link.statustexts]
             assert any(t.startswith("Crash: tilt") for t in texts), texts
             with pytest.raises(CommandError) as err:
-                link.arm()
+                link.commands.arm()
             assert err.value.result == M.MAV_RESULT_DENIED and "crashed" in err.value.reason
-            link.reset(restore_params=True)
+            link.commands.reset(restore_params=True)
             assert watcher.recv_match(lambda m: m.get_type() == "HEARTBEAT"
                                       and m.system_status == M.MAV_STATE_STANDBY, 3.0) is not None
-            link.arm()
-            link.disarm()
+            link.commands.arm()
+            link.commands.disarm()
             assert proc.alive()
         finally:
             watcher.close()

@@ -2,16 +2,18 @@
 from __future__ import annotations
 
 import random
+import time
 from collections import deque
 
 import pytest
 
 from sitl.mavlink.dialect import mavlink as M
-from sitl.mavlink.ftp_client import FtpClient, FtpError
-from sitl.mavlink.ftp_service import DATA_MAX, OP_BURST, OP_READ, FtpService, unpack_ftp
+from sitl.mavlink.ftp_service import FtpService
+from sitl.mavlink.protocol import DATA_MAX, OP_BURST, OP_READ, unpack_ftp
 from sitl.mavlink.rtt import RttEstimator
 from sitl.mavlink.transport import Peer
 from sitl.mavlink.wire import crc32_px4
+from tuner.link.ftp import Ftp, FtpError
 
 
 def test_rto_is_the_timeout_until_measured_then_about_a_round_trip_doubling_per_retry():
@@ -48,7 +50,7 @@ class _Files:
 
 
 class _LossyLink:
-    """The FtpClient's view of a link, wired straight to an FtpService, dropping datagrams at random.
+    """The FTP client's view of a link, wired straight to an FtpService, dropping datagrams at random.
 
     Nothing sleeps: a silent wait returns at once, so the test runs at CPU speed.
     """
@@ -57,6 +59,7 @@ class _LossyLink:
     system_id = 245
     target_system = 1
     target_component = 1
+    clock = staticmethod(time.monotonic)
 
     def __init__(self, content: bytes, drop: float, seed: int):
         self.rng = random.Random(seed)
@@ -95,7 +98,7 @@ def test_fetch_over_a_lossy_link_is_exact_and_refills_gaps_with_single_reads(dro
     n_chunks = 2001  # 16 bursts of 128, the last one short
     content = random.Random(1).randbytes((n_chunks - 1) * DATA_MAX + 17)
     link = _LossyLink(content, drop, seed=7)
-    got = FtpClient(link, timeout_s=0.3).fetch("f.bin")
+    got = Ftp(link, timeout_s=0.3).fetch("f.bin")
     assert got == content
     if drop == 0.0:
         assert link.requests.get(OP_READ, 0) == 0 and link.data_packets == n_chunks  # one pass, no resend
@@ -108,4 +111,4 @@ def test_fetch_over_a_lossy_link_is_exact_and_refills_gaps_with_single_reads(dro
 def test_a_dead_link_is_an_ftp_error_after_the_wall_clock_budget():
     link = _LossyLink(b"x" * 1000, drop=1.0, seed=0)
     with pytest.raises(FtpError, match="no answer"):
-        FtpClient(link, timeout_s=0.01, retries=2).fetch("f.bin")
+        Ftp(link, timeout_s=0.01, retries=2).fetch("f.bin")

@@ -15,13 +15,15 @@ import pytest
 
 from mavlink_helpers import SitlProcess, require_simulation
 from sitl.mavlink import px4_modes as PX4
-from sitl.mavlink.client import CommandError, MissionRefused, ParamRefused
 from sitl.mavlink.dialect import mavlink as M
-from sitl.mavlink.ftp_client import FtpError
 from sitl.mavlink.mission_items import MavItem, items_from_mission
 from sitl.mavlink.wire import crc32_px4, param_set_message, param_value_bytes, raw_payload
 from sitl.mission.mission import MAV_CMD_NAV_LAND, MissionItem, load_mission
 from sitl.params.table import PARAM_NAMES, PARAMS
+from tuner.link.commands import CommandError
+from tuner.link.ftp import FtpError
+from tuner.link.missions import MissionRefused
+from tuner.link.params import ParamRefused
 
 COMPOSITE = "configs/missions/composite_train.yaml"
 
@@ -37,7 +39,7 @@ def sitl():
 @pytest.fixture(scope="module")
 def link(sitl):
     c = sitl.client()
-    c.quiet()
+    c.commands.quiet()
     yield c
     c.close()
 
@@ -46,7 +48,7 @@ def link(sitl):
 def restore(link):
     """Put parameters and mission back after a test that changes them."""
     yield link
-    link.reset(restore_params=True, clear_mission=True)
+    link.commands.reset(restore_params=True, clear_mission=True)
 
 
 def test_heartbeat_and_autopilot_version_identify_a_px4_quadrotor(link):
@@ -56,10 +58,10 @@ def test_heartbeat_and_autopilot_version_identify_a_px4_quadrotor(link):
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     assert PX4.decode_custom_mode(hb.custom_mode) == (PX4.MAIN_AUTO, PX4.AUTO_LOITER)
     assert hb.system_status == M.MAV_STATE_STANDBY
-    ver = link.request_message("AUTOPILOT_VERSION")
+    ver = link.commands.request_message("AUTOPILOT_VERSION")
     for cap in ("MISSION_INT", "PARAM_ENCODE_BYTEWISE", "MAVLINK2", "COMMAND_INT", "FTP"):
         assert ver.capabilities & getattr(M, "MAV_PROTOCOL_CAPABILITY_" + cap), cap
-    status = link.request_message("SYS_STATUS")
+    status = link.commands.request_message("SYS_STATUS")
     assert status.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     assert status.onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_GPS
     # no geofence: not present, and healthy (ground stations read a clear health bit as a breach)
@@ -68,7 +70,7 @@ def test_heartbeat_and_autopilot_version_identify_a_px4_quadrotor(link):
 
 
 def test_param_list_is_complete_and_consistent(link):
-    values = link.param_list()
+    values = link.params.list()
     assert list(values) == list(PARAM_NAMES)  # param_index order is the table order
     assert values["CA_ROTOR_COUNT"] == 4.0 and isinstance(values["SIM_SEED"], float)
     for name, v in values.items():
@@ -94,27 +96,27 @@ def test_param_request_list_sends_the_hash_first_and_indices_once(link):
 
 def test_param_set_is_echoed_and_bad_values_are_refused(restore):
     link = restore
-    assert link.param_set("MC_ROLLRATE_P", 0.12) == pytest.approx(0.12, rel=1e-6)
-    assert link.param_get("MC_ROLLRATE_P") == float(np.float32(0.12))
+    assert link.params.set("MC_ROLLRATE_P", 0.12) == pytest.approx(0.12, rel=1e-6)
+    assert link.params.get("MC_ROLLRATE_P") == float(np.float32(0.12))
     lo = PARAMS["MC_ROLLRATE_P"].min  # float32(0.01) < 0.01: the limit itself must still be accepted
-    assert link.param_set("MC_ROLLRATE_P", lo) == float(np.float32(lo))
-    link.param_set("MC_ROLLRATE_P", 0.12)
+    assert link.params.set("MC_ROLLRATE_P", lo) == float(np.float32(lo))
+    link.params.set("MC_ROLLRATE_P", 0.12)
     for bad, why in ((math.nan, "not finite"), (math.inf, "not finite"), (1.0, "outside [0.01, 0.5] norm/(rad/s)")):
         with pytest.raises(ParamRefused) as err:
-            link.param_set("MC_ROLLRATE_P", bad)
+            link.params.set("MC_ROLLRATE_P", bad)
         assert why in err.value.refused["MC_ROLLRATE_P"]  # the reason, reassembled from STATUSTEXT chunks
-        assert link.param_get("MC_ROLLRATE_P") == float(np.float32(0.12))
+        assert link.params.get("MC_ROLLRATE_P") == float(np.float32(0.12))
     with pytest.raises(ParamRefused, match="unknown param"):
-        link.param_set("NO_SUCH_PARAM", 1.0)
+        link.params.set("NO_SUCH_PARAM", 1.0)
 
 
 def test_int32_params_travel_bytewise(restore):
     link = restore
     # 0x7F800001 is a signalling NaN as float32: a float round trip would change its bits.
-    assert link.param_set("SIM_SEED", 0x7F800001) == 0x7F800001
-    assert link.param_get("SIM_SEED") == 0x7F800001
+    assert link.params.set("SIM_SEED", 0x7F800001) == 0x7F800001
+    assert link.params.get("SIM_SEED") == 0x7F800001
     with pytest.raises(ParamRefused):
-        link.param_set("SIM_SEED", -1)
+        link.params.set("SIM_SEED", -1)
     # A REAL32-typed PARAM_SET for an INT32 parameter is a type mismatch, refused with the old value.
     link.send(param_set_message(1, 1, "SIM_SEED", param_value_bytes(3.0, False), M.MAV_PARAM_TYPE_REAL32))
     echo = link.recv_match(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "SIM_SEED")
@@ -125,8 +127,8 @@ def test_int32_params_travel_bytewise(restore):
 def test_param_echo_reaches_every_client(sitl, restore):
     other = sitl.client()
     try:
-        other.quiet()
-        restore.param_set("MPC_XY_P", 0.8)
+        other.commands.quiet()
+        restore.params.set("MPC_XY_P", 0.8)
         echo = other.recv_match(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "MPC_XY_P", 2.0)
         assert echo is not None and echo.param_value == pytest.approx(0.8)
     finally:
@@ -153,28 +155,28 @@ def test_mission_upload_download_round_trip_and_clear(restore):
     link = restore
     mission, items = _global_mission_items()
     assert any(it.command == M.MAV_CMD_DO_CHANGE_SPEED for it in items)
-    link.mission_upload(items)
-    assert _fields(link.mission_download()) == _fields(items)
+    link.missions.upload(items)
+    assert _fields(link.missions.download()) == _fields(items)
     local = items_from_mission(load_mission(COMPOSITE), frame="local")
-    link.mission_upload(local)
-    assert _fields(link.mission_download()) == _fields(local)
-    link.mission_clear()
-    assert link.mission_download() == []
+    link.missions.upload(local)
+    assert _fields(link.missions.download()) == _fields(local)
+    link.missions.clear()
+    assert link.missions.download() == []
 
 
 def test_unsupported_mission_items_are_refused_and_the_old_mission_kept(restore):
     link = restore
     _, items = _global_mission_items()
-    link.mission_upload(items)
+    link.missions.upload(items)
     servo = MavItem(seq=1, frame=M.MAV_FRAME_MISSION, command=M.MAV_CMD_DO_SET_SERVO, param1=1, param2=1500)
     with pytest.raises(MissionRefused) as err:
-        link.mission_upload([items[0], servo])
+        link.missions.upload([items[0], servo])
     assert err.value.result == M.MAV_MISSION_UNSUPPORTED
     odd_frame = MavItem(seq=0, frame=M.MAV_FRAME_BODY_FRD, command=M.MAV_CMD_NAV_WAYPOINT, z=5.0)
     with pytest.raises(MissionRefused) as err:
-        link.mission_upload([odd_frame])
+        link.missions.upload([odd_frame])
     assert err.value.result == M.MAV_MISSION_UNSUPPORTED_FRAME
-    assert _fields(link.mission_download()) == _fields(items)
+    assert _fields(link.missions.download()) == _fields(items)
 
 
 def test_upload_re_requests_lost_and_out_of_order_items_then_times_out(restore):
@@ -201,12 +203,12 @@ def test_upload_re_requests_lost_and_out_of_order_items_then_times_out(restore):
             assert m.type == M.MAV_MISSION_OPERATION_CANCELLED
             break
     assert requests == 6
-    assert _fields(link.mission_download()) == _fields(items)  # the previous mission stays
+    assert _fields(link.missions.download()) == _fields(items)  # the previous mission stays
 
 
 def test_commands_are_acked_unsupported_or_ignored_when_not_for_us(link):
-    assert link.command(M.MAV_CMD_DO_SET_SERVO, 1, 1500, check=False) == M.MAV_RESULT_UNSUPPORTED
-    assert link.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4.MAIN_POSCTL, 0,
+    assert link.commands.command(M.MAV_CMD_DO_SET_SERVO, 1, 1500, check=False) == M.MAV_RESULT_UNSUPPORTED
+    assert link.commands.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PX4.MAIN_POSCTL, 0,
                         check=False) == M.MAV_RESULT_UNSUPPORTED
     link.send(M.MAVLink_command_long_message(42, 1, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     link.send(M.MAVLink_command_long_message(1, 99, M.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
@@ -217,18 +219,18 @@ def test_commands_are_acked_unsupported_or_ignored_when_not_for_us(link):
 
 def test_prearm_refuses_mission_mode_without_a_mission(restore):
     link = restore
-    link.mission_clear()
+    link.missions.clear()
     with pytest.raises(CommandError) as err:
-        link.set_mode("AUTO.MISSION")
+        link.commands.set_mode("AUTO.MISSION")
     assert err.value.result == M.MAV_RESULT_DENIED and "no mission" in err.value.reason
 
 
 def test_set_message_interval_is_per_client(sitl, link):
     other = sitl.client()
     try:
-        other.quiet()
-        other.set_message_rate("ATTITUDE", 40.0)
-        link.set_message_rate("ATTITUDE", 5.0)
+        other.commands.quiet()
+        other.commands.set_message_rate("ATTITUDE", 40.0)
+        link.commands.set_message_rate("ATTITUDE", 5.0)
         t0 = time.monotonic()
         counts = {"mine": 0, "other": 0}
         while time.monotonic() - t0 < 1.0:  # the clock holds on the ground: streams run on wall time
@@ -237,9 +239,9 @@ def test_set_message_interval_is_per_client(sitl, link):
             for m in link.messages(0.0):
                 counts["mine"] += m.get_type() == "ATTITUDE"
         assert 25 <= counts["other"] <= 55 and 2 <= counts["mine"] <= 9, counts
-        assert link.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 1e5, check=False) == M.MAV_RESULT_UNSUPPORTED
+        assert link.commands.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 1e5, check=False) == M.MAV_RESULT_UNSUPPORTED
     finally:
-        link.set_message_rate("ATTITUDE", 0)
+        link.commands.set_message_rate("ATTITUDE", 0)
         other.close()
 
 
@@ -250,13 +252,13 @@ def test_fly_mission_to_landing_reports_every_item_and_record_equals_simulate(re
     base = load_mission(COMPOSITE)
     mission = base.with_items(base.items + (MissionItem(MAV_CMD_NAV_LAND, (math.nan, math.nan, math.nan)),))
     items = items_from_mission(mission)
-    link.set_message_rate("ATTITUDE", 10.0)  # streamed by simulation time while flying at max speed
-    link.set_message_rate("DEBUG_FLOAT_ARRAY", 1.0)
-    link.reset(seed=7, time_limit_s=150)
-    link.mission_upload(items)
-    before = link.last_record_number()
-    link.arm()
-    link.set_mode("AUTO.MISSION")
+    link.commands.set_message_rate("ATTITUDE", 10.0)  # streamed by simulation time while flying at max speed
+    link.commands.set_message_rate("DEBUG_FLOAT_ARRAY", 1.0)
+    link.commands.reset(seed=7, time_limit_s=150)
+    link.missions.upload(items)
+    before = link.records.last_number()
+    link.commands.arm()
+    link.commands.set_mode("AUTO.MISSION")
     stamps, swl_arrays = [], []
     deadline = time.monotonic() + 60
     while (link.records_closed or 0) <= before and time.monotonic() < deadline:
@@ -265,14 +267,14 @@ def test_fly_mission_to_landing_reports_every_item_and_record_equals_simulate(re
                 stamps.append(m.time_boot_ms)
             elif m.get_type() == "DEBUG_FLOAT_ARRAY":
                 swl_arrays.append(m)
-    number = link.wait_record(before, timeout_s=1)
-    link.set_message_rate("ATTITUDE", 0)
-    link.set_message_rate("DEBUG_FLOAT_ARRAY", 0)
+    number = link.records.wait_new(before, timeout_s=1)
+    link.commands.set_message_rate("ATTITUDE", 0)
+    link.commands.set_message_rate("DEBUG_FLOAT_ARRAY", 0)
     assert link.reached == list(range(len(items)))
-    assert link.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
-    assert not link.request_message("HEARTBEAT").base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED  # auto-disarmed
-    assert link.request_message("MISSION_CURRENT").mission_state == M.MISSION_STATE_COMPLETE
-    record = link.fetch_record(number)
+    assert link.commands.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
+    assert not link.commands.request_message("HEARTBEAT").base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED  # auto-disarmed
+    assert link.commands.request_message("MISSION_CURRENT").mission_state == M.MISSION_STATE_COMPLETE
+    record = link.records.fetch(number)
     assert record.meta["completed"] and record.meta["record_closed_by"] in ("landed", "complete")
     steps = np.diff(np.array(stamps[5:400]))
     assert len(steps) > 300 and np.all(np.abs(steps - 100) <= 8), steps  # 10 Hz in simulation time
@@ -299,24 +301,24 @@ def test_fly_mission_to_landing_reports_every_item_and_record_equals_simulate(re
 
 def test_reset_brings_the_vehicle_home_at_time_zero(restore):
     link = restore
-    link.reset(seed=1)
+    link.commands.reset(seed=1)
     hold = load_mission({"items": [{"type": "takeoff", "alt": 8}, {"type": "waypoint", "x": 3, "y": 0, "z": 8}]})
-    link.mission_upload(items_from_mission(hold))
-    before = link.last_record_number()
-    link.arm()
-    link.mission_start()
-    link.wait_record(before, timeout_s=60)
-    pos = link.request_message("LOCAL_POSITION_NED")
+    link.missions.upload(items_from_mission(hold))
+    before = link.records.last_number()
+    link.commands.arm()
+    link.commands.mission_start()
+    link.records.wait_new(before, timeout_s=60)
+    pos = link.commands.request_message("LOCAL_POSITION_NED")
     assert pos.time_boot_ms > 1000 and abs(pos.z) > 1.0  # flown, holding in the air
-    link.reset()
-    pos = link.request_message("LOCAL_POSITION_NED")
-    hb = link.request_message("HEARTBEAT")
+    link.commands.reset()
+    pos = link.commands.request_message("LOCAL_POSITION_NED")
+    hb = link.commands.request_message("HEARTBEAT")
     assert pos.time_boot_ms == 0 and (pos.x, pos.y, pos.z) == (0.0, 0.0, 0.0)
     assert not hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.system_status == M.MAV_STATE_STANDBY
 
 
 def test_component_metadata_is_served_over_ftp(link):
-    meta = link.request_message("COMPONENT_METADATA")
+    meta = link.commands.request_message("COMPONENT_METADATA")
     assert meta.uri.startswith("mftp://")
     general_bytes = link.ftp.fetch(meta.uri[len("mftp://"):])
     assert crc32_px4(general_bytes) == meta.file_crc
@@ -332,16 +334,16 @@ def test_component_metadata_is_served_over_ftp(link):
 def test_ftp_refuses_missing_files_and_writes(link):
     with pytest.raises(FtpError, match="not found"):
         link.ftp.fetch("records/flight_9999.npz")
-    index = link.list_records()
+    index = link.records.index()
     assert "records" in index and "last_flight" in index
-    from sitl.mavlink.ftp_service import ERR_FILE_PROTECTED, OP_REMOVE_FILE
+    from sitl.mavlink.protocol import ERR_FILE_PROTECTED, OP_REMOVE_FILE
 
     r = link.ftp._transact(0, OP_REMOVE_FILE, data=b"records/index.json")
     assert r[2] == 129 and r[7][0] == ERR_FILE_PROTECTED
 
 
 def test_flight_records_are_also_served_by_the_log_protocol(link):
-    index = link.list_records()["records"]
+    index = link.records.index()["records"]
     assert index, "an earlier test flew"
     newest = index[-1]
     link.send(M.MAVLink_log_request_list_message(1, 1, 0, 0xFFFF))
@@ -386,30 +388,30 @@ def test_default_telemetry_covers_the_listed_messages_at_px4_rates(sitl):
 
 def test_guided_takeoff_loiter_rtl_and_land(restore):
     link = restore
-    link.reset(seed=2)
-    link.arm()
-    link.takeoff(6.0)
+    link.commands.reset(seed=2)
+    link.commands.arm()
+    link.commands.takeoff(6.0)
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline:  # climbs, then holds (AUTO.LOITER) at 6 m
-        hb = link.request_message("HEARTBEAT")
+        hb = link.commands.request_message("HEARTBEAT")
         if PX4.decode_custom_mode(hb.custom_mode) == (PX4.MAIN_AUTO, PX4.AUTO_LOITER):
             break
-    pos = link.request_message("LOCAL_POSITION_NED")
+    pos = link.commands.request_message("LOCAL_POSITION_NED")
     assert pos.z == pytest.approx(-6.0, abs=0.6)
-    assert link.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_IN_AIR
+    assert link.commands.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_IN_AIR
     with pytest.raises(CommandError):
-        link.disarm()  # not in the air
-    before = link.last_record_number()
-    link.rtl()  # climbs to RTL_RETURN_ALT, comes home, lands, disarms
-    link.wait_record(before, timeout_s=60)
-    pos = link.request_message("LOCAL_POSITION_NED")
+        link.commands.disarm()  # not in the air
+    before = link.records.last_number()
+    link.commands.rtl()  # climbs to RTL_RETURN_ALT, comes home, lands, disarms
+    link.records.wait_new(before, timeout_s=60)
+    pos = link.commands.request_message("LOCAL_POSITION_NED")
     assert abs(pos.x) < 1.0 and abs(pos.y) < 1.0 and abs(pos.z) < 0.05
-    record = link.fetch_record()
+    record = link.records.fetch()
     assert record.meta["record_closed_by"] == "landed" and -record.position_ned_m[:, 2].max() < 0.05
     assert -record.position_ned_m[:, 2].min() > 55.0  # RTL went up to its return altitude (60 m)
-    link.arm()
-    link.takeoff(4.0)
-    link.land()
-    before = link.last_record_number()
-    link.wait_record(before, timeout_s=60)
-    assert link.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
+    link.commands.arm()
+    link.commands.takeoff(4.0)
+    link.commands.land()
+    before = link.records.last_number()
+    link.records.wait_new(before, timeout_s=60)
+    assert link.commands.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND

@@ -93,7 +93,7 @@ class _DropFirstMissionAck:
 
 def test_an_upload_whose_final_ack_is_lost_completes():
     require_simulation()
-    from sitl.mavlink.client import SitlClient
+    from tuner.link.system import udp_system
     from sitl.mavlink.mission_items import items_from_mission
     from sitl.mission.mission import load_mission
 
@@ -102,17 +102,17 @@ def test_an_upload_whose_final_ack_is_lost_completes():
         proc.client().close()
         relay = _DropFirstMissionAck(proc.port)
         try:
-            link = SitlClient(f"127.0.0.1:{relay.port}", timeout_s=0.5)
+            link = udp_system(f"127.0.0.1:{relay.port}", timeout_s=0.5)
             link.wait_heartbeat(30)
             # WHEN the vehicle's ACK of the last item is lost THEN the client repeats that item,
             # the vehicle acknowledges again, and the mission is the one sent
-            assert link.mission_upload(items) == len(items)
+            assert link.missions.upload(items) == len(items)
             assert relay.dropped == 1
             def key(it):  # what was sent ("current" marks the active item on download; NaN: "unset")
                 return (it.seq, it.frame, it.command, it.x, it.y, it.z,
                         *(repr(p) for p in (it.param1, it.param2, it.param3, it.param4)))
 
-            assert [key(it) for it in link.mission_download()] == [key(it) for it in items]
+            assert [key(it) for it in link.missions.download()] == [key(it) for it in items]
             link.close()
         finally:
             relay.close()

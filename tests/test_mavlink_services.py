@@ -11,11 +11,12 @@ import pytest
 
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import crc_extra, mavlink as M
-from sitl.mavlink.ftp_service import (DATA_MAX, ERR_EOF, ERR_FILE_NOT_FOUND, OP_ACK, OP_BURST, OP_LIST, OP_NAK,
-                                      OP_OPEN_RO, OP_READ, FtpService, pack_ftp, unpack_ftp)
+from sitl.mavlink.ftp_service import FtpService
 from sitl.mavlink.mission_items import (LOCAL_SCALE, MavItem, MissionItemError, items_from_mission,
                                         plan_from_items)
 from sitl.mavlink.mission_service import MissionService
+from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_FILE_NOT_FOUND, OP_ACK, OP_BURST, OP_LIST, OP_NAK, OP_OPEN_RO,
+                                   OP_READ, pack_ftp, unpack_ftp)
 from sitl.mavlink.transport import Peer, UdpTransport
 from sitl.mavlink.wire import crc32_px4, decode_param_bytes, param_hash, param_value_bytes, raw_payload, signing_key
 from sitl.mission.mission import DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT, load_mission

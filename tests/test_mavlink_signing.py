@@ -4,8 +4,9 @@ from __future__ import annotations
 import pytest
 
 from mavlink_helpers import SitlProcess, require_simulation
-from sitl.mavlink.client import LinkError, SitlClient
 from sitl.mavlink.wire import signing_key
+from tuner.link.link import LinkError
+from tuner.link.system import udp_system
 
 KEY_HEX = "5e" * 32
 
@@ -23,8 +24,8 @@ def test_signed_client_works(signed_sitl):
     try:
         hb = link.recv_match("HEARTBEAT", 2.0)
         assert hb is not None and hb._signed  # the vehicle signs what it sends
-        assert link.param_set("MPC_XY_P", 0.9) == pytest.approx(0.9)
-        assert "records" in link.list_records()  # FTP over the signed (slow-path) link
+        assert link.params.set("MPC_XY_P", 0.9) == pytest.approx(0.9)
+        assert "records" in link.records.index()  # FTP over the signed (slow-path) link
     finally:
         link.close()
 
@@ -32,12 +33,12 @@ def test_signed_client_works(signed_sitl):
 @pytest.mark.parametrize("key", [None, signing_key("not the key")], ids=["unsigned", "wrong-key"])
 def test_unsigned_or_wrongly_signed_traffic_is_refused(signed_sitl, key):
     signed_sitl.client(signing_key=signing_key(KEY_HEX)).close()  # the vehicle is up
-    link = SitlClient(signed_sitl.address, signing_key=key, timeout_s=0.3, retries=1)
+    link = udp_system(signed_sitl.address, signing_key=key, timeout_s=0.3, retries=1)
     try:
         with pytest.raises(LinkError):
             link.wait_heartbeat(1.5)
         with pytest.raises(LinkError):
-            link.param_get("MPC_XY_P")
+            link.params.get("MPC_XY_P")
     finally:
         link.close()
     assert signed_sitl.alive()
@@ -50,6 +51,6 @@ def test_without_a_key_unsigned_traffic_is_accepted():
         try:
             hb = link.recv_match("HEARTBEAT", 2.0)
             assert hb is not None and not hb._signed
-            assert link.param_get("CA_ROTOR_COUNT") == 4
+            assert link.params.get("CA_ROTOR_COUNT") == 4
         finally:
             link.close()

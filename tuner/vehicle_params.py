@@ -45,12 +45,13 @@ def shortest32(v: float) -> float:
 
 def fetch_metadata(link) -> dict[str, ParamMeta]:
     """Parameter metadata the vehicle serves (COMPONENT_METADATA -> MAVLink FTP); {} if it serves none."""
-    from sitl.mavlink.client import CommandError, LinkError
-    from sitl.mavlink.ftp_client import FtpError
     from sitl.mavlink.wire import crc32_px4
+    from tuner.link.commands import CommandError
+    from tuner.link.ftp import FtpError
+    from tuner.link.link import LinkError
 
     try:
-        info = link.request_message("COMPONENT_METADATA")
+        info = link.commands.request_message("COMPONENT_METADATA")
     except (CommandError, LinkError):
         return {}
     uri = info.uri if isinstance(info.uri, str) else info.uri.decode(errors="replace")
@@ -92,7 +93,7 @@ def _fetch_uri(link, uri: str) -> bytes:
 
 def vehicle_values(link, meta: dict[str, ParamMeta]) -> dict[str, float]:
     """All parameters, REAL32 values as their shortest decimal, INT32 as int (vehicle order)."""
-    values = link.param_list()
+    values = link.params.list()
     out = {}
     for name, v in values.items():
         m = meta.get(name)
@@ -207,9 +208,9 @@ def run(args) -> int:
     """The `tuner params` handler (see tuner.cli)."""
     from pathlib import Path
 
-    from sitl.mavlink.client import LinkError, ParamRefused
-
-    from tuner.backends.mavlink_link import open_link
+    from tuner.link.connect import open_link
+    from tuner.link.link import LinkError
+    from tuner.link.params import ParamRefused
 
     link = open_link(args.connect, args.timeout)
     try:
@@ -239,7 +240,7 @@ def run(args) -> int:
         if action == "set":
             name, v = parse_assignment(args.assignment, meta, values)
             try:
-                echoed = link.param_set(name, v)
+                echoed = link.params.set(name, v)
             except ParamRefused as exc:
                 raise TunerError(f"set {name}: the vehicle refused it ({exc.refused.get(name) or exc})") from None
             except LinkError as exc:

@@ -5,9 +5,10 @@ signing) -> ``server`` (router and main loop) -> services ``param_service``,
 ``mission_service``, ``command_service``, ``telemetry``, ``ftp_service``, ``log_service``
 -> ``vehicle``
 (arming, PX4 modes, mission progress, the simulation clock and the flight records, over
-:class:`sitl.sim.simulation.Simulation`). ``client`` (+ ``ftp_client``) is the other side,
-for the tuner and for scripts. Dialect: pymavlink's ``common`` plus the upstream messages
-that release lacks (``dialect``).
+:class:`sitl.sim.simulation.Simulation`). The ground side is :mod:`tuner.link`,
+which imports from here only the protocol layer the services use too (``dialect``,
+``wire``, ``rtt``, ``mission_items``, ``px4_modes``, ``protocol``). Dialect: pymavlink's
+``common`` plus the upstream messages that release lacks (``dialect``).
 
 Flight record transfer (what the tuner scores from)
 ---------------------------------------------------
@@ -35,10 +36,6 @@ restore the launch parameters, p3 = 1: clear the mission, p4 evaluation time lim
 seconds (0/NaN: none). The vehicle is back on the ground at home, disarmed, at time 0 with
 an empty record; answered ACCEPTED. See :mod:`sitl.mavlink.command_service`.
 
-Client API for the tuner (:mod:`sitl.mavlink.client`): ``SitlClient(address)`` with
-``wait_heartbeat``, ``quiet``, ``set_message_rate``, ``param_list``, ``param_get``,
-``param_set``, ``param_set_many``, ``mission_upload`` / ``mission_download`` /
-``mission_clear``, ``arm``, ``disarm``, ``set_mode``, ``mission_start``, ``takeoff``,
-``land``, ``rtl``, ``reset``, ``command``, ``request_message``, ``last_record_number``,
-``wait_record``, ``list_records``, ``fetch_record`` and ``fly`` (one whole evaluation).
+The ground side (:mod:`tuner.link`) flies an evaluation with
+:func:`tuner.link.flight_sequence.fly`.
 """

@@ -35,11 +35,9 @@ import math
 
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.telemetry import STREAMS
+from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_RESET, STREAMS
 
 M = mavlink
-MAV_CMD_SITL_RESET = M.MAV_CMD_USER_1
-FORCE_MAGIC = 21196
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
                 | M.MAV_PROTOCOL_CAPABILITY_FTP | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)

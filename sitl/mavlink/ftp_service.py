@@ -20,33 +20,15 @@ from __future__ import annotations
 import struct
 
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_FILE_NOT_FOUND, ERR_FILE_PROTECTED,
+                                   ERR_INVALID_SESSION, ERR_NO_SESSIONS, ERR_UNKNOWN_COMMAND, OP_ACK,
+                                   OP_BURST, OP_CRC32, OP_CREATE, OP_LIST, OP_MKDIR, OP_NAK, OP_NONE,
+                                   OP_OPEN_RO, OP_OPEN_WO, OP_READ, OP_REMOVE_FILE, OP_RENAME, OP_RESET,
+                                   OP_RMDIR, OP_TERMINATE, OP_TRUNCATE, OP_WRITE, pack_ftp, unpack_ftp)
 from sitl.mavlink.wire import RawMessage, crc32_px4
 
-# Opcodes and NAK error codes of the MAVLink FTP protocol.
-OP_NONE, OP_TERMINATE, OP_RESET, OP_LIST, OP_OPEN_RO, OP_READ, OP_CREATE, OP_WRITE, OP_REMOVE_FILE, \
-    OP_MKDIR, OP_RMDIR, OP_OPEN_WO, OP_TRUNCATE, OP_RENAME, OP_CRC32, OP_BURST = range(16)
-OP_ACK, OP_NAK = 128, 129
-ERR_NONE, ERR_FAIL, ERR_FAIL_ERRNO, ERR_INVALID_SIZE, ERR_INVALID_SESSION, ERR_NO_SESSIONS, ERR_EOF, \
-    ERR_UNKNOWN_COMMAND, ERR_FILE_EXISTS, ERR_FILE_PROTECTED, ERR_FILE_NOT_FOUND = range(11)
-
-DATA_MAX = 239
-HEADER = struct.Struct("<HBBBBBBI")  # seq, session, opcode, size, req_opcode, burst_complete, padding, offset
 MAX_SESSIONS = 4
 _WRITE_OPS = (OP_CREATE, OP_WRITE, OP_REMOVE_FILE, OP_MKDIR, OP_RMDIR, OP_OPEN_WO, OP_TRUNCATE, OP_RENAME)
-
-
-def pack_ftp(seq: int, session: int, opcode: int, req_opcode: int, offset: int = 0, data: bytes = b"",
-             burst_complete: int = 0) -> bytes:
-    """The 251-byte FTP payload (header + data, zero padded)."""
-    head = HEADER.pack(seq & 0xFFFF, session, opcode, len(data), req_opcode, burst_complete, 0, offset & 0xFFFFFFFF)
-    return (head + data).ljust(251, b"\x00")
-
-
-def unpack_ftp(payload: bytes) -> tuple:
-    """(seq, session, opcode, size, req_opcode, burst_complete, offset, data)."""
-    seq, session, opcode, size, req_op, burst, _pad, offset = HEADER.unpack_from(payload, 0)
-    size = min(size, DATA_MAX)
-    return seq, session, opcode, size, req_op, burst, offset, bytes(payload[12:12 + size])
 
 
 def normalize(path: str) -> str:

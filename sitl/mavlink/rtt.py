@@ -56,25 +56,27 @@ class Resends:
     the wait being ``rtt``'s RTO for that attempt, at most ``timeout_s``; stops once
     (retries + 1) x timeout_s have passed since the first send. ``answered(sent_at)``
     feeds the round trip back to ``rtt`` when the first send was the one answered (Karn).
-    ``tries`` and ``elapsed_s()`` are for the error message when nothing came.
+    ``tries`` and ``elapsed_s()`` are for the error message when nothing came; ``clock`` is the
+    link's (monotonic seconds).
     """
 
-    def __init__(self, rtt: RttEstimator, timeout_s: float, retries: int):
+    def __init__(self, rtt: RttEstimator, timeout_s: float, retries: int, clock=time.monotonic):
         self.rtt = rtt
         self.timeout_s = timeout_s
-        self.started = time.monotonic()
+        self.clock = clock
+        self.started = clock()
         self.budget_end = self.started + (retries + 1) * timeout_s
         self.tries = 0
 
     def __iter__(self):
-        while self.tries == 0 or time.monotonic() < self.budget_end:
+        while self.tries == 0 or self.clock() < self.budget_end:
             attempt = self.tries
             self.tries += 1
             yield attempt, min(self.rtt.rto(attempt), self.timeout_s)
 
     def answered(self, attempt: int, sent_at: float) -> None:
         if attempt == 0:
-            self.rtt.sample(time.monotonic() - sent_at)
+            self.rtt.sample(self.clock() - sent_at)
 
     def elapsed_s(self) -> float:
-        return time.monotonic() - self.started
+        return self.clock() - self.started

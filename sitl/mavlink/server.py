@@ -30,7 +30,8 @@ from sitl.mavlink.metadata import MetadataFiles
 from sitl.mavlink.mission_service import MissionService
 from sitl.mavlink.param_service import ParamService
 from sitl.mavlink.records import RecordStore
-from sitl.mavlink.telemetry import RECORD_COUNTER_NAME, TelemetryService
+from sitl.mavlink.protocol import RECORD_COUNTER_NAME
+from sitl.mavlink.telemetry import TelemetryService
 from sitl.mavlink.transport import UdpTransport
 from sitl.mavlink.vehicle import VehicleModel
 from sitl.mission.mission import DEFAULT_HOME

@@ -34,6 +34,7 @@ import numpy as np
 from sitl.frames import ned_to_latlon
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.protocol import RECORD_COUNTER_NAME, STREAMS
 from sitl.mavlink.vehicle import Sample, sample_from_view
 from sitl.mavlink.wire import clamp_int, finite_or
 from sitl.sim import state as S
@@ -56,35 +57,6 @@ AcousticFn = Callable[[dict], tuple]
 _ACOUSTIC_FIELDS = ("rotor_rpm", "quaternion_wxyz", "rotor_thrust_N", "rotor_torque_Nm")
 
 
-@dataclass(frozen=True)
-class Stream:
-    msg_id: int
-    name: str
-    default_hz: float
-
-
-STREAMS: dict[int, Stream] = {s.msg_id: s for s in (
-    Stream(M.MAVLINK_MSG_ID_HEARTBEAT, "HEARTBEAT", 1.0),
-    Stream(M.MAVLINK_MSG_ID_SYS_STATUS, "SYS_STATUS", 1.0),
-    Stream(M.MAVLINK_MSG_ID_SYSTEM_TIME, "SYSTEM_TIME", 1.0),
-    Stream(M.MAVLINK_MSG_ID_ATTITUDE, "ATTITUDE", 15.0),
-    Stream(M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION, "ATTITUDE_QUATERNION", 10.0),
-    Stream(M.MAVLINK_MSG_ID_LOCAL_POSITION_NED, "LOCAL_POSITION_NED", 1.0),
-    Stream(M.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, "GLOBAL_POSITION_INT", 5.0),
-    Stream(M.MAVLINK_MSG_ID_GPS_RAW_INT, "GPS_RAW_INT", 1.0),
-    Stream(M.MAVLINK_MSG_ID_HOME_POSITION, "HOME_POSITION", 0.5),
-    Stream(M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, "EXTENDED_SYS_STATE", 1.0),
-    Stream(M.MAVLINK_MSG_ID_BATTERY_STATUS, "BATTERY_STATUS", 0.5),
-    Stream(M.MAVLINK_MSG_ID_ESC_STATUS, "ESC_STATUS", 1.0),
-    Stream(M.MAVLINK_MSG_ID_VFR_HUD, "VFR_HUD", 4.0),
-    Stream(M.MAVLINK_MSG_ID_MISSION_CURRENT, "MISSION_CURRENT", 1.0),
-    Stream(M.MAVLINK_MSG_ID_TIMESYNC, "TIMESYNC", 0.0),
-    Stream(M.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT, "NAMED_VALUE_FLOAT", 1.0),
-    Stream(M.MAVLINK_MSG_ID_DEBUG_FLOAT_ARRAY, "DEBUG_FLOAT_ARRAY", 1.0),
-    Stream(M.MAVLINK_MSG_ID_NAMED_VALUE_INT, "NAMED_VALUE_INT", 1.0),
-)}
-STREAM_BY_NAME = {s.name: s for s in STREAMS.values()}
-RECORD_COUNTER_NAME = b"SIM_REC"  # NAMED_VALUE_INT: number of the last closed flight record
 MAX_PER_POLL = 512  # messages one stream may emit per poll (bounds the work of a huge chunk)
 
 

@@ -3,9 +3,9 @@
 The tuner starts ``workers`` vehicle processes of its own (``sitl --udp PORT --speedup
 max``, with the campaign's vehicle, turbulence seed and wind, on free loopback ports;
 see :mod:`tuner.backends.sitl_process`), one worker thread each; or, with ``connect``,
-attaches to one running vehicle (:mod:`tuner.backends.mavlink_link` URLs).
+attaches to one running vehicle (:mod:`tuner.link.connect` URLs).
 
-One evaluation, on one vehicle (the sequence of :meth:`sitl.mavlink.client.SitlClient.fly`):
+One evaluation, on one vehicle (:func:`tuner.link.flight_sequence.fly`):
 
 1. SITL reset (MAV_CMD_USER_1): on the ground at home, time 0, fresh turbulence from the
    seed, the launch parameters restored, the mission's time limit;
@@ -63,8 +63,8 @@ class MavlinkBackend(Backend):
 
     def __init__(self, setup: EvalSetup, *, workers: int = 1, connect: str | None = None, max_attempts: int = 3,
                  eval_timeout_s: float | None = None, heartbeat_timeout_s: float = 5.0) -> None:
-        from tuner.backends.mavlink_link import parse_url
         from tuner.flight import _mission
+        from tuner.link.connect import parse_url
 
         workers = max(1, int(workers))
         self.url = parse_url(connect) if connect else None
@@ -212,7 +212,8 @@ class _Vehicle:
 
     def connect(self) -> None:
         """(Re)start our process, or hear the attached vehicle; TunerError when it does not come up."""
-        from sitl.mavlink.client import CommandError, LinkError
+        from tuner.link.commands import CommandError
+        from tuner.link.link import LinkError
 
         if self.link is not None:
             self.link.close()
@@ -224,12 +225,12 @@ class _Vehicle:
                 self.process.stop()
                 raise TunerError(f"{self.where}: did not come up ({exc})") from None
             return
-        from tuner.backends.mavlink_link import open_link
+        from tuner.link.connect import open_link
 
         # 0.5 s per try: generous for a UDP link, short enough that lost packets cost little
         link = open_link(self.url, self.backend.heartbeat_timeout_s, timeout_s=0.5)
         try:
-            link.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))
+            link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))
         except (LinkError, CommandError) as exc:
             link.close()
             raise TunerError(f"{self.where}: the vehicle does not answer commands ({exc})") from None
@@ -241,8 +242,12 @@ class _Vehicle:
 
     def fly(self, values: dict):
         """One flight from a reset; the verified FlightRecord. Raises _Refused or _Retry."""
-        from sitl.mavlink.client import CommandError, LinkError, MissionRefused, ParamRefused
-        from sitl.mavlink.ftp_client import FtpError
+        from tuner.link.commands import CommandError
+        from tuner.link.flight_sequence import fly
+        from tuner.link.ftp import FtpError
+        from tuner.link.link import LinkError
+        from tuner.link.missions import MissionRefused
+        from tuner.link.params import ParamRefused
 
         b = self.backend
         link = self.link
@@ -252,26 +257,16 @@ class _Vehicle:
             raise _Retry(f"{self.where} died (exit {self.process.proc.returncode}) between evaluations")
         seed = int(b.setup.seed)
         try:
-            link.reset(seed=seed if seed < _FLOAT32_EXACT_INT else None, restore_params=True,
-                       time_limit_s=b.time_limit_s)
-            if values:
-                try:
-                    link.param_set_many(values)
-                except ParamRefused as exc:
-                    raise _Refused(f"the vehicle refused {exc}") from None
-            link.mission_upload(b.items)
-            before = link.last_record_number()
-            link.arm()
-            # AUTO.MISSION rather than MISSION_START(0): a repeat of it (lost ACK) is a no-op
-            # where a repeated MISSION_START(0) would restart the mission mid-flight.
-            link.set_mode("AUTO.MISSION")
-            number = link.wait_record(before, timeout_s=b.eval_timeout_s)
-            rec = link.fetch_record(number)
+            rec = fly(link, b.items, values, seed=seed if seed < _FLOAT32_EXACT_INT else None,
+                      time_limit_s=b.time_limit_s, restore_params=True, timeout_s=b.eval_timeout_s)
+        except ParamRefused as exc:
+            raise _Refused(f"the vehicle refused {exc}") from None
         except (LinkError, FtpError, CommandError, MissionRefused, OSError, ValueError, KeyError) as exc:
             raise _Retry(self._trouble(exc)) from None
         closed_by = rec.meta.get("record_closed_by")
         if closed_by not in _CLOSED_BY_FLIGHT:
-            raise _Retry(f"{self.where}: flight record {number} closed by {closed_by!r}, not by the flight")
+            raise _Retry(f"{self.where}: flight record {link.records_closed} closed by {closed_by!r}, "
+                         "not by the flight")
         return rec
 
     def _trouble(self, exc: BaseException) -> str:

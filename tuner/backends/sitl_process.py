@@ -87,30 +87,28 @@ class SitlProcess:
                                   stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True).result()
 
     def start(self):
-        """Launch (stopping any previous process) and return a SitlClient that heard it ready."""
-        from sitl.mavlink.client import LinkError, SitlClient
-        from sitl.mavlink.dialect import mavlink as M
+        """Launch (stopping any previous process) and return a System (tuner.link) that heard it ready."""
+        from tuner.link.connect import request_heartbeat
+        from tuner.link.link import LinkError
+        from tuner.link.system import udp_system
 
         self.stop()
         for _ in range(5):
             self.port = free_udp_port()
             self.proc = self._spawn(self.port)
             self.starts += 1
-            link = SitlClient(f"127.0.0.1:{self.port}", timeout_s=self.link_timeout_s)
+            link = udp_system(f"127.0.0.1:{self.port}", timeout_s=self.link_timeout_s)
             deadline = time.monotonic() + self.ready_timeout_s
             try:
                 while time.monotonic() < deadline:
                     if self.proc.poll() is not None:
                         break
-                    # ask for it rather than wait for the 1 Hz stream (queued while the vehicle boots)
-                    link.send(M.MAVLink_command_long_message(link.target_system, link.target_component,
-                                                             M.MAV_CMD_REQUEST_MESSAGE, 0,
-                                                             M.MAVLINK_MSG_ID_HEARTBEAT, 0, 0, 0, 0, 0, 0))
+                    request_heartbeat(link)  # queued while the vehicle boots
                     try:
                         link.wait_heartbeat(0.5)
                     except LinkError:
                         continue
-                    link.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))  # the record counter stays: a lost
+                    link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))  # the record counter stays: a lost
                     return link                                       # announcement is repeated at 1 Hz
             except BaseException:
                 link.close()

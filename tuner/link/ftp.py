@@ -1,4 +1,4 @@
-"""MAVLink FTP client: fetch a file completely and verified.
+"""MAVLink FTP, ground side: fetch a file completely and verified.
 
 ``fetch`` opens the file (OpenFileRO gives its size), asks for every 239-byte chunk once
 with BurstReadFile keeping ``pipeline`` bursts in flight, tracks which chunks arrived (gap
@@ -6,7 +6,8 @@ detection), then reads the missing ones with ReadFile, ``read_window`` in flight
 link loses chunks here and there: re-bursting from each gap would send mostly chunks
 already held), then checks the size and the vehicle's CalcFileCRC32 against the bytes
 received and closes the session. Silence is judged by the link's round-trip estimate
-(sitl/mavlink/rtt.py), giving up by wall time. Any mismatch raises :class:`FtpError`; nothing unverified is returned.
+(:mod:`sitl.mavlink.rtt`), giving up by the link's clock. Any mismatch raises
+:class:`FtpError`; nothing unverified is returned.
 
 Burst packets from the vehicle are decoded on a fast path (plain MAVLink 2 frame, CRC
 checked with pymavlink's x25crc) because a flight record is tens of thousands of packets;
@@ -15,19 +16,16 @@ signed links go through pymavlink's full parser.
 from __future__ import annotations
 
 import struct
-import time
 from collections import deque
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.ftp_service import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, OP_ACK, OP_BURST, OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ,
-                                      OP_RESET, OP_TERMINATE, pack_ftp, unpack_ftp)
+from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, NAK_TEXT, OP_ACK, OP_BURST, OP_CRC32, OP_NAK,
+                                   OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp, unpack_ftp)
 from sitl.mavlink.rtt import Resends
 from sitl.mavlink.wire import crc32_px4
 
 _FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL
 _FTP_CRC_EXTRA = bytes((mavlink.MAVLink_file_transfer_protocol_message.crc_extra,))
-_NAK_TEXT = {1: "fail", 2: "fail (errno)", 3: "invalid data size", 4: "invalid session", 5: "no sessions available",
-             6: "end of file", 7: "unknown command", 8: "file exists", 9: "file protected", 10: "file not found"}
 
 
 class FtpError(RuntimeError):
@@ -52,8 +50,8 @@ def fast_ftp_payload(data: bytes, system_id: int) -> bytes | None:
     return payload[3:]
 
 
-class FtpClient:
-    """FTP over a :class:`sitl.mavlink.client.SitlClient` link."""
+class Ftp:
+    """FTP over a :class:`tuner.link.link.Link`."""
 
     def __init__(self, link, timeout_s: float = 0.5, retries: int = 5, pipeline: int = 4, read_window: int = 64):
         self.link = link
@@ -95,9 +93,9 @@ class FtpClient:
 
     def _transact(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size=None) -> tuple:
         """Send a request and return the matching reply; resent after about a round trip of silence."""
-        sends = Resends(self.link.rtt, self.timeout_s, self.retries)
+        sends = Resends(self.link.rtt, self.timeout_s, self.retries, self.link.clock)
         for attempt, wait in sends:
-            sent_at = time.monotonic()
+            sent_at = self.link.clock()
             seq = self._send(session, opcode, offset, data, size)
             deadline = sent_at + wait
             for payload in self._replies(wait):
@@ -105,7 +103,7 @@ class FtpClient:
                 if r[0] == (seq + 1) & 0xFFFF and r[4] == opcode and r[2] in (OP_ACK, OP_NAK):
                     sends.answered(attempt, sent_at)
                     return r
-                if time.monotonic() > deadline:
+                if self.link.clock() > deadline:
                     break
         raise FtpError(f"FTP opcode {opcode}: no answer after {sends.tries} tries in {sends.elapsed_s():.1f} s")
 
@@ -113,7 +111,7 @@ class FtpClient:
     def _check(r, what: str) -> tuple:
         if r[2] == OP_NAK:
             code = r[7][0] if r[7] else 1
-            raise FtpError(f"{what}: {_NAK_TEXT.get(code, f'error {code}')}")
+            raise FtpError(f"{what}: {NAK_TEXT.get(code, f'error {code}')}")
         return r
 
     # --- operations ---------------------------------------------------------------
@@ -182,7 +180,7 @@ class FtpClient:
                 if start < 0:
                     break
                 if outstanding == 0 and silence.count == 0:
-                    asked_at = time.monotonic()
+                    asked_at = self.link.clock()
                 self._send(session, OP_BURST, offset=start * DATA_MAX, size=DATA_MAX)
                 outstanding += 1
                 if burst_len is None:
@@ -198,13 +196,13 @@ class FtpClient:
                     continue
                 got = True
                 if asked_at is not None:
-                    self.link.rtt.sample(time.monotonic() - asked_at)
+                    self.link.rtt.sample(self.link.clock() - asked_at)
                     asked_at = None
                 if opcode == OP_NAK:
                     if data and data[0] == ERR_EOF:
                         outstanding, completed = max(0, outstanding - 1), True
                         break
-                    raise FtpError(f"{path}: burst read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
+                    raise FtpError(f"{path}: burst read refused ({NAK_TEXT.get(data[0] if data else 1, '?')})")
                 k = offset // DATA_MAX
                 last_k = max(last_k, k)
                 missing -= _store_chunk(buf, have, offset, psize, data)
@@ -220,7 +218,7 @@ class FtpClient:
                 silence.heard()
                 continue
             if got:
-                silence.heard(silent_from=time.monotonic())  # data came, then stopped
+                silence.heard(silent_from=self.link.clock())  # data came, then stopped
             else:
                 silence.silent(missing)
             asked_at = None  # what comes next may answer an old request: not a round-trip sample
@@ -260,7 +258,7 @@ class FtpClient:
                 if req_op != OP_READ:
                     continue
                 if opcode == OP_NAK:
-                    raise FtpError(f"{path}: read refused ({_NAK_TEXT.get(data[0] if data else 1, '?')})")
+                    raise FtpError(f"{path}: read refused ({NAK_TEXT.get(data[0] if data else 1, '?')})")
                 got = True
                 missing -= _store_chunk(buf, have, offset, psize, data)
                 in_flight.discard(offset // DATA_MAX)
@@ -289,11 +287,11 @@ def _store_chunk(buf: bytearray, have: bytearray, offset: int, psize: int, data:
 class _Silence:
     """Consecutive silent waits of a transfer (each about a round trip, doubling) and since when.
 
-    ``silent`` raises FtpError once the link has been quiet for the wall-clock budget,
-    (retries + 1) x timeout_s.
+    ``silent`` raises FtpError once the link has been quiet for its budget,
+    (retries + 1) x timeout_s on the link's clock.
     """
 
-    def __init__(self, ftp: FtpClient, path: str, n_chunks: int):
+    def __init__(self, ftp: Ftp, path: str, n_chunks: int):
         self.ftp, self.path, self.n_chunks = ftp, path, n_chunks
         self.count = 0
         self.since: float | None = None
@@ -306,7 +304,7 @@ class _Silence:
 
     def silent(self, missing: int) -> None:
         self.count += 1
-        now = time.monotonic()
+        now = self.ftp.link.clock()
         if self.since is None:
             self.since = now - self.ftp._rto(self.count - 1)
         if now - self.since > (self.ftp.retries + 1) * self.ftp.timeout_s:

@@ -1,0 +1,124 @@
+"""Commands (COMMAND_LONG until its COMMAND_ACK), the PX4 modes, and this SITL's reset."""
+from __future__ import annotations
+
+import math
+
+from sitl.mavlink import px4_modes as PX4
+from sitl.mavlink.dialect import mavlink as M
+from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_RESET, STREAM_BY_NAME, STREAMS
+from sitl.mavlink.rtt import Resends
+from tuner.link.link import LinkError
+
+RESULT_NAMES = {M.MAV_RESULT_ACCEPTED: "ACCEPTED", M.MAV_RESULT_TEMPORARILY_REJECTED: "TEMPORARILY_REJECTED",
+                M.MAV_RESULT_DENIED: "DENIED", M.MAV_RESULT_UNSUPPORTED: "UNSUPPORTED", M.MAV_RESULT_FAILED: "FAILED"}
+
+
+class CommandError(RuntimeError):
+    """A COMMAND_ACK other than ACCEPTED; ``reason`` is the vehicle's STATUSTEXT."""
+
+    def __init__(self, command: int, result: int, reason: str = ""):
+        name = RESULT_NAMES.get(result, str(result))
+        super().__init__(f"command {command}: {name}" + (f" ({reason})" if reason else ""))
+        self.command = command
+        self.result = result
+        self.reason = reason
+
+
+class Commands:
+    def __init__(self, link):
+        self.link = link
+
+    def command(self, command: int, *params: float, check: bool = True, timeout_s: float | None = None,
+                reply: str | None = None):
+        """COMMAND_LONG, re-sent until its COMMAND_ACK; returns the result, or (result, reply message).
+
+        With ``reply`` the command is repeated until that message came too (it is sent
+        right after the ACK, e.g. for MAV_CMD_REQUEST_MESSAGE). ``check``: raise
+        CommandError, with the vehicle's STATUSTEXT reason, unless ACCEPTED.
+        """
+        link = self.link
+        p = [float(x) for x in params] + [0.0] * (7 - len(params))
+        timeout_s = link.timeout_s if timeout_s is None else timeout_s
+        started = link.clock()
+        sends = Resends(link.rtt, timeout_s, link.retries, link.clock)
+        for attempt, wait in sends:
+            sent_at = link.clock()
+            link.send(M.MAVLink_command_long_message(link.target_system, link.target_component, command,
+                                                     min(attempt, 255), *p))
+            ack = answer = None
+            for m in link.messages(wait):
+                t = m.get_type()
+                if t == "COMMAND_ACK" and m.command == command and m.result != M.MAV_RESULT_IN_PROGRESS:
+                    ack = m
+                elif reply is not None and t == reply:
+                    answer = m
+                if ack is not None and (reply is None or answer is not None or ack.result != M.MAV_RESULT_ACCEPTED):
+                    break
+            if ack is None or (reply is not None and answer is None and ack.result == M.MAV_RESULT_ACCEPTED):
+                continue
+            sends.answered(attempt, sent_at)
+            if check and ack.result != M.MAV_RESULT_ACCEPTED:
+                link.settle()
+                raise CommandError(command, ack.result, "; ".join(link.texts_since(started)))
+            return (ack.result, answer) if reply is not None else ack.result
+        raise LinkError(f"command {command}: no COMMAND_ACK after {sends.tries} tries in {sends.elapsed_s():.1f} s")
+
+    def request_message(self, name: str, timeout_s: float | None = None):
+        """MAV_CMD_REQUEST_MESSAGE for message ``name`` (e.g. 'AUTOPILOT_VERSION'); returns it."""
+        mid = getattr(M, "MAVLINK_MSG_ID_" + name)
+        _, msg = self.command(M.MAV_CMD_REQUEST_MESSAGE, mid, reply=name, timeout_s=timeout_s)
+        return msg
+
+    def set_message_rate(self, message: int | str, rate_hz: float | None) -> None:
+        """Stream ``message`` to us at ``rate_hz`` (0: off, None: the vehicle's default)."""
+        mid = STREAM_BY_NAME[message].msg_id if isinstance(message, str) else int(message)
+        interval = 0.0 if rate_hz is None else (-1.0 if rate_hz <= 0 else 1e6 / rate_hz)
+        self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, interval)
+
+    def quiet(self, keep=("HEARTBEAT",)) -> None:
+        """Turn off every stream except ``keep`` (events such as MISSION_ITEM_REACHED still come)."""
+        for s in STREAMS.values():
+            if s.name not in keep and s.default_hz > 0:
+                self.set_message_rate(s.msg_id, 0)
+
+    def arm(self, force: bool = False) -> None:
+        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, FORCE_MAGIC if force else 0)
+
+    def disarm(self, force: bool = False) -> None:
+        self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 0, FORCE_MAGIC if force else 0)
+
+    def set_mode(self, name: str) -> None:
+        """PX4 mode by name: AUTO.MISSION, AUTO.LOITER, AUTO.RTL, AUTO.LAND, AUTO.TAKEOFF.
+
+        A repeat of it (its ACK lost) changes nothing, unlike MAV_CMD_MISSION_START(0),
+        whose repeat restarts a mission in flight: evaluations start with AUTO.MISSION.
+        """
+        main, sub = PX4.NAME_TO_PX4[name]
+        self.command(M.MAV_CMD_DO_SET_MODE, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, main, sub)
+
+    def mission_start(self, first: int = 0) -> None:
+        self.command(M.MAV_CMD_MISSION_START, first, 0)
+
+    def takeoff(self, altitude_m: float | None = None, home_alt_m: float | None = None) -> None:
+        """Take off to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT)."""
+        if altitude_m is None:
+            amsl = math.nan
+        else:
+            if home_alt_m is None:
+                home = self.request_message("HOME_POSITION")
+                home_alt_m = home.altitude / 1000.0
+            amsl = home_alt_m + altitude_m
+        self.command(M.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, amsl)
+
+    def land(self) -> None:
+        self.command(M.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)
+
+    def rtl(self) -> None:
+        self.command(M.MAV_CMD_NAV_RETURN_TO_LAUNCH)
+
+    def reset(self, seed: int | None = None, restore_params: bool = False, clear_mission: bool = False,
+              time_limit_s: float | None = None) -> None:
+        """The SITL reset (MAV_CMD_USER_1): on the ground at home, disarmed, time 0, empty record."""
+        self.command(MAV_CMD_SITL_RESET, -1 if seed is None else int(seed), 1 if restore_params else 0,
+                     1 if clear_mission else 0, 0 if time_limit_s is None else float(time_limit_s))
+        self.link.reached.clear()
