@@ -14,8 +14,7 @@ import json
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
+from sitl.params.store import float32
 from tuner.errors import TunerError
 
 UNGROUPED = "Other"
@@ -36,11 +35,6 @@ class ParamMeta:
     @property
     def is_int(self) -> bool:
         return not self.type.lower().startswith("float")
-
-
-def shortest32(v: float) -> float:
-    """The shortest decimal of the float32 nearest ``v`` (what a PX4 vehicle holds)."""
-    return float(str(np.float32(v)))
 
 
 def fetch_metadata(link) -> dict[str, ParamMeta]:
@@ -98,7 +92,7 @@ def vehicle_values(link, meta: dict[str, ParamMeta]) -> dict[str, float]:
     for name, v in values.items():
         m = meta.get(name)
         is_int = m.is_int if m is not None else float(v).is_integer()
-        out[name] = int(v) if is_int else shortest32(v)
+        out[name] = int(v) if is_int else float32(v)
     return out
 
 
@@ -119,7 +113,7 @@ def _range(m: ParamMeta) -> str:
 def _is_default(v, m: ParamMeta | None) -> bool:
     if m is None or m.default is None:
         return True
-    return (int(v) == int(m.default)) if m.is_int else shortest32(v) == shortest32(m.default)
+    return (int(v) == int(m.default)) if m.is_int else float32(v) == float32(m.default)
 
 
 def list_text(values: dict, meta: dict[str, ParamMeta]) -> str:
@@ -196,8 +190,8 @@ def diff(values: dict, file_values: dict, meta: dict[str, ParamMeta]) -> tuple[l
             continue
         vv = values[name]
         is_int = m is not None and m.is_int
-        fv = int(fv) if is_int else shortest32(fv)  # as the vehicle would hold the file's value
-        if (int(vv) != fv) if is_int else (shortest32(vv) != fv):
+        fv = int(fv) if is_int else float32(fv)  # as the vehicle would hold the file's value
+        if (int(vv) != fv) if is_int else (float32(vv) != fv):
             unit = f" {m.units}" if m is not None and m.units else ""
             lines.append(f"  {name:<{width}}  vehicle {_fmt(vv, m):<14} file {_fmt(fv, m)}{unit}")
             changed += 1
@@ -246,7 +240,7 @@ def run(args) -> int:
             except LinkError as exc:
                 raise TunerError(f"set {name}: {exc}") from None
             m = meta.get(name)
-            new = int(echoed) if (m is not None and m.is_int) else shortest32(echoed)
+            new = int(echoed) if (m is not None and m.is_int) else float32(echoed)
             print(f"{name}: {_fmt(values[name], m)} -> {_fmt(new, m)}" + (f" {m.units}" if m and m.units else ""))
             return 0
         if action == "export":

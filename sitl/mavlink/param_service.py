@@ -10,8 +10,12 @@
   value is echoed to every peer. Refused: the unchanged value is echoed to the sender and a
   STATUSTEXT says why. Unknown names get a STATUSTEXT only (PX4 does the same).
 - INT32 values travel bytewise (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), REAL32 as
-  float32; a REAL32 value is stored as the shortest decimal with that float32 (see
-  :func:`shortest_float`), so its echo is bit-identical to what the client sent.
+  float32; a REAL32 value is stored as the shortest decimal with that float32
+  (:func:`sitl.params.store.float32`), so its echo is bit-identical to what the client sent.
+- The vehicle rebinds its gains once per batch of PARAM_SETs: each accepted value goes
+  into the parameter store at once (what is read back, listed and hashed), and
+  :meth:`ParamService.poll`, which the server calls after every batch of datagrams and
+  before the vehicle steps, hands the batch to the vehicle in one call.
 - Persistence: with ``store_path`` every accepted change is written there (QGroundControl
   .params format, atomically), and MAV_CMD_PREFLIGHT_STORAGE reads/writes/resets it.
 """
@@ -19,31 +23,18 @@ from __future__ import annotations
 
 import os
 import struct
-
-import numpy as np
 from pathlib import Path
 
 from sitl.errors import SitlError
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.wire import (MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, MAV_PARAM_TYPE_UINT32, decode_param_bytes,
-                               is_int_param_type, param_hash, param_id_str, param_value_bytes, param_value_message,
-                               raw_payload)
-from sitl.params.store import read_params_file, write_params_file
+from sitl.mavlink.wire import (decode_param_bytes, is_int_param_type, param_hash, param_id_str, param_value_bytes,
+                               param_value_message, raw_payload)
+from sitl.params.store import MAV_PARAM_TYPE_REAL32, float32, mav_param_type, read_params_file, write_params_file
 from sitl.params.table import PARAM_NAMES, PARAMS
 
 HASH_PARAM = "_HASH_CHECK"
 HASH_INDEX = 65535  # PX4 sends -1 in the uint16 field
 PER_POLL = 16
-
-
-def shortest_float(value32: float) -> float:
-    """The shortest decimal that rounds to the same float32 (0.01f -> 0.01, not 0.0099999998).
-
-    A REAL32 value arrives as float32; this recovers the number the user typed, so that a
-    limit or default sent over MAVLink is the limit or default itself (the table's bounds
-    are float64), and the stored value prints as it was entered.
-    """
-    return float(str(np.float32(value32)))
 
 
 class ParamService:
@@ -58,6 +49,7 @@ class ParamService:
         self._hash: int | None = None
         self._dirty = False
         self._lists: dict = {}  # peer -> next index to send (-1: the hash first)
+        self._batch: set[str] = set()  # names set since the vehicle last rebound its gains
 
     # --- values -----------------------------------------------------------------------
     @property
@@ -68,7 +60,7 @@ class ParamService:
         return param_value_bytes(self.params[name], PARAMS[name].is_int)
 
     def _type(self, name: str) -> int:
-        return MAV_PARAM_TYPE_INT32 if PARAMS[name].is_int else MAV_PARAM_TYPE_REAL32
+        return mav_param_type(PARAMS[name])
 
     def value_message(self, name: str):
         return param_value_message(name, self._raw(name), self._type(name), len(PARAM_NAMES),
@@ -80,7 +72,7 @@ class ParamService:
         return self._hash
 
     def hash_message(self):
-        return param_value_message(HASH_PARAM, struct.pack("<I", self.hash_value()), MAV_PARAM_TYPE_UINT32,
+        return param_value_message(HASH_PARAM, struct.pack("<I", self.hash_value()), mavlink.MAV_PARAM_TYPE_UINT32,
                                    len(PARAM_NAMES), HASH_INDEX)
 
     def changed(self) -> None:
@@ -133,18 +125,24 @@ class ParamService:
         try:
             value = decode_param_bytes(raw4, msg.param_type)
             if not d.is_int:
-                value = shortest_float(value)
-            self.vehicle.set_param(name, value)
+                value = float32(value)
+            self.params.set(name, value)  # the vehicle rebinds in poll(), once for the batch
         except (SitlError, ValueError) as exc:
             self.send(self.value_message(name), peer)
             self.statustext(str(exc), mavlink.MAV_SEVERITY_ERROR, peer)
             return
+        self._batch.add(name)
         self._hash = None
         self._dirty = True
         self.send(self.value_message(name))  # echo to every peer, as PX4 does
 
     def poll(self) -> bool:
-        """Send the next slice of running list requests; flush the store. True if more is pending."""
+        """Rebind the vehicle to the batch of values set; send the next slice of running list
+        requests; flush the store. True if more is pending."""
+        if self._batch:
+            # The store's current values: a reset in the same batch may have restored some.
+            self.vehicle.set_params({name: self.params[name] for name in self._batch})
+            self._batch.clear()
         for peer in list(self._lists):
             for _ in range(PER_POLL):
                 i = self._lists.get(peer)

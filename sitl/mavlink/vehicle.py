@@ -369,9 +369,9 @@ class VehicleModel:
 
         return ParamStore(self.sim.airframe.params).as_dict()
 
-    def set_param(self, name: str, value) -> float:
-        """Validated set (ParamError leaves the value unchanged)."""
-        return self.sim.set_param(name, value)
+    def set_params(self, values) -> None:
+        """Validated set of several values (ParamError: none set), the gains rebound once."""
+        self.sim.set_params(values)
 
     def reset(self, seed: int | None = None, restore_params: bool = False, clear_mission: bool = False,
               time_limit_s: float | None = None) -> tuple[int, str]:

@@ -16,6 +16,7 @@ import time
 import zlib
 
 from sitl.mavlink.dialect import mavlink
+from sitl.params.store import MAV_PARAM_TYPE_REAL32
 
 MAVLINK2_MARKER = 0xFD
 _SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink signing timestamps count 10 us from 2015-01-01
@@ -72,9 +73,6 @@ class RawMessage:
 
 
 # --- parameter values ---------------------------------------------------------------
-MAV_PARAM_TYPE_INT32 = mavlink.MAV_PARAM_TYPE_INT32
-MAV_PARAM_TYPE_REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
-MAV_PARAM_TYPE_UINT32 = mavlink.MAV_PARAM_TYPE_UINT32
 _INT_TYPES = {mavlink.MAV_PARAM_TYPE_UINT8: "<B", mavlink.MAV_PARAM_TYPE_INT8: "<b",
               mavlink.MAV_PARAM_TYPE_UINT16: "<H", mavlink.MAV_PARAM_TYPE_INT16: "<h",
               mavlink.MAV_PARAM_TYPE_UINT32: "<I", mavlink.MAV_PARAM_TYPE_INT32: "<i"}

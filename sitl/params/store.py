@@ -1,9 +1,15 @@
-"""Parameter values: validation against the table, and .params / YAML files.
+"""Parameter values: their stored form, validation against the table, and .params / YAML files.
 
-A :class:`ParamStore` holds one value per table entry. Every write is checked:
-unknown names, NaN/inf, non-integers for INT32 and values outside the hard
-limits raise :class:`~sitl.errors.ParamError` with a one-line message, and the
-stored value is left unchanged (as PX4 refuses such a PARAM_SET).
+The one place that says what a parameter value *is* once stored: a finite number, an
+integer for INT32, inside the hard limits, and -- as a PX4 vehicle holds it --
+a float32 for REAL32 (:func:`float32`). A :class:`ParamStore` holds one value per
+table entry; every write is checked, and unknown names, NaN/inf, non-integers for INT32
+and values outside the hard limits raise :class:`~sitl.errors.ParamError` with a
+one-line message, the stored value left unchanged (as PX4 refuses such a PARAM_SET).
+
+In-process, ``sitl.simulate`` stores REAL32 values as given (float64); the MAVLink
+vehicle and the tuner store them as float32 (:func:`vehicle_values`), so that both
+tuner backends fly the same numbers.
 """
 from __future__ import annotations
 
@@ -11,16 +17,31 @@ import math
 from pathlib import Path
 from typing import Iterable, Mapping
 
+import numpy as np
+
 from sitl.errors import ConfigError, ParamError
 from sitl.params.table import INT32, PARAM_NAMES, PARAMS, ParamDef
 
-# MAV_PARAM_TYPE values used in QGroundControl .params files.
+# MAV_PARAM_TYPE of the table's two types (MAVLink's values; also the type column of .params files).
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
 
 
-def validate(name: str, value, source: str = "") -> float:
-    """Return ``value`` as stored for ``name``, or raise ParamError."""
+def mav_param_type(d: ParamDef) -> int:
+    return MAV_PARAM_TYPE_INT32 if d.is_int else MAV_PARAM_TYPE_REAL32
+
+
+def float32(value: float) -> float:
+    """The shortest decimal with the float32 of ``value`` (0.01f -> 0.01, not 0.0099999998).
+
+    What a PX4 vehicle holds for a REAL32 parameter, written as the number the user typed:
+    a value sent over MAVLink and echoed back is the same float64 on both ends.
+    """
+    return float(str(np.float32(value)))
+
+
+def validate(name: str, value, source: str = "", *, as_float32: bool = False) -> float:
+    """Return ``value`` as stored for ``name`` (``as_float32``: a REAL32 as float32), or raise ParamError."""
     where = f"{source}: " if source else ""
     d = PARAMS.get(name)
     if d is None:
@@ -35,9 +56,16 @@ def validate(name: str, value, source: str = "") -> float:
         raise ParamError(f"{where}{name}: value {value!r} is not finite")
     if d.is_int and v != int(v):
         raise ParamError(f"{where}{name}: value {value!r} is not an integer (INT32 parameter)")
+    if as_float32 and not d.is_int:
+        v = float32(v)
     if v < d.min or v > d.max:
         raise ParamError(f"{where}{name}: value {v:g} outside [{d.min:g}, {d.max:g}] {d.unit}".rstrip())
     return float(int(v)) if d.is_int else v
+
+
+def vehicle_values(values: Mapping) -> dict[str, float]:
+    """``values`` as a PX4 vehicle stores them (REAL32 as float32), each validated; ParamError on the first bad one."""
+    return {str(k): validate(str(k), v, as_float32=True) for k, v in values.items()}
 
 
 class ParamStore:
@@ -114,8 +142,7 @@ def write_params_file(path: str | Path, values: Mapping[str, float], names: Iter
     ]
     for name in names if names is not None else values:
         d = PARAMS[name]
-        mtype = MAV_PARAM_TYPE_INT32 if d.is_int else MAV_PARAM_TYPE_REAL32
-        lines.append(f"{sysid}\t{compid}\t{name}\t{_format_value(d, values[name])}\t{mtype}")
+        lines.append(f"{sysid}\t{compid}\t{name}\t{_format_value(d, values[name])}\t{mav_param_type(d)}")
     Path(path).write_text("\n".join(lines) + "\n")
 
 

@@ -5,8 +5,8 @@ import struct
 
 from sitl.mavlink.dialect import mavlink as M
 from sitl.mavlink.rtt import Resends
-from sitl.mavlink.wire import (MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32, decode_param_bytes, param_id_str,
-                               param_set_message, param_value_bytes, raw_payload)
+from sitl.mavlink.wire import decode_param_bytes, param_id_str, param_set_message, param_value_bytes, raw_payload
+from sitl.params.store import MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 from sitl.params.table import PARAMS
 from tuner.link.link import LinkError
 
