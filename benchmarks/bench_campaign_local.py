@@ -30,7 +30,7 @@ def main() -> None:
     from tuner.backends.base import EvalRequest, EvalSetup
     from tuner.campaign import Campaign
     from tuner.config import load_campaign
-    from tuner.flight import evaluate_in_process
+    from tuner.backends.evaluation import evaluate_in_process
 
     cfg = load_campaign(REPO / "configs/campaigns/testcase3_warm_turbulence.yaml").with_overrides(
         optimizer="gwo", budget_evaluations=300, workers=args.workers, backend="local")

@@ -145,8 +145,9 @@ def test_an_aborted_flight_is_judged_alike_however_far_past_the_abort_it_was_flo
 
     import sitl
 
+    from sitl.params.store import vehicle_values
     from tuner.backends.base import EvalRequest
-    from tuner.flight import conclude_record, evaluate_in_process, px4_values, score_flight
+    from tuner.backends.evaluation import conclude_record, evaluate_in_process, score_flight
 
     # GIVEN an abort rule that fires while the vehicle is still climbing to its first waypoint,
     # which it reaches (and the ones after) if it flies on, as the MAVLink vehicle does
@@ -155,7 +156,7 @@ def test_an_aborted_flight_is_judged_alike_however_far_past_the_abort_it_was_flo
     coarse = evaluate_in_process(quick, EvalRequest(0, {}))  # checked every 1 s
     fine = evaluate_in_process(dataclasses.replace(quick, cost=dataclasses.replace(
         spec, abort=dataclasses.replace(spec.abort, check_interval_s=0.05))), EvalRequest(0, {}))
-    full = sitl.simulate(setup.mission, params=px4_values(setup.fixed_params), seed=setup.seed, acoustics=None)
+    full = sitl.simulate(setup.mission, params=vehicle_values(setup.fixed_params), seed=setup.seed, acoustics=None)
     assert full.meta["waypoints_reached"] > 0
     rec, reason = conclude_record(full, spec.abort, full.meta["time_limit_s"])
     whole = score_flight(quick, EvalRequest(0, {}), rec, reason, 0.0)

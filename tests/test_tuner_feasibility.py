@@ -59,7 +59,7 @@ def test_an_infeasible_real_flight_is_cut_and_scored_the_same_whatever_the_check
     from conftest import MISSIONS
     from tuner.backends.base import EvalRequest, EvalSetup
     from tuner.cost import CostSpec
-    from tuner.flight import evaluate_in_process
+    from tuner.backends.evaluation import evaluate_in_process
 
     # GIVEN gains that never leave the ground (no position or altitude loop)
     params = {"MPC_XY_P": 0.0, "MPC_Z_P": 0.0}

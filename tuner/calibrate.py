@@ -39,7 +39,7 @@ def baseline_raw_terms(mission, params, *, seed: int = 0, wind: bool = False, co
     """Raw (unweighted) terms of the baseline flight, and its metrics."""
     from tuner.backends.base import EvalRequest, EvalSetup
     from tuner.cost import CostSpec
-    from tuner.flight import evaluate_in_process
+    from tuner.backends.evaluation import evaluate_in_process
 
     spec = cost or CostSpec()
     setup = EvalSetup(mission=str(mission), cost=spec, seed=seed, wind=wind, vehicle=vehicle)

@@ -276,7 +276,7 @@ class Campaign:
     def _replay(self, backend, best: dict, first: dict | None) -> dict:
         """Fly the best (and first) candidates again for their records: the rrd, the report, a reproducibility check."""
         from tuner.backends.base import EvalRequest
-        from tuner.flight import json_safe
+        from tuner.history import json_safe
 
         out: dict = {}
         flights = {}
@@ -313,7 +313,7 @@ class Campaign:
 
 
 def _json_ready(obj):
-    from tuner.flight import json_safe
+    from tuner.history import json_safe
 
     return json_safe(obj)
 

@@ -228,7 +228,7 @@ def _fly(args) -> int:
     from tuner.backends.base import EvalRequest, EvalSetup
     from tuner.cost import TERMS, UNITS, CostSpec
     from tuner.errors import TunerError
-    from tuner.flight import json_safe
+    from tuner.history import json_safe
 
     cost_path = Path(args.cost) if args.cost else _repo_configs() / "cost.yaml"
     spec = CostSpec.load(cost_path)
@@ -305,7 +305,7 @@ def _calibrate(args) -> int:
     from tuner.calibrate import baseline_raw_terms, calibrate_weights
     from tuner.cost import UNITS, CostSpec
     from tuner.errors import TunerError
-    from tuner.flight import json_safe
+    from tuner.history import json_safe
 
     mission = Path(args.mission) if args.mission else _repo_configs() / "missions" / "composite_train.yaml"
     if not mission.is_file():

@@ -11,14 +11,27 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from tuner.errors import TunerError
 
 
-def _clean(v):
-    """JSON-safe copy: numpy types to Python, non-finite floats to None."""
-    from tuner.flight import json_safe
-
-    return json_safe(v)
+def json_safe(obj):
+    """Plain JSON types for meta dicts (numpy scalars/bools/arrays, NaN -> None)."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    return obj
 
 
 class HistoryWriter:
@@ -27,7 +40,7 @@ class HistoryWriter:
         self._f = open(self.path, "a", encoding="utf-8")
 
     def append(self, entry: dict) -> None:
-        line = json.dumps(_clean(entry), allow_nan=False, separators=(",", ":"))
+        line = json.dumps(json_safe(entry), allow_nan=False, separators=(",", ":"))
         self._f.write(line + "\n")
         # Flushed to the OS at once: a killed process loses nothing (fsync would only add power-loss safety).
         self._f.flush()

@@ -17,15 +17,15 @@ Rules every backend keeps:
 * ``submit`` never blocks on the flight itself; ``evaluate`` is ``submit().result()``.
 
 How a backend scores: it flies ``setup.fixed_params`` overlaid with ``req.params``
-(as the vehicle holds them, :func:`tuner.flight.px4_values`), watches the running
+(as the vehicle holds them, :func:`sitl.params.store.vehicle_values`), watches the running
 flight with :class:`tuner.feasibility.AbortMonitor` (fed each new block of rows: time,
 NED position, mission item) and stops it at the first failing row -- or, when it
 cannot watch the rows as they are flown (``mavlink``), applies the monitor to the
-complete record afterwards (:func:`tuner.flight.conclude_record`), which cuts it at
+complete record afterwards (:func:`tuner.backends.evaluation.conclude_record`), which cuts it at
 the same row -- then hands the complete flight record (a ``FlightRecord``, or the
 same arrays with meta ``waypoints_ned_m``, ``waypoint_commands``,
 ``waypoints_total``, ``waypoints_reached``, ``completed``, ``crashed``,
-``time_limit_s`` and ``params``) to :func:`tuner.flight.score_flight`.
+``time_limit_s`` and ``params``) to :func:`tuner.backends.evaluation.score_flight`.
 """
 from __future__ import annotations
 

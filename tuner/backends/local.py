@@ -31,7 +31,7 @@ def _worker_init(setup: EvalSetup) -> None:
 
 
 def _worker_eval(req: EvalRequest) -> EvalResult:
-    from tuner.flight import evaluate_in_process
+    from tuner.backends.evaluation import evaluate_in_process
 
     return evaluate_in_process(_WORKER_SETUP, req)
 
@@ -70,7 +70,7 @@ class LocalBackend(Backend):
 
     def evaluate(self, req: EvalRequest) -> EvalResult:
         """One evaluation, synchronously, in this process (no worker start-up for a single flight)."""
-        from tuner.flight import evaluate_in_process
+        from tuner.backends.evaluation import evaluate_in_process
 
         self.start()
         return evaluate_in_process(self.setup, req)
@@ -88,7 +88,7 @@ class LocalBackend(Backend):
         if self._pool is None:
             fut: Future = Future()
             try:
-                from tuner.flight import evaluate_in_process
+                from tuner.backends.evaluation import evaluate_in_process
 
                 fut.set_result(evaluate_in_process(self.setup, req))
             except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future

@@ -15,8 +15,8 @@ One evaluation, on one vehicle (:func:`tuner.link.flight_sequence.fly`):
 4. arm, AUTO.MISSION; the vehicle flies as fast as it can and closes its flight record at
    mission complete, crash, stall or the time limit, and announces it (SIM_REC);
 5. the record, fetched over MAVLink FTP (size and CRC-32 verified);
-6. the abort rules applied to the whole record (:func:`tuner.flight.conclude_record`) and
-   the cost from :func:`tuner.flight.score_flight`, the local backend's code.
+6. the abort rules applied to the whole record (:func:`tuner.backends.evaluation.conclude_record`) and
+   the cost from :func:`tuner.backends.evaluation.score_flight`, the local backend's code.
 
 The vehicle flies ``sitl.simulate``'s rows bit for bit, so both backends give the same
 cost (the vehicle flies past an abort that the local backend stops at; the record is cut
@@ -63,7 +63,7 @@ class MavlinkBackend(Backend):
 
     def __init__(self, setup: EvalSetup, *, workers: int = 1, connect: str | None = None, max_attempts: int = 3,
                  eval_timeout_s: float | None = None, heartbeat_timeout_s: float = 5.0) -> None:
-        from tuner.flight import _mission
+        from tuner.backends.evaluation import _mission
         from tuner.link.connect import parse_url
 
         workers = max(1, int(workers))
@@ -152,18 +152,19 @@ class MavlinkBackend(Backend):
         return [v.process.pid for v in self._vehicles if v.process is not None and v.process.pid is not None]
 
     def _evaluate(self, req: EvalRequest) -> EvalResult:
-        from tuner.flight import conclude_record, px4_values, score_flight
+        from sitl.errors import ParamError
+        from sitl.params.store import vehicle_values
+        from tuner.backends.evaluation import conclude_record, score_flight
 
         vehicle = self._free.get()
         t0 = time.perf_counter()
         try:
-            params = {**self.setup.fixed_params, **req.params}
-            bad = [k for k, v in params.items() if not _finite(v)]
-            if bad:
-                return EvalResult.failure(req, f"parameter {bad[0]} = {params[bad[0]]!r} is not finite",
-                                          time.perf_counter() - t0)
+            try:
+                values = vehicle_values({**self.setup.fixed_params, **req.params})
+            except ParamError as exc:  # NaN, a hard limit: refused as the vehicle (and in-process) would
+                return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
             # The seed is the setup's (the reset sets it), as Simulation(seed=) overrides SIM_SEED.
-            values = {k: v for k, v in px4_values(params).items() if k != "SIM_SEED"}
+            values.pop("SIM_SEED", None)
             why = ""
             for attempt in range(1, self.max_attempts + 1):
                 try:
@@ -284,9 +285,8 @@ class _Vehicle:
         """
         if self.checked:
             return
-        from sitl.params.store import ParamStore
+        from sitl.params.store import ParamStore, vehicle_values
         from sitl.vehicle.airframe import load_airframe
-        from tuner.flight import px4_values
 
         meta = rec.meta
         airframe = load_airframe(setup.vehicle)
@@ -295,8 +295,9 @@ class _Vehicle:
         expected = ParamStore(airframe.params)
         expected.update(values)
         flown = meta.get("params") or {}
-        exp = px4_values({k: v for k, v in expected.as_dict().items() if k != "SIM_SEED"})
-        other = [k for k, v in exp.items() if k in flown and px4_values({k: flown[k]})[k] != v]
+        exp = vehicle_values({k: v for k, v in expected.as_dict().items() if k != "SIM_SEED"})
+        held = vehicle_values({k: flown[k] for k in exp if k in flown})
+        other = [k for k, v in exp.items() if k in held and held[k] != v]
         if other:
             k = other[0]
             problems.append(f"{k} = {flown[k]!r} where the campaign flies {exp[k]!r}"
@@ -342,10 +343,3 @@ def _mission_items(mission):
         return items, (f"mission {mission.name}: stall_timeout_s {mission.stall_timeout_s:g} s is not sent over "
                        f"MAVLink (the vehicle uses {default_stall:g} s)")
     return items, None
-
-
-def _finite(v) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False

@@ -1,4 +1,4 @@
-"""One evaluation in-process: fly the mission in the simulation core, watching for early abort, and score it.
+"""An evaluation: fly the mission in-process watching for early abort, or conclude a fetched record; score it.
 
 The flight runs in chunks of ``AbortSpec.check_interval_s`` simulated seconds;
 between chunks the new rows go to the :class:`~tuner.feasibility.AbortMonitor`.
@@ -9,7 +9,8 @@ Backends that cannot watch the rows as they are flown (the MAVLink vehicle flies
 whole mission, then the tuner fetches the record) apply the same monitor to the
 complete record afterwards (:func:`conclude_record`); both end in :func:`_conclude`, so
 equal rows give equal records, verdicts and costs. Parameter values are flown as a PX4
-vehicle holds them (:func:`px4_values`: REAL32 parameters are float32), on every backend.
+vehicle holds them (:func:`sitl.params.store.vehicle_values`: REAL32 parameters are
+float32), on every backend.
 """
 from __future__ import annotations
 
@@ -17,8 +18,6 @@ import copy
 import json
 import math
 import time
-
-import numpy as np
 
 from tuner.backends.base import EvalRequest, EvalResult, EvalSetup
 from tuner.cost import flight_cost
@@ -115,34 +114,6 @@ def _conclude(rec, monitor, cut: int | None, time_limit_s: float):
     return rec, reason
 
 
-def px4_values(params: dict) -> dict:
-    """The values a PX4 vehicle holds for ``params``: REAL32 ones as float32, INT32 ones as int.
-
-    PX4 parameters are 32-bit, so a MAVLink vehicle can only fly a candidate's gains to
-    float32 precision; the in-process flight uses the same values, so that both backends
-    fly the same numbers. A REAL32 value becomes the shortest decimal of its float32
-    (what the vehicle stores and echoes, see sitl.mavlink.param_service.shortest_float).
-    Unknown names and values that are not numbers pass unchanged (the vehicle refuses them).
-    """
-    from sitl.params.table import PARAMS
-
-    out = {}
-    for name, value in params.items():
-        d = PARAMS.get(name)
-        try:
-            v = float(value)
-        except (TypeError, ValueError):
-            out[name] = value
-            continue
-        if d is None or not math.isfinite(v):
-            out[name] = value
-        elif d.is_int:
-            out[name] = int(v) if v.is_integer() else value
-        else:
-            out[name] = float(str(np.float32(v)))
-    return out
-
-
 # Parsed once per process: a campaign flies the same mission thousands of times (airframes are
 # cached by sitl.vehicle.airframe.load_airframe itself).
 _MISSIONS: dict = {}
@@ -168,18 +139,15 @@ def _rows(sim, start: int, stop: int):
 def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     """Fly and score one request here (the local backend's worker body; also `tuner fly`)."""
     from sitl.errors import SitlError
+    from sitl.params.store import vehicle_values
 
     t0 = time.perf_counter()
-    params = {**setup.fixed_params, **req.params}
-    bad = [k for k, v in params.items() if not _finite(v)]
-    if bad:
-        return EvalResult.failure(req, f"parameter {bad[0]} = {params[bad[0]]!r} is not finite", time.perf_counter() - t0)
-    params = px4_values(params)
     try:
+        params = vehicle_values({**setup.fixed_params, **req.params})
         rec, reason = fly_mission(setup.mission, params, seed=setup.seed, wind=setup.wind, vehicle=setup.vehicle,
                                   abort=setup.cost.abort)
     except SitlError as exc:
-        # The vehicle refuses the values (PX4 hard limits): this candidate cannot be flown.
+        # The vehicle refuses the values (NaN, PX4 hard limits): this candidate cannot be flown.
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
     return score_flight(setup, req, rec, reason, t0)
 
@@ -201,28 +169,3 @@ def score_flight(setup: EvalSetup, req: EvalRequest, rec, abort_reason: str | No
         res.record = rec
         res.swl_dB = swl
     return res
-
-
-def _finite(v) -> bool:
-    try:
-        return math.isfinite(float(v))
-    except (TypeError, ValueError):
-        return False
-
-
-def json_safe(obj):
-    """Plain JSON types for meta dicts (numpy scalars/bools/arrays, NaN -> None)."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj
