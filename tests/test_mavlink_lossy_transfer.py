@@ -86,8 +86,9 @@ class _LossyLink:
         self.requests[op] = self.requests.get(op, 0) + 1
         self.service.handle(self.peer, msg)
 
-    def next_datagram(self, timeout_s):
-        return self.rx.popleft() if self.rx else None
+    def datagrams(self, quiet_s):
+        while self.rx:
+            yield self.rx.popleft()
 
     def parse(self, data):
         return []

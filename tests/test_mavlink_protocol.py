@@ -282,6 +282,10 @@ def test_fly_mission_to_landing_reports_every_item_and_record_equals_simulate(re
     assert len(ref) == len(record)
     for name, arr in ref.arrays.items():
         np.testing.assert_array_equal(record.arrays[name], arr, err_msg=name)
+    # Some arrays only (what a tuner scores from): those, bit for bit, with the same meta
+    part = link.records.fetch(number, fields=("t_s", "rotor_rpm"))
+    assert sorted(part.arrays) == ["rotor_rpm", "t_s"] and part.meta == record.meta
+    np.testing.assert_array_equal(part.rotor_rpm, ref.rotor_rpm)
     # The SWL telemetry, streamed at 1 Hz of simulation time, is the acoustic model over the second before.
     from sitl.sim.api import add_acoustics
 
@@ -334,6 +338,8 @@ def test_component_metadata_is_served_over_ftp(link):
 def test_ftp_refuses_missing_files_and_writes(link):
     with pytest.raises(FtpError, match="not found"):
         link.ftp.fetch("records/flight_9999.npz")
+    with pytest.raises(FtpError, match="not found"):
+        link.ftp.fetch(f"records/flight_{link.records.last_number():04d}.npz?fields=t_s,no_such_array")
     index = link.records.index()
     assert "records" in index and "last_flight" in index
     from sitl.mavlink.protocol import ERR_FILE_PROTECTED, OP_REMOVE_FILE

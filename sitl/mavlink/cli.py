@@ -31,6 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--home", metavar="LAT,LON,ALT", help="home position, deg, deg, m AMSL (default PX4 SITL's Zurich)")
     g.add_argument("--record-dir", metavar="DIR", help="also write every flight record (.npz) to DIR")
     g.add_argument("--no-wind", action="store_true", help="disable Dryden turbulence and mean wind")
+    g.add_argument("--no-acoustic-telemetry", action="store_true",
+                   help="do not send the SWL telemetry (and do not load the acoustic model at start-up)")
     g.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages on stderr")
 
 
@@ -90,4 +92,4 @@ def config_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     from sitl.mavlink.server import serve
 
-    return serve(config_from_args(args))
+    return serve(config_from_args(args), acoustics=not args.no_acoustic_telemetry)

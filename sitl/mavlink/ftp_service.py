@@ -63,13 +63,24 @@ class VirtualFiles:
         if path == "records/index.json":
             return self.records.index_json()
         if path.startswith("records/"):
+            subset = self._record_subset(path)
+            if subset is not None:
+                return subset[0]
             entry = self.records.by_name(path[len("records/"):])
             return entry.data if entry is not None else None
         return None
 
+    def _record_subset(self, path: str) -> tuple[bytes, int] | None:
+        """``records/flight_NNNN.npz?fields=a,b``: some of the record's arrays (sitl.mavlink.records)."""
+        name, sep, fields = path[len("records/"):].partition("?fields=")
+        return self.records.subset(name, tuple(fields.split(","))) if sep else None
+
     def crc32(self, path: str) -> int | None:
         path = normalize(path)
         if path.startswith("records/"):
+            subset = self._record_subset(path)
+            if subset is not None:
+                return subset[1]
             entry = self.records.by_name(path[len("records/"):])
             if entry is not None:
                 return entry.crc32

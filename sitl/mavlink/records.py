@@ -11,6 +11,9 @@ Each closed record is serialised once as an uncompressed ``.npz`` in the layout
 with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compress (about
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
 The newest ``keep`` records stay in memory (and are written to ``directory`` if given).
+
+A client that needs only some arrays reads ``flight_NNNN.npz?fields=a,b,...``: the same
+layout with those arrays and the meta (a tuner scoring a flight needs ~40 % of the bytes).
 """
 from __future__ import annotations
 
@@ -72,6 +75,7 @@ class RecordStore:
         self.keep = max(1, int(keep))
         self.directory = Path(directory) if directory else None
         self._entries: dict[int, RecordEntry] = {}
+        self._subsets: dict[tuple[str, tuple[str, ...]], tuple[bytes, int]] = {}
         self.last_number = 0
 
     def add(self, record: FlightRecord, end_reason: str) -> RecordEntry:
@@ -88,6 +92,7 @@ class RecordStore:
         self._entries[number] = entry
         while len(self._entries) > self.keep:
             del self._entries[min(self._entries)]
+        self._subsets.clear()  # the subsets asked for are of the newest record
         if self.directory is not None:
             self.directory.mkdir(parents=True, exist_ok=True)
             tmp = self.directory / (entry.name + ".part")
@@ -104,6 +109,24 @@ class RecordStore:
                 return e
         return None
 
+    def subset(self, name: str, fields: tuple[str, ...]) -> tuple[bytes, int] | None:
+        """(npz bytes, CRC-32) of record ``name`` with only ``fields`` and the meta; None if either is unknown.
+
+        Built once per record and field list, so a transfer and its CRC check read the same bytes.
+        """
+        key = (name, fields)
+        if key not in self._subsets:
+            entry = self.by_name(name)
+            if entry is None:
+                return None
+            with np.load(io.BytesIO(entry.data)) as z:
+                if not fields or any(f not in z.files or f == "__meta__" for f in fields):
+                    return None
+                meta = json.loads(bytes(z["__meta__"]).decode())
+                data = record_to_npz_bytes(FlightRecord({f: z[f] for f in fields}, meta))
+            self._subsets[key] = (data, crc32_px4(data))
+        return self._subsets[key]
+
     def entries(self) -> list[RecordEntry]:
         return [self._entries[k] for k in sorted(self._entries)]
 
@@ -114,3 +137,4 @@ class RecordStore:
 
     def clear(self) -> None:
         self._entries.clear()
+        self._subsets.clear()

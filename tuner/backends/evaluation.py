@@ -65,6 +65,11 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     return _conclude(sim.record(), monitor, cut, m.time_limit_s)
 
 
+# The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only these.
+SCORED_FIELDS = ("t_s", "position_ned_m", "euler_rad", "mission_item", "thrust_sp_norm", "power_W",
+                 "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")
+
+
 # Every flight starts on the ground at the NED origin (sitl.sim.state.new_state; the MAVLink
 # vehicle's reset puts it back there), which is where the abort checks measure from.
 START_NED_M = (0.0, 0.0, 0.0)

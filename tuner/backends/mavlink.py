@@ -14,7 +14,9 @@ One evaluation, on one vehicle (:func:`tuner.link.flight_sequence.fly`):
 3. the mission, uploaded as local-NED items (exact to 0.1 mm; degE7 would round to ~1 cm);
 4. arm, AUTO.MISSION; the vehicle flies as fast as it can and closes its flight record at
    mission complete, crash, stall or the time limit, and announces it (SIM_REC);
-5. the record, fetched over MAVLink FTP (size and CRC-32 verified);
+5. the record, fetched over MAVLink FTP (size and CRC-32 verified): only the arrays the
+   scoring reads (:data:`tuner.backends.evaluation.SCORED_FIELDS`, ~40 % of the bytes)
+   unless the whole record is wanted;
 6. the abort rules applied to the whole record (:func:`tuner.backends.evaluation.conclude_record`) and
    the cost from :func:`tuner.backends.evaluation.score_flight`, the local backend's code.
 
@@ -107,12 +109,14 @@ class MavlinkBackend(Backend):
             else:
                 vehicles = [_Vehicle(self, i, process_args=self._sitl_args()) for i in range(self.workers)]
             try:
-                # The first compiles the kernels into numba's cache (when cold); the others then load them.
-                vehicles[0].connect()
-                if len(vehicles) > 1:
-                    with ThreadPoolExecutor(len(vehicles) - 1) as ex:
-                        for f in [ex.submit(v.connect) for v in vehicles[1:]]:
-                            f.result()
+                for v in vehicles:
+                    v.launch()
+                # While the vehicles boot, this process loads what scoring needs (the acoustic model,
+                # its compiled kernels): start-up costs the longer of the two, not their sum.
+                with ThreadPoolExecutor(len(vehicles) + 1) as ex:
+                    futures = [ex.submit(_warm_scoring, self.setup)] + [ex.submit(v.connect) for v in vehicles]
+                    for f in futures:
+                        f.result()
             except BaseException:
                 for v in vehicles:
                     v.close()
@@ -124,7 +128,8 @@ class MavlinkBackend(Backend):
             self._started = True
 
     def _sitl_args(self) -> list[str]:
-        args = ["--seed", str(int(self.setup.seed))]
+        # The tuner turns the SWL telemetry off anyway: the vehicle need not load the acoustic model.
+        args = ["--seed", str(int(self.setup.seed)), "--no-acoustic-telemetry"]
         if not self.setup.wind:
             args.append("--no-wind")
         if self.setup.vehicle:
@@ -168,7 +173,7 @@ class MavlinkBackend(Backend):
             why = ""
             for attempt in range(1, self.max_attempts + 1):
                 try:
-                    rec = vehicle.fly(values)
+                    rec = vehicle.fly(values, whole=req.want_record)
                 except _Refused as exc:
                     return EvalResult.failure(req, str(exc), time.perf_counter() - t0, attempt)
                 except _Retry as exc:
@@ -211,8 +216,13 @@ class _Vehicle:
             return self.url.text
         return f"SITL {self.index} (udp {self.process.port})"
 
+    def launch(self) -> None:
+        """Spawn our process without waiting for it (:meth:`connect` waits); nothing for an attached vehicle."""
+        if self.process is not None:
+            self.process.launch()
+
     def connect(self) -> None:
-        """(Re)start our process, or hear the attached vehicle; TunerError when it does not come up."""
+        """(Re)start our process unless launched, or hear the attached vehicle; TunerError when it does not come up."""
         from tuner.link.commands import CommandError
         from tuner.link.link import LinkError
 
@@ -239,10 +249,13 @@ class _Vehicle:
 
     def recover(self) -> None:
         """After trouble: a fresh process (ours), or the attached vehicle heard again."""
+        self.launch()
         self.connect()
 
-    def fly(self, values: dict):
-        """One flight from a reset; the verified FlightRecord. Raises _Refused or _Retry."""
+    def fly(self, values: dict, whole: bool = False):
+        """One flight from a reset; the verified FlightRecord (``whole``: every array, else those
+        scoring reads). Raises _Refused or _Retry."""
+        from tuner.backends.evaluation import SCORED_FIELDS
         from tuner.link.commands import CommandError
         from tuner.link.flight_sequence import fly
         from tuner.link.ftp import FtpError
@@ -259,7 +272,8 @@ class _Vehicle:
         seed = int(b.setup.seed)
         try:
             rec = fly(link, b.items, values, seed=seed if seed < _FLOAT32_EXACT_INT else None,
-                      time_limit_s=b.time_limit_s, restore_params=True, timeout_s=b.eval_timeout_s)
+                      time_limit_s=b.time_limit_s, restore_params=True, timeout_s=b.eval_timeout_s,
+                      fields=None if whole else SCORED_FIELDS)
         except ParamRefused as exc:
             raise _Refused(f"the vehicle refused {exc}") from None
         except (LinkError, FtpError, CommandError, MissionRefused, OSError, ValueError, KeyError) as exc:
@@ -319,6 +333,29 @@ class _Vehicle:
             self.link = None
         if self.process is not None:
             self.process.close()
+
+
+def _warm_scoring(setup: EvalSetup) -> None:
+    """Load the acoustic model for the campaign's rotors and its compiled kernels (two dummy hover rows)."""
+    import numpy as np
+
+    from sitl.vehicle.airframe import load_airframe
+    from tuner import noise_source
+
+    airframe = load_airframe(setup.vehicle)
+    rows = type("Rows", (), {})()
+    rows.meta = {"rotor_positions_m": [list(r) for r in airframe.rotor_positions_m],
+                 "rotor_blades": airframe.rotor.blades, "rotor_diameter_m": 2.0 * airframe.rotor.tip_radius_m}
+    n = len(airframe.rotor_positions_m)
+    rows.t_s = np.zeros(2)
+    rows.rotor_rpm = np.full((2, n), 1000.0)
+    rows.quaternion_wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (2, 1))
+    rows.rotor_thrust_N = np.ones((2, n))
+    rows.rotor_torque_Nm = np.ones((2, n))
+    try:
+        noise_source.source_swl_dB(rows)
+    except Exception:  # noqa: BLE001 - only a head start: the first evaluation meets and reports the problem
+        pass
 
 
 def _mission_items(mission):

@@ -86,17 +86,26 @@ class SitlProcess:
         return _launcher().submit(subprocess.Popen, cmd, cwd=str(REPO), env=env, stdin=subprocess.DEVNULL,
                                   stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True).result()
 
+    def launch(self) -> None:
+        """Spawn the process on a free port (stopping any previous one); :meth:`start` then waits for it.
+
+        Launched first, the vehicle boots (imports, compiled kernels, surrogate) while the
+        tuner prepares its own side.
+        """
+        self.stop()
+        self.port = free_udp_port()
+        self.proc = self._spawn(self.port)
+        self.starts += 1
+
     def start(self):
-        """Launch (stopping any previous process) and return a System (tuner.link) that heard it ready."""
+        """A System (tuner.link) that heard the vehicle ready, quiet; launches it first unless it is running."""
         from tuner.link.connect import request_heartbeat
         from tuner.link.link import LinkError
         from tuner.link.system import udp_system
 
-        self.stop()
+        if not self.alive():
+            self.launch()
         for _ in range(5):
-            self.port = free_udp_port()
-            self.proc = self._spawn(self.port)
-            self.starts += 1
             link = udp_system(f"127.0.0.1:{self.port}", timeout_s=self.link_timeout_s)
             deadline = time.monotonic() + self.ready_timeout_s
             try:
@@ -109,7 +118,7 @@ class SitlProcess:
                     except LinkError:
                         continue
                     link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))  # the record counter stays: a lost
-                    return link                                       # announcement is repeated at 1 Hz
+                    return link                                                # announcement is repeated at 1 Hz
             except BaseException:
                 link.close()
                 self.stop()
@@ -123,11 +132,12 @@ class SitlProcess:
                 code = self.proc.returncode
                 self.stop()
                 raise TunerError(f"the SITL vehicle exited with code {code} at start-up: {self.log_tail()}")
-            self.stop()  # the port was taken in between: another one
+            self.launch()  # the port was taken in between: another one
+        self.stop()
         raise TunerError("no free UDP port for a SITL vehicle after 5 tries")
 
     def kill(self) -> None:
-        """SIGKILL now (tests: a vehicle dying mid-evaluation)."""
+        """SIGKILL now (closing; tests: a vehicle dying mid-evaluation)."""
         if self.alive():
             os.kill(self.proc.pid, signal.SIGKILL)
 
@@ -152,6 +162,9 @@ class SitlProcess:
             proc.wait()
 
     def close(self) -> None:
+        """Stop for good: SIGKILL, not SIGTERM and a wait for its exit, as the vehicle holds nothing
+        to save (its records are fetched, its parameters not persisted: no --param-store)."""
+        self.kill()
         self.stop()
         if self._log is not None:
             self._log.close()

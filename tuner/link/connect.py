@@ -17,11 +17,7 @@ from __future__ import annotations
 import socket
 from dataclasses import dataclass
 
-from sitl.mavlink.dialect import mavlink as M
 from tuner.errors import TunerError
-from tuner.link.link import LinkError
-from tuner.link.system import System
-from tuner.link.transport import UdpListenTransport, UdpTransport
 
 DEFAULT_HEARTBEAT_TIMEOUT_S = 5.0
 BOOT_TIMEOUT_S = 240.0  # a vehicle that answers but is still loading (cold numba cache)
@@ -55,8 +51,12 @@ def parse_url(text: str) -> LinkUrl:
     return LinkUrl(raw, listen, host, int(port))
 
 
-def make_system(url: LinkUrl, timeout_s: float = 1.0) -> System:
+# The link is imported when a link is opened: parsing a URL (checking a campaign) stays light.
+
+def make_system(url: LinkUrl, timeout_s: float = 1.0):
     """An unconnected System for ``url`` (no heartbeat awaited yet)."""
+    from tuner.link.system import System
+    from tuner.link.transport import UdpListenTransport, UdpTransport
     if url.listen:
         try:
             transport = UdpListenTransport(url.host, url.port)
@@ -71,22 +71,25 @@ def make_system(url: LinkUrl, timeout_s: float = 1.0) -> System:
     return System(UdpTransport((url.host, url.port)), timeout_s=timeout_s)
 
 
-def request_heartbeat(vehicle: System) -> None:
+def request_heartbeat(vehicle) -> None:
     """Ask for a HEARTBEAT now rather than wait up to a second for the 1 Hz stream.
 
     No ACK awaited: a vehicle still booting answers later, and the HEARTBEAT wait covers it.
     """
+    from sitl.mavlink.dialect import mavlink as M
     vehicle.send(M.MAVLink_command_long_message(vehicle.target_system, vehicle.target_component,
                                                 M.MAV_CMD_REQUEST_MESSAGE, 0, M.MAVLINK_MSG_ID_HEARTBEAT,
                                                 0, 0, 0, 0, 0, 0))
 
 
 def open_link(url: str | LinkUrl, heartbeat_timeout_s: float = DEFAULT_HEARTBEAT_TIMEOUT_S,
-              timeout_s: float = 1.0) -> System:
+              timeout_s: float = 1.0):
     """A System that has heard the vehicle's HEARTBEAT, the vehicle past its boot.
 
     TunerError "no heartbeat from URL within N s" when nothing answers.
     """
+    from sitl.mavlink.dialect import mavlink as M
+    from tuner.link.link import LinkError
     url = parse_url(url) if isinstance(url, str) else url
     vehicle = make_system(url, timeout_s=timeout_s)
     try:

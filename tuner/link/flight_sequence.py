@@ -18,12 +18,13 @@ PHASES = ("reset", "parameters", "mission upload", "arm + start", "flight", "rec
 
 def fly(vehicle, mission, params: dict | None = None, *, seed: int | None = None,
         time_limit_s: float | None = None, restore_params: bool = False, frame: str = "local",
-        timeout_s: float = 600.0, lap=None):
+        timeout_s: float = 600.0, fields: tuple[str, ...] | None = None, lap=None):
     """One flight from a reset on ``vehicle`` (a :class:`~tuner.link.system.System`); its FlightRecord.
 
     ``mission``: a Mission (its ``time_limit_s`` applies unless given) or a list of MavItem.
     ``restore_params``: the reset first restores the vehicle's launch parameters, so that
-    only ``params`` differ from them. ``lap(phase)`` is called as each of :data:`PHASES` ends.
+    only ``params`` differ from them. ``fields``: fetch only these arrays of the record.
+    ``lap(phase)`` is called as each of :data:`PHASES` ends.
     """
     lap = lap or (lambda _phase: None)
     if time_limit_s is None:
@@ -41,6 +42,6 @@ def fly(vehicle, mission, params: dict | None = None, *, seed: int | None = None
     lap(PHASES[3])
     number = vehicle.records.wait_new(before, timeout_s)
     lap(PHASES[4])
-    record = vehicle.records.fetch(number)
+    record = vehicle.records.fetch(number, fields)
     lap(PHASES[5])
     return record

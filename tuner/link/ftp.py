@@ -10,7 +10,7 @@ received and closes the session. Silence is judged by the link's round-trip esti
 :class:`FtpError`; nothing unverified is returned.
 
 Burst packets from the vehicle are decoded on a fast path (plain MAVLink 2 frame, CRC
-checked with pymavlink's x25crc) because a flight record is tens of thousands of packets;
+checked with fastcrc's X.25) because a flight record is tens of thousands of packets;
 signed links go through pymavlink's full parser.
 """
 from __future__ import annotations
@@ -19,35 +19,44 @@ import struct
 from collections import deque
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, NAK_TEXT, OP_ACK, OP_BURST, OP_CRC32, OP_NAK,
-                                   OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp, unpack_ftp)
+from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C (pymavlink uses it too when present)
+
+from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, FTP_HEADER, NAK_TEXT, OP_ACK, OP_BURST,
+                                   OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp,
+                                   unpack_ftp)
 from sitl.mavlink.rtt import Resends
 from sitl.mavlink.wire import crc32_px4
 
-_FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL
+_FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL  # < 256: one byte of the 3-byte id
 _FTP_CRC_EXTRA = bytes((mavlink.MAVLink_file_transfer_protocol_message.crc_extra,))
+_PAYLOAD_LEN = 254  # target_network, target_system, target_component, then the 251-byte FTP payload
+_MIN_FRAME = 10 + 3 + FTP_HEADER.size + 2  # header, targets, FTP header, CRC
 
 
 class FtpError(RuntimeError):
     """A transfer that failed or could not be verified."""
 
 
-def fast_ftp_payload(data: bytes, system_id: int) -> bytes | None:
-    """The 251-byte FTP payload of an unsigned MAVLink 2 FILE_TRANSFER_PROTOCOL frame for us, else None."""
-    if len(data) < 15 or data[0] != 0xFD or data[2] != 0:
+def fast_ftp_reply(data: bytes, system_id: int) -> tuple | None:
+    """:func:`~sitl.mavlink.protocol.unpack_ftp` of an unsigned MAVLink 2 FILE_TRANSFER_PROTOCOL frame
+    for us, straight from the datagram; None for anything else (left to pymavlink's parser).
+
+    A flight record is ~31 000 of these: one CRC call over the frame in place, one header
+    unpack, one copy of the data.
+    """
+    n = len(data)
+    if n < _MIN_FRAME or data[0] != 0xFD or data[2] != 0 or n != 12 + data[1] or data[7] != _FTP_ID \
+            or data[8] or data[9]:
         return None
-    if data[7] | (data[8] << 8) | (data[9] << 16) != _FTP_ID:
+    if mcrf4xx(_FTP_CRC_EXTRA, mcrf4xx(memoryview(data)[1:n - 2])) != data[n - 2] | (data[n - 1] << 8):
         return None
-    plen = data[1]
-    if len(data) != 12 + plen:
+    if data[11] not in (0, system_id):
         return None
-    crc = mavlink.x25crc(data[1:10 + plen] + _FTP_CRC_EXTRA).crc
-    if crc != data[10 + plen] | (data[11 + plen] << 8):
-        return None
-    payload = data[10:10 + plen].ljust(254, b"\x00")
-    if payload[1] not in (0, system_id):
-        return None
-    return payload[3:]
+    if n < 12 + _PAYLOAD_LEN:  # MAVLink 2 cut the payload's trailing zero bytes: put them back
+        data = data[:n - 2].ljust(10 + _PAYLOAD_LEN, b"\x00") + data[n - 2:]
+    seq, session, opcode, size, req_op, burst, _pad, offset = FTP_HEADER.unpack_from(data, 13)
+    size = min(size, DATA_MAX)
+    return seq, session, opcode, size, req_op, burst, offset, data[25:25 + size]
 
 
 class Ftp:
@@ -73,19 +82,19 @@ class Ftp:
         return self._seq
 
     def _replies(self, timeout_s: float):
-        """FTP payloads from the vehicle until ``timeout_s`` passes without one."""
+        """FTP replies from the vehicle, unpacked (:func:`~sitl.mavlink.protocol.unpack_ftp`), until
+        ``timeout_s`` passes without one."""
         link = self.link
-        while True:
-            data = link.next_datagram(timeout_s)
-            if data is None:
-                return
-            payload = None if link.signing else fast_ftp_payload(data, link.system_id)
-            if payload is not None:
-                yield payload
+        fast = not link.signing
+        system_id = link.system_id
+        for data in link.datagrams(timeout_s):
+            reply = fast_ftp_reply(data, system_id) if fast else None
+            if reply is not None:
+                yield reply
                 continue
             for msg in link.parse(data):
-                if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, link.system_id):
-                    yield bytes(msg.payload)
+                if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, system_id):
+                    yield unpack_ftp(bytes(msg.payload))
 
     def _rto(self, attempt: int = 0) -> float:
         """Wait before a resend: the link's round-trip estimate (sitl/mavlink/rtt.py), at most timeout_s."""
@@ -98,8 +107,7 @@ class Ftp:
             sent_at = self.link.clock()
             seq = self._send(session, opcode, offset, data, size)
             deadline = sent_at + wait
-            for payload in self._replies(wait):
-                r = unpack_ftp(payload)
+            for r in self._replies(wait):
                 if r[0] == (seq + 1) & 0xFFFF and r[4] == opcode and r[2] in (OP_ACK, OP_NAK):
                     sends.answered(attempt, sent_at)
                     return r
@@ -190,8 +198,7 @@ class Ftp:
             if outstanding == 0:
                 return missing  # every chunk asked for once
             completed = got = False
-            for payload in self._replies(silence.wait_s()):
-                _seq, _sess, opcode, psize, req_op, burst_done, offset, data = unpack_ftp(payload)
+            for _seq, _sess, opcode, psize, req_op, burst_done, offset, data in self._replies(silence.wait_s()):
                 if req_op != OP_BURST:
                     continue
                 got = True
@@ -253,8 +260,7 @@ class Ftp:
         while missing:
             ask_more()
             got = False
-            for payload in self._replies(silence.wait_s()):
-                _seq, _sess, opcode, psize, req_op, _done, offset, data = unpack_ftp(payload)
+            for _seq, _sess, opcode, psize, req_op, _done, offset, data in self._replies(silence.wait_s()):
                 if req_op != OP_READ:
                     continue
                 if opcode == OP_NAK:

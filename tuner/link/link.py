@@ -100,6 +100,25 @@ class Link:
             # Wake for our own HEARTBEAT too: it is how the vehicle learns where we are.
             self.transport.wait(min(left, max(0.0, self._next_heartbeat - self.clock()) + 1e-3))
 
+    def datagrams(self, quiet_s: float):
+        """Datagrams from the vehicle until ``quiet_s`` passes without one (bulk transfers).
+
+        What is queued is handed out without a wait or a clock read per datagram; a consumer
+        that stops early leaves the rest queued, as with :meth:`next_datagram`.
+        """
+        rx = self._rx
+        while True:
+            if not rx:
+                self._beat()
+                self.transport.receive(rx, _RX_QUEUE)
+                if not rx:
+                    data = self.next_datagram(quiet_s)
+                    if data is None:
+                        return
+                    yield data
+                    continue
+            yield rx.popleft()
+
     def parse(self, data: bytes) -> list:
         """The vehicle's messages in one datagram (observed on the way)."""
         try:

@@ -43,13 +43,17 @@ class Records:
         """records/index.json: {'last_flight': n, 'records': [{flight, file, size, crc32, ...}]}."""
         return json.loads(self.ftp.fetch("records/index.json"))
 
-    def fetch(self, flight: int | None = None):
-        """The flight record (default: the newest) as a FlightRecord, transfer verified."""
+    def fetch(self, flight: int | None = None, fields: tuple[str, ...] | None = None):
+        """The flight record (default: the newest) as a FlightRecord, transfer verified.
+
+        ``fields``: only these arrays (and the meta), fewer bytes over the link.
+        """
         from sitl.sim.record import FlightRecord
 
         if flight is None:
             flight = self.last_number()
             if flight == 0:
                 raise FtpError("no flight record on the vehicle yet")
-        data = self.ftp.fetch(f"records/flight_{int(flight):04d}.npz")
+        query = f"?fields={','.join(fields)}" if fields else ""
+        data = self.ftp.fetch(f"records/flight_{int(flight):04d}.npz{query}")
         return FlightRecord.load(io.BytesIO(data))
