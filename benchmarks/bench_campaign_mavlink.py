@@ -106,7 +106,8 @@ def main() -> None:
             failed_alike = all((a[i]["cost"] is None) == (b[i]["cost"] is None) for i in a if i in b)
             print(f"\n  local vs mavlink: same {len(a)} candidates {same_params}; failures alike {failed_alike}; "
                   f"largest relative cost difference {max(diffs):.3g} over {len(diffs)} flights (must be <= 1e-6)")
-            print(f"  evaluations/s: mavlink {summary['evaluations_per_s']:.2f}, local {lsummary['evaluations_per_s']:.2f} "
+            print(f"  evaluations/s: mavlink {summary['evaluations_per_s']:.2f}, "
+                  f"local {lsummary['evaluations_per_s']:.2f} "
                   f"(mavlink / local wall time {summary['wall_s'] / lsummary['wall_s']:.2f}x)")
     if args.fly_repeats > 0:
         bare = bare_flight_s()

@@ -359,3 +359,35 @@ def test_a_silent_peer_sleeps_and_wakes_with_its_settings():
     finally:
         client.close()
         t.close()
+
+
+def test_a_batch_of_param_sets_is_stored_and_echoed_at_once_and_rebinds_the_gains_once():
+    from types import SimpleNamespace
+
+    from sitl.mavlink.param_service import ParamService
+    from sitl.mavlink.wire import param_set_message
+    from sitl.params.store import MAV_PARAM_TYPE_REAL32, ParamStore
+
+    class Vehicle:  # records how often the gains would be rebound
+        def __init__(self):
+            self.sim = SimpleNamespace(params=ParamStore())
+            self.batches = []
+
+        def set_params(self, values):
+            self.batches.append(dict(values))
+
+    # GIVEN three PARAM_SETs arriving in one batch of datagrams
+    vehicle, sent = Vehicle(), Sent()
+    svc = ParamService(vehicle, sent, lambda *a, **k: None)
+    gcs, codec = M.MAVLink(None, 245, 190), M.MAVLink(None, 1, 1)
+    values = {"MC_ROLLRATE_P": 0.12, "MC_PITCHRATE_P": 0.13, "MPC_XY_P": 0.9}
+    for name, v in values.items():
+        frame = param_set_message(1, 1, name, param_value_bytes(v, False), MAV_PARAM_TYPE_REAL32).pack(gcs)
+        svc.handle(_peer(), codec.parse_buffer(frame)[0])
+    # THEN each is stored and echoed as it comes, the gains not yet rebound
+    assert [vehicle.sim.params[n] for n in values] == list(values.values())
+    assert len(sent.of("PARAM_VALUE")) == 3 and vehicle.batches == []
+    # WHEN the server polls before the vehicle steps: one rebind for the batch
+    svc.poll()
+    svc.poll()
+    assert vehicle.batches == [values]
