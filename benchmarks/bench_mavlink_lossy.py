@@ -26,9 +26,9 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 from bench_mavlink_mission import evaluation, free_port  # noqa: E402
 from udp_relay import LossyRelay  # noqa: E402
 
-from tuner.link.system import udp_system  # noqa: E402
 from sitl.mavlink.rtt import RttEstimator  # noqa: E402
 from sitl.mission.mission import load_mission  # noqa: E402
+from tuner.link.system import udp_system  # noqa: E402
 
 MISSION = REPO / "configs" / "missions" / "composite_train.yaml"
 TIMEOUT_S = 0.5  # what the tuner's MAVLink backend uses
