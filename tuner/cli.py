@@ -1,4 +1,4 @@
-"""`tuner` command line: run / fly / params / zn / calibrate / report.
+"""`tuner` command line: run / study / fly / params / zn / calibrate / report.
 
 Start-up stays well under a second: nothing heavy (numba, the simulation,
 torch, rerun, matplotlib) is imported until a handler runs. User errors print
@@ -68,6 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
     p.set_defaults(func=_run)
+
+    from tuner.study.command import add_parser as add_study_parser
+
+    add_study_parser(sub)
 
     p = sub.add_parser("fly", help="fly one mission and print its cost", description="Fly a mission once and score it.")
     p.add_argument("--mission", required=True, help="mission YAML")
