@@ -14,46 +14,38 @@ def add_parser(sub) -> None:
                                    "side by side; then the generalisation flights on the unseen mission, "
                                    "study.json, report.md, figures and study.rrd.")
     p.add_argument("--config", help="study YAML (configs/studies/paper.yaml, quick.yaml)")
-    # Parsed here, not by argparse, so that a bad value is one error line like every other user error.
-    p.add_argument("--seeds", metavar="N", help="optimizer seeds per cell (default: the study's)")
-    p.add_argument("--scale", metavar="F", help="every budget x F (e.g. 0.1 for a quick look)")
-    p.add_argument("--backend", metavar="local|mavlink", help="where flights run (default: the study's)")
-    p.add_argument("--workers", metavar="N", help="campaigns side by side (default: the study's)")
-    p.add_argument("--out", metavar="DIR", help="study directory (default logs/<study>-<time>)")
-    p.add_argument("--resume", metavar="DIR", help="continue the study in DIR")
+    # Parsed by run(), not by argparse, so that a bad value is one error line like every other user error.
+    for flag, metavar, text in (
+            ("--seeds", "N", "optimizer seeds per cell (default: the study's)"),
+            ("--scale", "F", "every budget x F (e.g. 0.1 for a quick look)"),
+            ("--backend", "local|mavlink", "where flights run (default: the study's)"),
+            ("--workers", "N", "campaigns side by side (default: the study's)"),
+            ("--out", "DIR", "study directory (default logs/<study>-<time>)"),
+            ("--resume", "DIR", "continue the study in DIR")):
+        p.add_argument(flag, metavar=metavar, help=text)
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.set_defaults(func=run)
 
 
-def _int(text, flag: str, lo: int):
+def _option(text, flag: str, convert, ok, expected: str):
     if text is None:
         return None
     try:
-        v = int(text)
+        value = convert(text)
     except ValueError:
-        raise TunerError(f"{flag}: expected an integer, got {text!r}") from None
-    if v < lo:
-        raise TunerError(f"{flag}: must be at least {lo}, got {v}")
-    return v
-
-
-def _scale(text):
-    if text is None:
-        return None
-    try:
-        v = float(text)
-    except ValueError:
-        v = math.nan
-    if not (math.isfinite(v) and v > 0):
-        raise TunerError(f"--scale: must be a positive number (budget x F), got {text!r}")
-    return v
+        value = None
+    if value is None or not ok(value):
+        raise TunerError(f"{flag}: expected {expected}, got {text!r}")
+    return value
 
 
 def run(args) -> int:
     from tuner.study.config import BACKENDS, load_study
     from tuner.study.runner import new_study_dir, run_study, study_for_resume
 
-    seeds, scale, workers = _int(args.seeds, "--seeds", 1), _scale(args.scale), _int(args.workers, "--workers", 1)
+    seeds = _option(args.seeds, "--seeds", int, lambda v: v >= 1, "a whole number of at least 1")
+    workers = _option(args.workers, "--workers", int, lambda v: v >= 1, "a whole number of at least 1")
+    scale = _option(args.scale, "--scale", float, lambda v: math.isfinite(v) and v > 0, "a positive number (budget x F)")
     if args.backend is not None and args.backend not in BACKENDS:
         raise TunerError(f"--backend: unknown {args.backend!r} (expected {' or '.join(BACKENDS)})")
     if args.resume:

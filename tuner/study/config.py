@@ -109,9 +109,9 @@ def _read(path: Path, seen: tuple = ()) -> dict:
     data = load_yaml(path, "study file")
     if not isinstance(data, dict):
         raise TunerError(f"{path}: a study must be a mapping (name, test_cases, optimizers, seeds, ...)")
-    for k in data:
-        if k not in _KEYS:
-            raise TunerError(f"{path}: {k}: unknown field (known: {', '.join(sorted(_KEYS))})")
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise TunerError(f"{path}: {unknown[0]}: unknown field (known: {', '.join(sorted(_KEYS))})")
     data = {k: (v, path) for k, v in data.items()}  # each value with the file it came from
     base = data.pop("base", None)
     if base is None:
