@@ -9,6 +9,7 @@ optimizer_options:      # populations small enough for several generations in 30
   gwo: {population: 10}
   pso: {population: 10}
   ga: {population: 10}
+  bo: {fit_every: 20, acq_candidates: 256}
 generalisation:
   test_case: testcase3_warm_turbulence
   mission: ../missions/unseen_test.yaml

@@ -17,6 +17,14 @@ cost per ask is bounded, independent of how many points were told:
   ``fit_maxiter`` L-BFGS iterations: consecutive local sets overlap almost
   entirely, so the previous optimum is a close start (a cold fit of 100
   spread-out points takes ~260 iterations, ~1.4 s).
+* ``fit_every`` k > 1 refits the hyperparameters on every k-th trust-region ask
+  only; in between the GP is conditioned on the current local set with the last
+  fit's hyperparameters (exact posterior, no L-BFGS), which is most of an ask's cost.
+* ``acq_candidates`` N > 0 maximises the acquisition over N scrambled-Sobol points
+  of the trust region (TuRBO's own discrete maximisation, one batched posterior)
+  instead of ``optimize_acqf``'s gradient restarts; several points are picked
+  greedily, each with the ones before it as ``X_pending``. With both, an ask costs
+  a small fraction of a 0.2-s flight (``benchmarks/bench_study.py``).
 * Costs above the local set's upper Tukey fence (Q3 + 1.5 IQR) are clipped to
   the fence before fitting: failure penalties (the cost's 1000-point completion
   term, infeasible runs) would otherwise dominate the GP's scale.
@@ -67,6 +75,8 @@ class BayesianOptimizer(Optimizer):
         num_restarts: int = 4,
         raw_samples: int = 256,
         fit_maxiter: int = 100,
+        fit_every: int = 1,
+        acq_candidates: int = 0,
         length_init: float = 0.8,
         length_min: float = 0.5**7,
         length_max: float = 1.6,
@@ -82,6 +92,10 @@ class BayesianOptimizer(Optimizer):
         self.num_restarts = _positive_int(self.name, "num_restarts", num_restarts)
         self.raw_samples = _positive_int(self.name, "raw_samples", raw_samples)
         self.fit_maxiter = _positive_int(self.name, "fit_maxiter", fit_maxiter)
+        self.fit_every = _positive_int(self.name, "fit_every", fit_every)
+        if isinstance(acq_candidates, bool) or not isinstance(acq_candidates, (int, np.integer)) or acq_candidates < 0:
+            raise OptionError(f"{self.name}: acq_candidates must be a non-negative integer, got {acq_candidates!r}")
+        self.acq_candidates = int(acq_candidates)
         self.length_init = check_positive(self.name, "length_init", length_init)
         self.length_min = check_positive(self.name, "length_min", length_min)
         self.length_max = check_positive(self.name, "length_max", length_max)
@@ -102,6 +116,7 @@ class BayesianOptimizer(Optimizer):
         self._failures = 0
         self.restarts = 0
         self._hyper: dict[str, np.ndarray] = {}  # the last fit's raw GP hyperparameters, by name
+        self._since_fit = 0  # trust-region asks since the hyperparameters were last fitted
 
     # -- Optimizer hooks ---------------------------------------------------------------------------
     def _ask(self, n: int | None, first_id: int) -> np.ndarray:
@@ -146,6 +161,7 @@ class BayesianOptimizer(Optimizer):
             "failures": self._failures,
             "restarts": self.restarts,
             "hyper": self._hyper,
+            "since_fit": self._since_fit,
         }
 
     def _load_state(self, state: dict[str, Any]) -> None:
@@ -157,17 +173,27 @@ class BayesianOptimizer(Optimizer):
         self._successes, self._failures = int(state["successes"]), int(state["failures"])
         self.restarts = int(state["restarts"])
         self._hyper = {k: np.asarray(v) for k, v in state["hyper"].items()}
+        self._since_fit = int(state.get("since_fit", 0))
 
     # -- internals -----------------------------------------------------------------------------------
     def _design(self, first: np.ndarray | None) -> np.ndarray:
         """Scrambled Sobol points over the cube; ``first`` (the warm start) replaces the first one."""
-        from scipy.stats import qmc
-
         m = max(1, math.ceil(math.log2(self.n_init)))
-        X = qmc.Sobol(self.dim, scramble=True, rng=self.rng).random_base2(m)[: self.n_init]
+        X = self._sobol().random_base2(m)[: self.n_init]
         if first is not None:
             X[0] = first
         return X
+
+    def _sobol(self):
+        """A scrambled Sobol sequence drawn from ``self.rng``.
+
+        Seeded with a number from ``self.rng``, not given ``self.rng`` itself: Sobol scrambles from
+        the generator's seed sequence, which a restored state (bit generator state only) lacks, so a
+        restored optimizer would draw other points than the original.
+        """
+        from scipy.stats import qmc
+
+        return qmc.Sobol(self.dim, scramble=True, rng=np.random.default_rng(int(self.rng.integers(2**63))))
 
     def _restart(self) -> None:
         self.restarts += 1
@@ -212,30 +238,64 @@ class BayesianOptimizer(Optimizer):
                 for key, param in model.named_parameters():
                     if key in self._hyper and self._hyper[key].shape == tuple(param.shape):
                         param.copy_(torch.as_tensor(self._hyper[key], dtype=param.dtype))
-            try:
-                fit_gpytorch_mll(
-                    ExactMarginalLogLikelihood(model.likelihood, model),
-                    optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}},
-                )
-            except ModelFittingError:
-                pass  # keep the last hyperparameters tried; the region still moves on
-            self._hyper = {key: p.detach().numpy().copy() for key, p in model.named_parameters()}
+            if not self._hyper or self._since_fit + 1 >= self.fit_every:
+                try:
+                    fit_gpytorch_mll(
+                        ExactMarginalLogLikelihood(model.likelihood, model),
+                        optimizer_kwargs={"options": {"maxiter": self.fit_maxiter}},
+                    )
+                except ModelFittingError:
+                    pass  # keep the last hyperparameters tried; the region still moves on
+                self._hyper = {key: p.detach().numpy().copy() for key, p in model.named_parameters()}
+                self._since_fit = 0
+            else:
+                self._since_fit += 1
+                model.eval()  # the conditioned GP as fit_gpytorch_mll leaves a fitted one
             kernel = model.covar_module
             lengthscale = getattr(kernel, "base_kernel", kernel).lengthscale.detach().reshape(-1).numpy()
             weights = lengthscale / lengthscale.mean()
             weights = weights / np.prod(weights) ** (1.0 / self.dim)
             lower = np.clip(center - 0.5 * self.length * weights, 0.0, 1.0)
             upper = np.clip(center + 0.5 * self.length * weights, 0.0, 1.0)
-            acq = qLogExpectedImprovement(
-                model,
-                best_f=tY.max(),
-                X_pending=torch.as_tensor(pending, dtype=torch.double) if len(pending) else None,
-            )
-            cand, _ = optimize_acqf(
-                acq,
-                bounds=torch.as_tensor(np.stack([lower, upper]), dtype=torch.double),
-                q=q,
-                num_restarts=self.num_restarts,
-                raw_samples=self.raw_samples,
-            )
+            if self.acq_candidates:
+                cand = self._discrete_maximum(model, tY.max(), pending, lower, upper, q)
+            else:
+                acq = qLogExpectedImprovement(
+                    model,
+                    best_f=tY.max(),
+                    X_pending=torch.as_tensor(pending, dtype=torch.double) if len(pending) else None,
+                )
+                cand, _ = optimize_acqf(
+                    acq,
+                    bounds=torch.as_tensor(np.stack([lower, upper]), dtype=torch.double),
+                    q=q,
+                    num_restarts=self.num_restarts,
+                    raw_samples=self.raw_samples,
+                )
         return np.clip(cand.detach().numpy().reshape(q, self.dim), 0.0, 1.0)
+
+    def _discrete_maximum(self, model, best_f, pending: np.ndarray, lower: np.ndarray, upper: np.ndarray, q: int):
+        """q of ``acq_candidates`` Sobol points in the box, each maximising qLogEI given the ones before it.
+
+        With nothing pending, the first point maximises the analytic LogEI (the same quantity
+        for one point, without Monte-Carlo samples).
+        """
+        import torch
+        from botorch.acquisition.analytic import LogExpectedImprovement
+        from botorch.acquisition.logei import qLogExpectedImprovement
+
+        m = max(1, math.ceil(math.log2(self.acq_candidates)))
+        pts = lower + (upper - lower) * self._sobol().random_base2(m)
+        pts = torch.as_tensor(pts[: self.acq_candidates], dtype=torch.double)
+        chosen: list = []
+        with torch.no_grad():
+            for _ in range(q):
+                before = [torch.as_tensor(pending, dtype=torch.double)] + [c.unsqueeze(0) for c in chosen]
+                x_pending = torch.cat(before) if sum(len(b) for b in before) else None
+                acq = (LogExpectedImprovement(model, best_f=best_f) if x_pending is None else
+                       qLogExpectedImprovement(model, best_f=best_f, X_pending=x_pending))
+                value = acq(pts.unsqueeze(1))
+                for c in chosen:
+                    value[(pts == c).all(dim=1)] = -math.inf
+                chosen.append(pts[int(torch.argmax(value))])
+        return torch.stack(chosen)

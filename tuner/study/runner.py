@@ -51,7 +51,7 @@ def study_for_resume(root: Path, config: str | None = None, *, backend: str | No
 def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict:
     """Run what is missing and write study.json, report.md, figures and study.rrd; returns study.json's content."""
     from tuner.study.generalise import run_generalisation
-    from tuner.study.schedule import make_pool, run_campaigns
+    from tuner.study.schedule import make_pool, run_campaigns, stop_pool
 
     root.mkdir(parents=True, exist_ok=True)
     lock = open(root / ".lock", "w")
@@ -69,7 +69,7 @@ def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict
             run_campaigns(study.campaigns, root, pool, progress=progress)
             gen = run_generalisation(study, root, pool)
         except BaseException:
-            pool.shutdown(wait=False, cancel_futures=True)
+            stop_pool(pool)
             raise
         pool.shutdown(wait=True)
         return write_outputs(study, root, gen)

@@ -80,6 +80,16 @@ def make_pool(workers: int) -> ProcessPoolExecutor:
                                initializer=_worker_init, initargs=(os.getpid(),))
 
 
+def stop_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop the workers now (an interrupt, an error): what they flew is in their campaigns' files."""
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        proc.terminate()  # as safe as a kill: campaigns resume from their checkpoints
+    for proc in procs:
+        proc.join(timeout=10)
+
+
 def run_campaigns(specs, root: Path, pool: ProcessPoolExecutor, *, progress: bool = True) -> dict:
     """Every campaign of ``specs`` (``CampaignSpec``) under ``root`` on ``pool``; returns {rel_dir: summary}."""
     todo = [s for s in specs if campaign_state(root / s.rel_dir) != "finished"]
