@@ -68,6 +68,10 @@ def markdown(res: dict) -> str:
     L.append("")
     L.append("Campaigns ran side by side, one flight worker each; the bare simulation is the mean of the "
              "evaluations' own wall time in the same campaigns (same load).")
+    est = res.get("full_budget_estimate")
+    if est:
+        L += ["", f"At the paper's budgets (scale 1) with {est['seeds']} seed(s) and {est['workers']} workers, these "
+              f"per-iteration times give an estimated {est['hours']:.1f} h of wall time (estimated, not run)."]
     L += _generalisation_md(res)
     L += ["", "## Where we differ from the paper, and why", ""]
     L += [f"- {d}" for d in res["differences"]]
@@ -130,10 +134,15 @@ def _curves(root: Path, cells: dict):
 
 
 def _band(ax, x, curves, label):
+    import warnings
+
     ys = np.vstack(curves)
     ys = np.where(np.isfinite(ys), ys, np.nan)
-    line = ax.plot(x, np.nanmedian(ys, axis=0), label=label, lw=1.2)[0]
-    ax.fill_between(x, np.nanmin(ys, axis=0), np.nanmax(ys, axis=0), color=line.get_color(), alpha=0.2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # before a seed's first finite cost: no value yet
+        med, lo, hi = np.nanmedian(ys, axis=0), np.nanmin(ys, axis=0), np.nanmax(ys, axis=0)
+    line = ax.plot(x, med, label=label, lw=1.2)[0]
+    ax.fill_between(x, lo, hi, color=line.get_color(), alpha=0.2)
 
 
 def plot_progress(res: dict, root: Path, out: Path) -> None:

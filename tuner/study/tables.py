@@ -106,8 +106,25 @@ def build(study, root: Path, gen: dict | None) -> dict:
     if gen is not None:
         out["generalisation"] = _generalisation(gen)
         out["unseen_comparison"] = _comparison(study, gen)
+    out["full_budget_estimate"] = full_budget_estimate(study, campaigns)
     out["differences"] = differences(study, out)
     return out
+
+
+def full_budget_estimate(study, campaigns: dict) -> dict:
+    """Wall time of this study at the paper's budgets (scale 1), from the per-iteration times measured here.
+
+    Per test case and optimizer: the mean time per iteration over seeds x the unscaled
+    budget x the seeds, summed and shared over the workers (campaigns side by side).
+    """
+    total = 0.0
+    for case, by_opt in campaigns.items():
+        budget = study.test_cases[case]["budget"]
+        for cells in by_opt.values():
+            per_iter = [c["time_per_iteration_s"] for c in cells.values() if c["time_per_iteration_s"]]
+            if per_iter:
+                total += float(np.mean(per_iter)) * budget * len(cells)
+    return {"seeds": study.seeds, "workers": study.workers, "hours": total / study.workers / 3600.0}
 
 
 def _generalisation(gen: dict) -> dict:
@@ -217,8 +234,10 @@ def differences(study, out: dict) -> list[str]:
                 lines.append(f"Unseen mission: {k} changes by {ind['change']:+.2f}{unit}, the paper "
                              f"{ind['paper'][2]:+.2f}{unit}.")
     base_ref = refs.get("baseline_cost")
-    firsts = [c["first_cost"] for c in (out["campaigns"].get("testcase2_warm") or {}).get(study.optimizers[0], {}).values()
-              if c["first_cost"] is not None]
+    # The paper's baseline cost: the warm start (first evaluation) of a campaign without turbulence.
+    firsts = [out["campaigns"][c.test_case][c.optimizer][str(c.seed)]["first_cost"] for c in study.campaigns
+              if not c.cfg.wind and c.cfg.space_data.get("warm_start")]
+    firsts = [f for f in firsts if f is not None]
     if base_ref and firsts:
         lines.append(f"Baseline (Ziegler-Nichols) on the training mission without turbulence: cost {firsts[0]:.1f} "
                      f"here, {base_ref['value']:g} in the paper ({_pct(firsts[0], base_ref['value']):+.0f} %): "
