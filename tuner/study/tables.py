@@ -242,6 +242,16 @@ def differences(study, out: dict) -> list[str]:
         lines.append(f"Baseline (Ziegler-Nichols) on the training mission without turbulence: cost {firsts[0]:.1f} "
                      f"here, {base_ref['value']:g} in the paper ({_pct(firsts[0], base_ref['value']):+.0f} %): "
                      f"our weights are calibrated on our own baseline flight (configs/cost.yaml).")
+    short: dict[str, list[int]] = {}
+    for c in study.campaigns:
+        n = out["campaigns"][c.test_case][c.optimizer][str(c.seed)]["evaluations"]
+        if n < c.budget:
+            short.setdefault(c.optimizer, [0, 0])
+            short[c.optimizer][0] += n
+            short[c.optimizer][1] += c.budget
+    for o, (n, budget) in short.items():
+        lines.append(f"{o}: its campaigns end at whole generations, {n} of {budget} budgeted evaluations "
+                     f"(the generation count is set from the budget).")
     missing = [o for o in study.optimizers if all(o not in ((refs.get("best_cost") or {}).get(c) or {})
                                                   for c in out["best_cost"])]
     for o in missing:
