@@ -102,6 +102,7 @@ def _deterministic(res: dict) -> dict:
     """study.json without what the machine's speed decides."""
     res = dict(res)
     res.pop("timing")
+    res.pop("full_budget_estimate")
     res["campaigns"] = {case: {o: {s: {k: v for k, v in c.items() if k not in ("wall_s", "evaluation_s",
                                                                                "time_per_iteration_s",
                                                                                "bare_simulation_s")}
@@ -138,7 +139,8 @@ def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     res_b = json.loads((out / "study.json").read_text())
     assert _deterministic(res_a) == _deterministic(res_b)
     strip = lambda text: [ln for ln in text.splitlines() if not ln.startswith("| gwo | ") and
-                          not ln.startswith("| cmaes | ") and "overhead" not in ln and "One evaluation" not in ln]
+                          not ln.startswith("| cmaes | ") and "overhead" not in ln and "One evaluation" not in ln
+                          and "estimated" not in ln]
     assert strip((whole / "report.md").read_text()) == strip((out / "report.md").read_text())
 
 
