@@ -1,10 +1,11 @@
 """How low can a held-out error on the M300 data go? Prints reference predictors on the
-same 5 folds as `sitl acoustics train` (seed 0), to read the DNN's figures against.
+same 5 window-grouped folds as `sitl acoustics train` (seed 0), to read the models' figures against.
 
-- per-(manoeuvre, microphone) mean: the best a model of (zeta, manoeuvre) alone can do;
-- two-way "sibling" predictor: that mean plus the held-out window's mean deviation at the
-  other microphones (rows sharing its flight window, hence its RPM vector) - information a
-  flight model never has, so an optimistic reference for any model of (zeta, RPM1..4);
+- per-(manoeuvre, microphone) mean: the best a model of (zeta, manoeuvre) alone can do,
+  per band and on the row level (mean of the 63 band levels in dB, the paper's metric);
+  the folds hold out whole flight windows, so no held-out window's other microphones are
+  in training (with row-shuffled folds they were, and a model keyed on RPM1..4 could look
+  the window up);
 - the Gaussian conditional-variance bound: the in-sample RMSE left when a window's
   deviation at one microphone is predicted from all six others.
 
@@ -21,30 +22,24 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "acoustics" / "
 
 def main() -> None:
     from sitl.acoustics.dataset import load_measurements
-    from sitl.acoustics.training import fit_metrics, fold_indices
+    from sitl.acoustics.training import fit_metrics, window_folds
 
     ms = load_measurements(DATA, "dnn")
     y = ms.levels_dB
-    group = ms.is_reference.astype(int) * 10 + np.searchsorted(np.unique(np.round(ms.zeta_rad, 6)),
-                                                               np.round(ms.zeta_rad, 6))
-    _, window = np.unique(np.c_[ms.rpm, ms.is_reference], axis=0, return_inverse=True)
-    folds = fold_indices(len(ms), 5, 0)
-    res = {"group mean": [], "two-way sibling": []}
+    group = ms.is_reference.astype(int) * 10 + ms.mic
+    window = ms.window
+    folds = window_folds(ms, 5, 0)
+    res = []
     for test in folds:
         train = np.setdiff1d(np.arange(len(ms)), test)
         mu = {g: y[train][group[train] == g].mean(axis=0) for g in np.unique(group)}
         p_mean = np.array([mu[group[i]] for i in test])
-        dev = {i: y[i] - mu[group[i]] for i in train}
-        p_two = p_mean.copy()
-        for row, i in enumerate(test):
-            sib = [dev[j] for j in train if window[j] == window[i]]
-            if sib:
-                p_two[row] += np.mean(sib, axis=0)
-        res["group mean"].append(fit_metrics(y[test], p_mean))
-        res["two-way sibling"].append(fit_metrics(y[test], p_two))
-    for name, folds_ in res.items():
-        m = {k: np.mean([f[k] for f in folds_]) for k in folds_[0]}
-        print(f"{name:>16}: SMAPE {m['smape_pct']:.2f} %  RMSE {m['rmse_dB']:.2f} dB  MAE {m['mae_dB']:.2f} dB")
+        res.append({**fit_metrics(y[test], p_mean),
+                    **{f"level_{k}": v for k, v in fit_metrics(y[test].mean(1), p_mean.mean(1)).items()}})
+    m = {k: np.mean([f[k] for f in res]) for k in res[0]}
+    print(f"{'group mean':>16}: per band SMAPE {m['smape_pct']:.2f} %  RMSE {m['rmse_dB']:.2f} dB  "
+          f"MAE {m['mae_dB']:.2f} dB; level SMAPE {m['level_smape_pct']:.2f} %  RMSE {m['level_rmse_dB']:.2f} dB  "
+          f"MAE {m['level_mae_dB']:.2f} dB")
 
     cond = []
     for man in (True, False):

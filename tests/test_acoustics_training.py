@@ -120,7 +120,7 @@ def test_train_cli_dnn_quick_run_and_numpy_forward_matches_torch(tmp_path, share
     torch = pytest.importorskip("torch")
     data = shared_data / "acoustics" / "m300_noise_measurements.csv"
     out_npz = tmp_path / "dnn.npz"
-    out = subprocess.run(sitl_cmd("acoustics", "train", "--data", str(data), "--folds", "2", "--epochs", "30",
+    out = subprocess.run(sitl_cmd("acoustics", "train", "--data", str(data), "--model", "dnn", "--folds", "2", "--epochs", "30",
                                   "--out", str(out_npz), "--json"), capture_output=True, text=True, check=True)
     rep = json.loads(out.stdout)
     assert rep["n_train"] == 105 and rep["n_test"] == 105 and len(rep["folds"]) == 2

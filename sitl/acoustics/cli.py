@@ -15,14 +15,18 @@ def register(sub) -> None:
     asub = p.add_subparsers(dest="acoustics_command", metavar="ACTION")
     p.set_defaults(func=lambda args: (p.print_help(), 0)[1])
 
-    t = asub.add_parser("train", help="fit and score the DNN or the Wunderli polynomial",
-                        description="Fit the emission model on a measurement CSV and print its held-out error "
-                                    "(k-fold cross-validation, or on --test).")
+    t = asub.add_parser("train", help="fit and score the directivity model, the DNN or the Wunderli polynomial",
+                        description="Fit the emission model on a measurement CSV and print its held-out error and "
+                                    "that of the per-(manoeuvre, mic) mean spectrum on the same rows (k folds of "
+                                    "whole flight windows, one microphone left out at a time, or on --test).")
     t.add_argument("--data", required=True, help="measurement CSV (M300 campaign format)")
     t.add_argument("--test", help="score on this CSV instead of cross-validating")
-    t.add_argument("--model", choices=("dnn", "poly"), default="dnn", help="model to fit (default dnn)")
+    t.add_argument("--model", choices=("directivity", "dnn", "poly"), default="directivity",
+                   help="model to fit (default directivity: mic means joined across angle + rpm residual)")
+    t.add_argument("--split", choices=("window-grouped", "leave-one-mic-out"),
+                   help="held-out protocol without --test (default window-grouped: k folds of flight windows)")
     t.add_argument("--out", help="write the model fitted on every --data row to this .npz")
-    t.add_argument("--folds", type=int, default=5, help="cross-validation folds (default 5)")
+    t.add_argument("--folds", type=int, default=5, help="window-grouped folds (default 5)")
     t.add_argument("--seed", type=int, default=0, help="seed of the fold split and the DNN (default 0)")
     t.add_argument("--epochs", type=int, help="DNN: maximum epochs (default 10000)")
     t.add_argument("--patience", type=int, help="DNN: early-stopping patience in epochs (default 800)")
@@ -48,14 +52,24 @@ def _train(args: argparse.Namespace) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise ParamError(f"--{name} must be a positive integer, got {v}")
-    rep = train(args.data, model=args.model, test=args.test, out=args.out, folds=args.folds, seed=args.seed,
-                max_epochs=args.epochs, patience=args.patience, poly_degree=args.poly_degree)
+    split = {None: None, "window-grouped": "window_grouped_kfold", "leave-one-mic-out": "leave_one_mic_out"}
+    if args.split is not None and args.test is not None:
+        raise ParamError(f"--split {args.split} and --test exclude each other (--test scores on that file)")
+    rep = train(args.data, model=args.model, test=args.test, out=args.out, split=split[args.split],
+                folds=args.folds, seed=args.seed, max_epochs=args.epochs, patience=args.patience,
+                poly_degree=args.poly_degree)
     if args.json:
         print(json.dumps(rep, indent=2))
     else:
-        print(f"{rep['model']}: {rep['evaluation']}")
-        print(f"  SMAPE {rep['smape_pct']:.2f} %  RMSE {rep['rmse_dB']:.2f} dB  MAE {rep['mae_dB']:.2f} dB  "
-              f"(n_train {rep['n_train']}, n_test {rep['n_test']})")
+        print(f"{rep['model']}: {rep['evaluation']} (split {rep['split']})")
+        for who, p in (("model", ""), ("baseline", "baseline_")):
+            print(f"  {who:8s} per band SMAPE {rep[p + 'smape_pct']:.2f} %  RMSE {rep[p + 'rmse_dB']:.2f} dB  "
+                  f"MAE {rep[p + 'mae_dB']:.2f} dB; level SMAPE {rep[p + 'level_smape_pct']:.2f} %  "
+                  f"RMSE {rep[p + 'level_rmse_dB']:.2f} dB  MAE {rep[p + 'level_mae_dB']:.2f} dB")
+        print(f"  (n_train {rep['n_train']}, n_test {rep['n_test']}; baseline: {rep['baseline']})")
+        for m in rep.get("per_mic", []):
+            print(f"  {m['mic']}: SMAPE {m['smape_pct']:.2f} % (baseline {m['baseline_smape_pct']:.2f})  "
+                  f"RMSE {m['rmse_dB']:.2f} dB (baseline {m['baseline_rmse_dB']:.2f})")
         if "out" in rep:
             print(f"  wrote {rep['out']}")
     return 0

@@ -15,6 +15,11 @@ across microphones), so those columns describe the vehicle, not the microphone.
 
 Every problem is one ConfigError naming the file, the column and, for a bad value, the
 data row (1-based) and its line in the file.
+
+Two groupings define the held-out protocols of `sitl acoustics train`: a microphone is a
+distinct radiation angle (labelled with its mic_num when the file has that column), and a
+flight window is the set of rows sharing the vehicle columns (manoeuvre, RPM1..4), i.e.
+one time window of the vehicle as every microphone heard it.
 """
 from __future__ import annotations
 
@@ -35,6 +40,7 @@ DELTA_RPM_COLS = ("delta_RPM1", "delta_RPM2", "delta_RPM3", "delta_RPM4")
 LIST_COLS = ("freqs[Hz]", "Lws[dB]")
 REQUIRED = {
     "dnn": ("manoeuvre_name", "zeta[rad]", *RPM_COLS, *LIST_COLS),
+    "directivity": ("manoeuvre_name", "zeta[rad]", *RPM_COLS, *LIST_COLS),
     "poly": ("manoeuvre_name", "zeta[rad]", *RPM_COLS, "delta_zeta", *DELTA_RPM_COLS, "C_proc", *LIST_COLS),
 }
 N_BANDS = MEASURED_K.shape[0]
@@ -48,6 +54,8 @@ class MeasurementSet:
     zeta_rad (n,), rpm (n, 4) rpm, levels_dB (n, 63) sound power dB re 1 pW,
     freqs_Hz (63,), manoeuvre (n,) str. delta_zeta (n,), delta_rpm (n, 4) and
     c_proc (n,) dB are NaN when the file lacks them (allowed for the DNN only).
+    mic (n,) int and window (n,) int index the microphones (distinct angles, named in
+    mic_names) and the flight windows (rows sharing manoeuvre and RPM1..4).
     """
 
     path: str
@@ -60,6 +68,9 @@ class MeasurementSet:
     delta_rpm: np.ndarray
     c_proc: np.ndarray
     sha256: str
+    mic: np.ndarray
+    window: np.ndarray
+    mic_names: tuple
 
     def __len__(self) -> int:
         return int(self.zeta_rad.shape[0])
@@ -73,7 +84,8 @@ class MeasurementSet:
         idx = np.asarray(idx)
         return MeasurementSet(self.path, self.zeta_rad[idx], self.rpm[idx], self.levels_dB[idx],
                               self.freqs_Hz, self.manoeuvre[idx], self.delta_zeta[idx],
-                              self.delta_rpm[idx], self.c_proc[idx], self.sha256)
+                              self.delta_rpm[idx], self.c_proc[idx], self.sha256, self.mic[idx],
+                              self.window[idx], self.mic_names)
 
 
 def _float(path, row, line, col, text) -> float:
@@ -115,7 +127,7 @@ def load_measurements(path: str | Path, model: str = "dnn") -> MeasurementSet:
     has_poly = all(c in header for c in REQUIRED["poly"])
     expected_f = fine_centres_Hz(MEASURED_K)
 
-    zeta, rpm, lev, man, dz, drpm, cp = [], [], [], [], [], [], []
+    zeta, rpm, lev, man, dz, drpm, cp, mic_num = [], [], [], [], [], [], [], []
     for i, rec in enumerate(reader, start=1):
         line = reader.line_num
         if None in rec or any(rec.get(c) is None for c in REQUIRED[model]):
@@ -132,6 +144,7 @@ def load_measurements(path: str | Path, model: str = "dnn") -> MeasurementSet:
         if not name:
             raise ConfigError(f"{path}: row {i} (line {line}): column 'manoeuvre_name' is empty")
         man.append(name)
+        mic_num.append((rec.get("mic_num") or "").strip())
         if has_poly:
             dz.append(_float(path, i, line, "delta_zeta", rec["delta_zeta"]))
             drpm.append([_float(path, i, line, c, rec[c]) for c in DELTA_RPM_COLS])
@@ -146,9 +159,14 @@ def load_measurements(path: str | Path, model: str = "dnn") -> MeasurementSet:
             raise ConfigError(f"{path}: row {i} (line {line}): rotor speeds must be positive rpm")
     if not lev:
         raise ConfigError(f"{path}: no data rows")
-    ms = MeasurementSet(str(path), np.array(zeta), np.array(rpm), np.array(lev), expected_f,
-                        np.array(man), np.array(dz), np.array(drpm), np.array(cp),
-                        hashlib.sha256(raw).hexdigest())
+    zeta, rpm, man = np.array(zeta), np.array(rpm), np.array(man)
+    angles, mic = np.unique(np.round(zeta, 6), return_inverse=True)
+    names = tuple(f"{mic_num[int(np.flatnonzero(mic == k)[0])] or 'mic'} (zeta {a:.3f} rad)"
+                  for k, a in enumerate(angles))
+    _, window = np.unique(np.c_[np.unique(man, return_inverse=True)[1], rpm], axis=0, return_inverse=True)
+    ms = MeasurementSet(str(path), zeta, rpm, np.array(lev), expected_f, man, np.array(dz), np.array(drpm),
+                        np.array(cp), hashlib.sha256(raw).hexdigest(), mic.reshape(-1), window.reshape(-1),
+                        names)
     if not ms.is_reference.any():
         raise ConfigError(f"{path}: column 'manoeuvre_name' has no '{REFERENCE_MANOEUVRE}' rows "
                           f"(the reference condition of both models)")

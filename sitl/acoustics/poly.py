@@ -84,9 +84,8 @@ class PolyModel:
 
 def fit_poly(ms: MeasurementSet, degree: int = 2, meta: dict | None = None) -> PolyModel:
     """Least-squares fit on every row of ms; L_ref is the fitted level at the reference
-    (hover, dzeta = dOmega = 0), i.e. the regression's constant term."""
-    if not (ms.is_reference & (np.abs(ms.delta_zeta) < 1e-6)).any():
-        raise ConfigError(f"{ms.path}: no reference rows (manoeuvre 'Hover' with delta_zeta = 0) to anchor L_ref")
+    (hover, dzeta = dOmega = 0), i.e. the regression's constant term (an extrapolation when
+    no row sits at the reference angle, as when that microphone is left out)."""
     zeta_ref = float(np.median(ms.zeta_rad - ms.delta_zeta))
     reference_rpm = np.mean(ms.rpm - ms.delta_rpm, axis=0)
     x = design(ms.delta_zeta, ms.delta_rpm.mean(axis=1) / RPM_UNIT, ms.c_proc, degree)
