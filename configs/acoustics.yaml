@@ -3,7 +3,9 @@
 # sitl.acoustics.config.load_config(); these values are also the code's defaults.
 
 emission:
-  model: dnn              # dnn (paper's network, 5-13-40-63) | poly (Wunderli-style regression)
+  # directivity (mic mean spectra kriged across angle + rpm residual; best on held-out flight
+  # windows, `sitl acoustics train`) | dnn (paper's network, 5-13-40-63) | poly (Wunderli-style)
+  model: directivity
   weights: null           # .npz file; null = the shipped sitl/acoustics/data/m300_<model>.npz
   # Rotor-speed similarity (emission.py): sound power ~ rpm^(K/10), frequencies ~ rpm.
   # K = 50: trailing-edge broadband noise scales with tip speed^5. The M300 data spans

@@ -143,7 +143,7 @@ def test_shipped_yaml_is_the_default_config():
 
 @pytest.mark.parametrize("data, words", [
     ({"grid": {"radius": 14}}, "unknown field 'grid.radius'"),
-    ({"emission": {"model": "cnn"}}, "'emission.model' must be one of dnn, poly"),
+    ({"emission": {"model": "cnn"}}, "'emission.model' must be one of directivity, dnn, poly"),
     ({"atmosphere": {"humidity_pct": 140}}, "'atmosphere.humidity_pct' must be in (0, 100]"),
     ({"frame_dt_s": "fast"}, "'frame_dt_s' must be a finite number"),
     ({"emission": {"tones": 1}}, "'emission.tones' must be true or false"),

@@ -18,7 +18,7 @@ DEFAULT_PATH = Path(__file__).resolve().parents[2] / "configs" / "acoustics.yaml
 
 @dataclass(frozen=True)
 class EmissionConfig:
-    model: str = "dnn"  # dnn | poly
+    model: str = "directivity"  # directivity | dnn | poly
     weights: str | None = None  # None: sitl/acoustics/data/m300_<model>.npz
     rpm_exponent: float = 50.0  # K: sound power ~ rpm^(K/10)
     tones: bool = True
@@ -72,7 +72,7 @@ _RANGES = {
     "frame_dt_s": (lambda v: 0.001 <= v <= 10.0, "must be within 0.001..10 s"),
     "noise_cost.p": (lambda v: 1.0 <= v <= 64.0, "must be within 1..64"),
 }
-_CHOICES = {"emission.model": ("dnn", "poly"), "bands": ("third_octave", "measured")}
+_CHOICES = {"emission.model": ("directivity", "dnn", "poly"), "bands": ("third_octave", "measured")}
 
 
 def _convert(src: str, name: str, value, target):

@@ -40,8 +40,8 @@ from sitl.errors import ConfigError
 KIND = "m300_directivity"
 RPM_UNIT = 100.0
 SAME_ANGLE_RAD = 1e-6
-LENGTHS_RAD = (0.05, 0.1, 0.2, 0.3, 0.5, 0.8)
-OWN_SHARES = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
+LENGTHS_RAD = tuple(float(v) for v in np.round(np.geomspace(0.05, 0.8, 13), 4))  # 0.05 .. 0.8 rad, x1.26
+OWN_SHARES = (0.0, 0.025, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5)
 RIDGE = (0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
 INNER_FOLDS = 5
 

@@ -5,7 +5,7 @@ subtracting 6 dB from the reference hovering spectrum"):
 
   E_rotor(f, zeta, Omega) = (1/4) (Omega/Omega_ref)^(K/10) E_ref(f Omega_ref/Omega, zeta) + tones
 
-- E_ref(f, zeta): the trained surrogate (DNN or polynomial) of the whole vehicle at the
+- E_ref(f, zeta): the trained surrogate (directivity model, DNN or polynomial) of the whole vehicle at the
   campaign's reference condition (hover, mean rotor speed Omega_ref ~2720 rpm), in energy
   re 1 pW, with its energy-bias correction (training.energy_bias_dB: a fit to dB levels
   predicts their mean, ~2 dB per band below the energy mean that exposure adds up). The
@@ -85,7 +85,7 @@ class EmissionModel:
 def build_emission_model(spectrum_model, *, bands: BandSet, geometry: RotorGeometry, rpm_exponent: float = 50.0,
                          tones_enabled: bool = True, temperature_C: float = 15.0,
                          pressure_kPa: float = 101.325, source: str = "") -> EmissionModel:
-    """Tabulate a trained surrogate (DnnModel or PolyModel) for flight use."""
+    """Tabulate a trained surrogate (DirectivityModel, DnnModel or PolyModel) for flight use."""
     zeta = np.arange(0.0, math.pi + 0.5 * ZETA_STEP_RAD, ZETA_STEP_RAD)
     zmax = float(spectrum_model.zeta_range_rad[1])
     lw = spectrum_model.reference_levels(np.minimum(zeta, zmax))  # (nz, 63) dB
@@ -109,12 +109,13 @@ def build_emission_model(spectrum_model, *, bands: BandSet, geometry: RotorGeome
                          source)
 
 
-def load_spectrum_model(kind: str = "dnn", path: str | Path | None = None):
-    """The shipped (or a given) trained surrogate: DnnModel or PolyModel."""
+def load_spectrum_model(kind: str = "directivity", path: str | Path | None = None):
+    """The shipped (or a given) trained surrogate: DirectivityModel, DnnModel or PolyModel."""
+    from sitl.acoustics.directivity import DirectivityModel
     from sitl.acoustics.dnn import DnnModel
     from sitl.acoustics.poly import PolyModel
 
-    cls = {"dnn": DnnModel, "poly": PolyModel}[kind]
+    cls = {"directivity": DirectivityModel, "dnn": DnnModel, "poly": PolyModel}[kind]
     return cls.load(path if path is not None else DATA_DIR / f"m300_{kind}.npz")
 
 
