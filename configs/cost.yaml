@@ -11,11 +11,12 @@
 # (`tuner calibrate --baseline configs/baselines/zn_paper_quad.params`):
 #   mission time 112.69 s, final distance^0.9 1.82, attitude oscillation 33.49 rad,
 #   thrust oscillation 1228.8 N, overshoot 6.17 m, energy 39881 J (mean 354 W),
-#   noise 9.87e25 dB^12 s (mean source SWL 98.2 dB)
-# -> weights 1, 1, 3.4, 0.092, 18, 0.0028, 1.1e-24; the baseline then costs ~670.
-# Cross-checks: with turbulence (--wind, seed 0) the rule gives 3.4, 0.028, 15, 0.0026, 1.1e-24
+#   noise 8.42e25 dB^12 s (mean source SWL 96.8 dB; emission model `directivity`: with the
+#   earlier `dnn` model 9.81e25, 98.1 dB, weight 1.1e-24)
+# -> weights 1, 1, 3.4, 0.092, 18, 0.0028, 1.3e-24; the baseline then costs ~670.
+# Cross-checks: with turbulence (--wind, seed 0) the rule gives 3.4, 0.028, 15, 0.0027, 1.2e-24
 # (the thrust command is ~3x busier in turbulence); on the unseen test mission 3.3, 0.064,
-# 11, 0.0027, 1.1e-24. The public implementation's noise weight, 2e-25 per sample logged
+# 11, 0.0027, 1.3e-24. The public implementation's noise weight, 2e-25 per sample logged
 # every 0.24 s, is 8.3e-25 per dB^12 s as a time integral: the same order.
 # Rerun `tuner calibrate` when the vehicle, rotor or acoustic model changes.
 weights:
@@ -26,7 +27,7 @@ weights:
   completion: 1.0            # w_c (C_c already carries P_c)
   overshoot: 18.0            # w_os, per m
   power: 0.0028              # w_p, per J
-  noise: 1.1e-24             # w_n, per dB^p s
+  noise: 1.3e-24             # w_n, per dB^p s
 gamma_d: 0.9                 # final-distance exponent (public implementation)
 noise_p: 12                  # p of ||s||_p^p (public implementation)
 completion_penalty: 1000     # P_c, scaled by the fraction of waypoints missed
