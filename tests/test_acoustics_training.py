@@ -142,13 +142,20 @@ def test_train_cli_dnn_quick_run_and_numpy_forward_matches_torch(tmp_path, share
 
 
 def test_shipped_models_carry_their_scores():
+    from sitl.acoustics.config import AcousticsConfig
     from sitl.acoustics.emission import load_spectrum_model
 
-    for kind in ("dnn", "poly"):
+    for kind in ("directivity", "dnn", "poly"):
         m = load_spectrum_model(kind)
         score = m.meta["score"]
         assert "cross-validation" in score["evaluation"] and score["n_test"] == 42
         assert m.levels(np.array([0.0]), m.reference_rpm[None]).shape == (1, 63)
+    # the flight default: no worse than the mean-spectrum baseline on held-out flight windows,
+    # and the paper's figures on the row level (issue 14)
+    score = load_spectrum_model(AcousticsConfig().emission.model).meta["score"]
+    assert score["split"] == "window_grouped_kfold"
+    assert score["smape_pct"] <= score["baseline_smape_pct"] and score["rmse_dB"] <= score["baseline_rmse_dB"]
+    assert score["level_smape_pct"] <= 3.29 and score["level_rmse_dB"] <= 2.5
 
 
 def test_runtime_does_not_import_torch():
@@ -158,3 +165,102 @@ def test_runtime_does_not_import_torch():
             "print('torch' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO)
     assert out.stdout.strip() == "False"
+
+
+def tiny_set(zeta, manoeuvre, levels, rpm=None):
+    """A MeasurementSet from literal rows (bands = len(levels[0])); windows from manoeuvre + rpm."""
+    from sitl.acoustics.dataset import MeasurementSet
+
+    zeta = np.asarray(zeta, dtype=float)
+    n = zeta.shape[0]
+    rpm = np.tile(REF_RPM, (n, 1)) if rpm is None else np.asarray(rpm, dtype=float)
+    angles, mic = np.unique(np.round(zeta, 6), return_inverse=True)
+    man = np.asarray(manoeuvre)
+    _, window = np.unique(np.c_[np.unique(man, return_inverse=True)[1], rpm], axis=0, return_inverse=True)
+    nan = np.full(n, np.nan)
+    return MeasurementSet("tiny.csv", zeta, rpm, np.asarray(levels, dtype=float), np.zeros(1), man, nan,
+                          np.full((n, 4), np.nan), nan, "", mic.reshape(-1), window.reshape(-1),
+                          tuple(f"m{k}" for k in range(angles.size)))
+
+
+def test_metrics_per_band_and_per_row_level_by_hand():
+    from sitl.acoustics.training import scores
+
+    y = np.array([[60.0, 62.0], [70.0, 70.0]])
+    p = np.array([[61.0, 61.0], [70.0, 72.0]])
+    s = scores(y, p, "x_")
+    # per band: errors -1, +1, 0, -2
+    assert s["x_rmse_dB"] == pytest.approx(np.sqrt(6.0 / 4.0))
+    assert s["x_mae_dB"] == pytest.approx(1.0)
+    assert s["x_smape_pct"] == pytest.approx(100.0 / 4.0 * (2.0 / 121.0 + 2.0 / 123.0 + 0.0 + 4.0 / 142.0))
+    # row levels (mean band dB): measured 61, 70; predicted 61, 71
+    assert s["x_level_rmse_dB"] == pytest.approx(np.sqrt(0.5))
+    assert s["x_level_mae_dB"] == pytest.approx(0.5)
+    assert s["x_level_smape_pct"] == pytest.approx(100.0 / 2.0 * (2.0 / 141.0))
+
+
+def test_baseline_is_the_manoeuvre_mic_mean_interpolated_in_zeta():
+    from sitl.acoustics.training import group_mean_baseline
+
+    train = tiny_set([0.0, 0.0, 1.0, 0.0], ["Hover", "Hover", "Hover", "Yaw"], [[60.0], [62.0], [70.0], [50.0]])
+    test = tiny_set([0.0, 0.5, 2.0, 1.0, 0.0], ["Hover", "Hover", "Hover", "Yaw", "Climb"], np.zeros((5, 1)))
+    got = group_mean_baseline(train, test)[:, 0]
+    # own mic mean; halfway between the two mics; held beyond the last; the only Yaw mic held;
+    # an unseen manoeuvre: every training row's mic mean (60, 62, 50 at zeta 0)
+    assert got == pytest.approx([61.0, 65.5, 70.0, 50.0, 172.0 / 3.0])
+
+
+def test_window_folds_keep_each_window_on_one_side(shared_data):
+    from sitl.acoustics.training import mic_splits, window_folds
+
+    ms = load_measurements(shared_data / "acoustics" / "m300_noise_measurements.csv")
+    assert np.unique(ms.window).size == 30 and np.all(np.bincount(ms.window) == 7)  # 7 mics hear each window
+    folds = window_folds(ms, 5, 0)
+    assert np.array_equal(np.sort(np.concatenate(folds)), np.arange(len(ms)))
+    for test in folds:
+        train = np.setdiff1d(np.arange(len(ms)), test)
+        assert not set(ms.window[test]) & set(ms.window[train])
+        assert len(test) == 42
+    splits = mic_splits(ms)
+    assert len(splits) == 7 and np.array_equal(np.sort(np.concatenate(splits)), np.arange(len(ms)))
+    for test in splits:
+        assert np.unique(np.round(ms.zeta_rad[test], 6)).size == 1 and len(test) == 30
+        assert not set(ms.mic[test]) & set(np.delete(ms.mic, test))
+
+
+def test_directivity_model_is_axisymmetric_continuous_and_round_trips(tmp_path):
+    from sitl.acoustics.directivity import DirectivityModel, fit_directivity
+
+    rng = np.random.default_rng(1)
+    zetas = np.repeat([0.0, 0.3, 0.6, 0.9, 1.2, 1.5], 8)
+    truth = lambda z: 70.0 + 6.0 * np.cos(2.0 * z)[:, None] + np.linspace(0, -20, 63)  # noqa: E731
+    rpm = REF_RPM + rng.normal(0, 20, (zetas.size, 4))
+    ms = tiny_set(zetas, ["Hover"] * zetas.size, truth(zetas) + rng.normal(0, 1.0, (zetas.size, 63)), rpm)
+    m = fit_directivity(ms)
+    z = np.array([0.1, 0.45, 1.05])
+    assert np.allclose(m.reference_levels(z), m.reference_levels(-z))  # L(-zeta) = L(zeta)
+    assert np.max(np.abs(m.reference_levels(z, energy_mean=False) - truth(z))) < 1.5  # between the mics
+    at_mic = m.levels(np.array([0.6]), REF_RPM[None])
+    near = m.reference_levels(np.array([0.6 - 1e-4, 0.6, 0.6 + 1e-4]), energy_mean=False)
+    assert np.max(np.abs(near[1] - 0.5 * (near[0] + near[2]))) < 1e-4  # the flight table has no jump at a mic
+    assert np.max(np.abs(at_mic - ms.levels_dB[ms.zeta_rad == 0.6].mean(axis=0))) < 1.0
+    back = DirectivityModel.load(m.save(tmp_path / "d.npz"))
+    assert np.allclose(back.levels(ms.zeta_rad, ms.rpm, ms.manoeuvre), m.levels(ms.zeta_rad, ms.rpm, ms.manoeuvre))
+    with pytest.raises(ConfigError, match="'Yaw' not in"):
+        m.levels(np.array([0.0]), REF_RPM[None], np.array(["Yaw"]))
+
+
+def test_train_cli_leave_one_mic_out_reports_per_mic_and_baseline(tmp_path):
+    path = write_csv(tmp_path / "s.csv", synthetic_rows())
+    out = subprocess.run(sitl_cmd("acoustics", "train", "--data", str(path), "--split", "leave-one-mic-out",
+                                  "--json"), capture_output=True, text=True, check=True)
+    rep = json.loads(out.stdout)
+    assert rep["split"] == "leave_one_mic_out" and len(rep["per_mic"]) == len(ZETAS) == len(rep["folds"])
+    for key in ("level_smape_pct", "level_rmse_dB", "level_mae_dB", "baseline_smape_pct", "baseline_rmse_dB",
+                "baseline_level_smape_pct", "baseline_level_rmse_dB"):
+        assert np.isfinite(rep[key])
+    assert sorted(m["zeta_rad"] for m in rep["per_mic"]) == pytest.approx(sorted(ZETAS))
+    out = subprocess.run(sitl_cmd("acoustics", "train", "--data", str(path), "--test", str(path), "--split",
+                                  "leave-one-mic-out"), capture_output=True, text=True)
+    assert out.returncode == 2 and out.stderr.startswith("sitl: error:") and "--split" in out.stderr
+    assert out.stderr.strip().count("\n") == 0
