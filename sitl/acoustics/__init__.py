@@ -13,7 +13,7 @@ Public API (imported lazily, so `import sitl.acoustics` stays light):
 - RotorGeometry, ReceiverGrid, AcousticResult, BandSet
 
 Modules: bands (band sets, A-weighting), atmosphere (ISO 9613-1), dataset (measurement CSV),
-dnn / poly (the two surrogates, numpy), train_dnn / training (the train command; torch only
+directivity / dnn / poly (the three surrogates, numpy), train_dnn / training (the train command; torch only
 there), tones (BPF harmonics), emission (per-rotor spectra), geometry (radiation angle),
 propagation, grid, ground_map (receiver kernel), noise_cost, flight (entry points), config, cli.
 """
