@@ -28,13 +28,13 @@ ell, nu and the ridge weight are chosen by inner cross-validation on the trainin
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from sitl.acoustics.dataset import REFERENCE_MANOEUVRE, MeasurementSet
+from sitl.acoustics.model_file import meta_and_bias, read_model_file, write_model_file
 from sitl.errors import ConfigError
 
 KIND = "m300_directivity"
@@ -84,6 +84,8 @@ class Directivity:
 class DirectivityModel:
     """Per-manoeuvre directivities; reference_rpm (4,) is the reference (hover) rows' mean speed."""
 
+    # The last four fields are those every surrogate carries (as DnnModel and PolyModel do; deliberate
+    # same-shape declarations, written and read by model_file).
     groups: dict
     length_rad: float
     own_share: float
@@ -121,34 +123,26 @@ class DirectivityModel:
         return lw + self.energy_bias_dB if energy_mean else lw
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
         arrays = {}
         for i, (name, d) in enumerate(self.groups.items()):
             arrays.update({f"g{i}_name": np.array(name), f"g{i}_angles": d.angles_rad, f"g{i}_mean": d.mean_dB,
                            f"g{i}_smooth": d.smooth_w, f"g{i}_own": d.own_w, f"g{i}_ridge": d.ridge_coef,
                            f"g{i}_rpm_mean": d.rpm_mean})
-        np.savez_compressed(path, kind=np.array(KIND), n_groups=np.array(len(self.groups)),
-                            length_rad=np.array(self.length_rad), own_share=np.array(self.own_share),
-                            ridge=np.array(self.ridge), reference_rpm=self.reference_rpm,
-                            zeta_range_rad=self.zeta_range_rad, energy_bias_dB=self.energy_bias_dB,
-                            meta=np.array(json.dumps(self.meta)), **arrays)
-        return path
+        return write_model_file(path, KIND, self, n_groups=np.array(len(self.groups)),
+                                length_rad=np.array(self.length_rad), own_share=np.array(self.own_share),
+                                ridge=np.array(self.ridge), **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> "DirectivityModel":
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if str(z["kind"]) != KIND:
-                    raise ConfigError(f"{path}: not an acoustic directivity file (kind {z['kind']!s})")
-                ell = float(z["length_rad"])
-                groups = {str(z[f"g{i}_name"]): Directivity(z[f"g{i}_angles"], z[f"g{i}_mean"], z[f"g{i}_smooth"],
-                                                            z[f"g{i}_own"], z[f"g{i}_ridge"], z[f"g{i}_rpm_mean"],
-                                                            ell)
-                          for i in range(int(z["n_groups"]))}
-                return cls(groups, ell, float(z["own_share"]), float(z["ridge"]), z["reference_rpm"],
-                           z["zeta_range_rad"], json.loads(str(z["meta"])), z["energy_bias_dB"])
-        except (OSError, KeyError, ValueError) as exc:
-            raise ConfigError(f"{path}: cannot load acoustic directivity model ({exc})") from None
+        def build(z):
+            ell = float(z["length_rad"])
+            groups = {str(z[f"g{i}_name"]): Directivity(z[f"g{i}_angles"], z[f"g{i}_mean"], z[f"g{i}_smooth"],
+                                                        z[f"g{i}_own"], z[f"g{i}_ridge"], z[f"g{i}_rpm_mean"], ell)
+                      for i in range(int(z["n_groups"]))}
+            return cls(groups, ell, float(z["own_share"]), float(z["ridge"]), z["reference_rpm"],
+                       z["zeta_range_rad"], *meta_and_bias(z))
+
+        return read_model_file(path, KIND, "an acoustic directivity model", build)
 
 
 def _mic_means(ms: MeasurementSet):

@@ -8,13 +8,12 @@ outputs are standardised with the training rows' mean and standard deviation, wh
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from sitl.errors import ConfigError
+from sitl.acoustics.model_file import meta_and_bias, read_model_file, write_model_file
 
 RPM_NORM = 2500.0  # paper appendix: "rotor speed normalized to a reference of 2500 RPM"
 KIND = "m300_dnn"
@@ -65,29 +64,21 @@ class DnnModel:
         return lw + self.energy_bias_dB if energy_mean else lw
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
         arrays = {f"W{i}": w for i, w in enumerate(self.weights)}
         arrays.update({f"b{i}": b for i, b in enumerate(self.biases)})
-        np.savez_compressed(path, kind=np.array(KIND), n_layers=np.array(len(self.weights)),
-                            x_mean=self.x_mean, x_std=self.x_std, y_mean=self.y_mean, y_std=self.y_std,
-                            negative_slope=np.array(self.negative_slope), reference_rpm=self.reference_rpm,
-                            zeta_range_rad=self.zeta_range_rad, energy_bias_dB=self.energy_bias_dB,
-                            meta=np.array(json.dumps(self.meta)), **arrays)
-        return path
+        return write_model_file(path, KIND, self, n_layers=np.array(len(self.weights)), x_mean=self.x_mean,
+                                x_std=self.x_std, y_mean=self.y_mean, y_std=self.y_std,
+                                negative_slope=np.array(self.negative_slope), **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> "DnnModel":
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if str(z["kind"]) != KIND:
-                    raise ConfigError(f"{path}: not an acoustic DNN file (kind {z['kind']!s})")
-                n = int(z["n_layers"])
-                return cls(tuple(z[f"W{i}"] for i in range(n)), tuple(z[f"b{i}"] for i in range(n)),
-                           z["x_mean"], z["x_std"], z["y_mean"], z["y_std"], float(z["negative_slope"]),
-                           z["reference_rpm"], z["zeta_range_rad"], json.loads(str(z["meta"])),
-                           z["energy_bias_dB"] if "energy_bias_dB" in z.files else np.zeros(63))
-        except (OSError, KeyError, ValueError) as exc:
-            raise ConfigError(f"{path}: cannot load acoustic DNN weights ({exc})") from None
+        def build(z):
+            n = int(z["n_layers"])
+            return cls(tuple(z[f"W{i}"] for i in range(n)), tuple(z[f"b{i}"] for i in range(n)),
+                       z["x_mean"], z["x_std"], z["y_mean"], z["y_std"], float(z["negative_slope"]),
+                       z["reference_rpm"], z["zeta_range_rad"], *meta_and_bias(z))
+
+        return read_model_file(path, KIND, "the acoustic DNN's weights", build)
 
 
 def features(zeta_rad, rpm) -> np.ndarray:

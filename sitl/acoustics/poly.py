@@ -13,14 +13,13 @@ is the same).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from sitl.acoustics.dataset import MeasurementSet
-from sitl.errors import ConfigError
+from sitl.acoustics.model_file import meta_and_bias, read_model_file, write_model_file
 
 KIND = "m300_poly"
 RPM_UNIT = 100.0
@@ -62,24 +61,16 @@ class PolyModel:
         return lw + self.energy_bias_dB if energy_mean else lw
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        np.savez_compressed(path, kind=np.array(KIND), coef=self.coef, l_ref=self.l_ref,
-                            degree=np.array(self.degree), reference_rpm=self.reference_rpm,
-                            zeta_ref_rad=np.array(self.zeta_ref_rad), zeta_range_rad=self.zeta_range_rad,
-                            energy_bias_dB=self.energy_bias_dB, meta=np.array(json.dumps(self.meta)))
-        return path
+        return write_model_file(path, KIND, self, coef=self.coef, l_ref=self.l_ref, degree=np.array(self.degree),
+                                zeta_ref_rad=np.array(self.zeta_ref_rad))
 
     @classmethod
     def load(cls, path: str | Path) -> "PolyModel":
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                if str(z["kind"]) != KIND:
-                    raise ConfigError(f"{path}: not an acoustic polynomial file (kind {z['kind']!s})")
-                return cls(z["coef"], z["l_ref"], int(z["degree"]), z["reference_rpm"], float(z["zeta_ref_rad"]),
-                           z["zeta_range_rad"], json.loads(str(z["meta"])),
-                           z["energy_bias_dB"] if "energy_bias_dB" in z.files else np.zeros(63))
-        except (OSError, KeyError, ValueError) as exc:
-            raise ConfigError(f"{path}: cannot load acoustic polynomial ({exc})") from None
+        def build(z):
+            return cls(z["coef"], z["l_ref"], int(z["degree"]), z["reference_rpm"], float(z["zeta_ref_rad"]),
+                       z["zeta_range_rad"], *meta_and_bias(z))
+
+        return read_model_file(path, KIND, "an acoustic polynomial", build)
 
 
 def fit_poly(ms: MeasurementSet, degree: int = 2, meta: dict | None = None) -> PolyModel:
