@@ -25,6 +25,7 @@ from tuner.optimizers.base import (
 )
 
 __all__ = [
+    "MULTI_OBJECTIVE",
     "OPTIMIZERS",
     "Best",
     "Candidate",
@@ -48,14 +49,20 @@ OPTIMIZERS: dict[str, str] = {
     "sac": "tuner.optimizers.sac:SoftActorCritic",
     "td3": "tuner.optimizers.td3:TwinDelayedDDPG",
 }
+# Multi-objective methods: tell takes a vector per candidate (tuner.optimizers.multi_objective).
+MULTI_OBJECTIVE: dict[str, str] = {
+    "nsga2": "tuner.optimizers.nsga2:NSGA2",
+    "mobo": "tuner.optimizers.mobo:MultiObjectiveBO",
+}
 
 _POSITIONAL = ("self", "dim", "seed", "warm_start")
 
 
 def optimizer_class(name: str) -> type[Optimizer]:
-    if name not in OPTIMIZERS:
-        raise OptionError(f"unknown optimizer {name!r} (expected one of {', '.join(OPTIMIZERS)})")
-    module, cls = OPTIMIZERS[name].split(":")
+    spec = OPTIMIZERS.get(name) or MULTI_OBJECTIVE.get(name)
+    if spec is None:
+        raise OptionError(f"unknown optimizer {name!r} (expected one of {', '.join([*OPTIMIZERS, *MULTI_OBJECTIVE])})")
+    module, cls = spec.split(":")
     return getattr(importlib.import_module(module), cls)
 
 
