@@ -1,4 +1,4 @@
-"""`tuner` command line: run / fly / params / zn / calibrate / report.
+"""`tuner` command line: run / fly / params / zn / calibrate / pick / report.
 
 Start-up stays well under a second: nothing heavy (numba, the simulation,
 torch, rerun, matplotlib) is imported until a handler runs. User errors print
@@ -124,6 +124,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", action="store_true", help="with turbulence (the paper calibrates without)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_calibrate)
+
+    p = sub.add_parser("pick", help="export one point of a run's Pareto front as a .params file",
+                       description="Choose one point of RUN_DIR/front.jsonl (the knee, or the lowest OBJ), "
+                                   "optionally among the points with OBJ <= VALUE, and write its parameters.")
+    p.add_argument("run", metavar="RUN_DIR")
+    w = p.add_mutually_exclusive_group(required=True)
+    w.add_argument("--knee", action="store_true", help="the knee of the front (Das 1999: farthest from the "
+                   "extreme points' hyperplane)")
+    w.add_argument("--min", metavar="OBJ", help="the point lowest in objective OBJ")
+    p.add_argument("--max", action="append", default=[], metavar="OBJ=VALUE", help="only points with OBJ <= VALUE "
+                   "(repeatable)")
+    p.add_argument("--out", required=True, metavar="FILE.params", help="QGroundControl .params file to write")
+    p.set_defaults(func=_pick)
 
     p = sub.add_parser("report", help="tables and plots of one or more runs",
                        description="Tables and PNG plots like the paper's figures, from logs/<run> directories.")
@@ -332,6 +345,17 @@ def _report(args) -> int:
 
     out = make_report([Path(r) for r in args.runs], Path(args.out) if args.out else None)
     print(f"report written to {out}")
+    return 0
+
+
+def _pick(args) -> int:
+    from pathlib import Path
+
+    from tuner.pareto import FRONT_FILE, pick_and_export
+
+    row = pick_and_export(Path(args.run) / FRONT_FILE, args.out, knee=args.knee, minimize=args.min, maxima=args.max)
+    print(f"point #{row.index}: " + ", ".join(f"{k} {v:.6g}" for k, v in row.objectives.items()))
+    print(f"wrote {args.out}", file=sys.stderr)
     return 0
 
 

@@ -307,3 +307,39 @@ def pick(rows: Sequence[FrontRow], *, knee: bool = False, minimize: str | None =
     if knee:
         return chosen[knee_point([[r.objectives[k] for k in known] for r in chosen])]
     return min(chosen, key=lambda r: r.objectives[minimize])
+
+
+def parse_bounds(items: Sequence[str]) -> dict[str, float]:
+    """``["energy=5000", ...]`` (the ``--max OBJ=VALUE`` options) as {objective: finite bound}."""
+    out = {}
+    for item in items:
+        name, sep, raw = str(item).partition("=")
+        try:
+            value = float(raw) if sep and name.strip() else math.nan
+        except ValueError:
+            value = math.nan
+        if not sep or not name.strip():
+            raise ParetoError(f"--max {item!r}: expected OBJ=VALUE")
+        if not math.isfinite(value):
+            raise ParetoError(f"--max {item!r}: bound {raw!r} is not a finite number")
+        out[name.strip()] = value
+    return out
+
+
+def pick_and_export(front_path: str | Path, out: str | Path, *, knee: bool = False, minimize: str | None = None,
+                    maxima: Sequence[str] = ()) -> FrontRow:
+    """Pick one row of a front file (see :func:`pick`) and write its parameters as a QGroundControl .params file.
+
+    Every input is checked (front, objectives, bounds, parameter values, output
+    folder) before anything is written.
+    """
+    from sitl.params.store import validate, write_params_file
+
+    bounds = parse_bounds(maxima)
+    row = pick(read_front(front_path), knee=knee, minimize=minimize, maxima=bounds)
+    params = {k: validate(k, v, source=f"{front_path} (point #{row.index})") for k, v in row.params.items()}
+    out = Path(out)
+    if not out.parent.is_dir():
+        raise ParetoError(f"{out}: folder {out.parent} does not exist")
+    write_params_file(out, params, names=list(params))
+    return row
