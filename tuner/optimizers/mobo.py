@@ -34,6 +34,9 @@ from tuner.optimizers.torch_threads import check_threads, limited_threads
 class MultiObjectiveBO(MultiObjectiveOptimizer):
     name = "mobo"
 
+    # The signature has every optimizer's shape (dim, seed, warm_start, keyword-only options that
+    # make_optimizer reads by inspection); the repeat with the other methods is deliberate.
+
     def __init__(
         self,
         dim: int,

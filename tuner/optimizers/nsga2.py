@@ -29,6 +29,9 @@ from tuner.optimizers.multi_objective import MultiObjectiveOptimizer, check_coun
 class NSGA2(MultiObjectiveOptimizer):
     name = "nsga2"
 
+    # The signature has every optimizer's shape (dim, seed, warm_start, keyword-only options that
+    # make_optimizer reads by inspection); the repeat with the other methods is deliberate.
+
     def __init__(
         self,
         dim: int,
