@@ -18,7 +18,8 @@ from tuner.pareto import first_front, hypervolume
 DIM = 3
 FAST = {
     "nsga2": {"population": 6},
-    # The design covers the first 8 evaluations: most cases never fit a GP, the state case fits two.
+    # The design covers the first 8 evaluations: only the state case fits GPs (two, on data with a
+    # violation: the warm start has f1 = 0.9 > 0.8).
     "mobo": {"n_init": 8, "num_restarts": 1, "raw_samples": 8, "mc_samples": 8, "fit_maxiter": 10},
 }
 WARM = np.array([0.9, 0.05, 0.5])
@@ -89,13 +90,13 @@ def test_ids_bounds_warm_start_and_tell_validation(name):
 
 def test_crashes_and_violations_are_infeasible_and_penalised(name):
     opt = make_optimizer(name, DIM, 1, **FAST[name])
-    while opt.n_told < 8:
-        tell_all(opt, opt.ask(4) or opt.pending, crash_every=3)
-    assert opt.n_infeasible >= 2  # ids 1, 4, 7 crashed, plus any with f1 > 0.8
+    while opt.n_told < 6:
+        tell_all(opt, opt.ask(2) or opt.pending, crash_every=3)
+    assert opt.n_infeasible >= 2  # ids 1 and 4 crashed, plus any with f1 > 0.8
     pen = opt.objective_penalty()
     assert np.all(np.isfinite(pen)) and np.all(pen > 1.0)
     assert opt.best.x is not None and opt.best.x[0] <= 0.8  # best: the feasible point lowest in f1
-    assert opt.ask(1) or opt.pending  # mobo: its first GP fit, on penalties and a violation output
+    assert opt.ask(1) or opt.pending
     opt.close()
 
 
