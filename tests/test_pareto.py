@@ -61,6 +61,8 @@ def test_feasible_first_ranking():
     assert [f.tolist() for f in constrained_fronts(F, cv)] == [[1, 2], [3], [5], [0], [4]]
     assert first_front(F, cv).tolist() == [1, 2]
     assert first_front(F, np.ones(len(F))).tolist() == []
+    cv[3] = np.nan  # a violation that could not be computed ranks with the crash
+    assert [f.tolist() for f in constrained_fronts(F, cv)] == [[1, 2], [5], [0], [3, 4]]
 
 
 def test_hypervolume_of_a_hand_computed_2d_front():
@@ -101,6 +103,8 @@ def test_constraints_parse_resolve_and_violations():
     assert low.violation({"energy": 5.0}) == pytest.approx(0.5)
     assert total_violation([done, low], {"completed": 0.0, "energy": 5.0}) == pytest.approx(1.5)
     assert c.violation({"mission_time": math.nan}) == math.inf
+    with pytest.raises(ParetoError, match="no value for mission_time"):
+        c.violation({"energy": 1.0})
     for bad, frag in (("speed <= 3", "unknown term 'speed'"), ("energy <= nan", "'nan'"),
                       ("energy < 3", "expected"), ("energy <= inf * baseline", "'inf'")):
         with pytest.raises(ParetoError, match=frag):

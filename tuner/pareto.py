@@ -74,7 +74,7 @@ def constrained_fronts(F, cv=None) -> list[np.ndarray]:
     """Feasible-first ranking: the feasible points' fronts, then the infeasible points grouped by violation.
 
     Infeasible points with equal violation share a rank; a non-finite objective
-    counts as the largest violation (ranked after every finite one).
+    or violation counts as the largest violation (ranked after every finite one).
     """
     A = _objective_matrix(F)
     v = _violations(cv, len(A))
@@ -82,7 +82,7 @@ def constrained_fronts(F, cv=None) -> list[np.ndarray]:
     idx = np.flatnonzero(ok)
     fronts = [idx[f] for f in non_dominated_sort(A[idx])] if len(idx) else []
     bad = np.flatnonzero(~ok)
-    key = np.where(np.isfinite(A[bad]).all(axis=1), v[bad], np.inf)
+    key = np.where(np.isfinite(A[bad]).all(axis=1) & np.isfinite(v[bad]), v[bad], np.inf)
     for level in np.unique(key):
         fronts.append(bad[key == level])
     return fronts
@@ -201,6 +201,8 @@ class Constraint:
         """0 when met; otherwise the shortfall relative to the bound's size (1 for a false flag, inf for NaN)."""
         if self.factor is not None:
             raise ParetoError(f"constraint on {self.name}: resolve the baseline-relative bound first")
+        if self.name not in values:
+            raise ParetoError(f"constraint on {self.name}: the evaluation has no value for {self.name}")
         v = float(values[self.name])
         if not math.isfinite(v):
             return math.inf
