@@ -173,9 +173,13 @@ def test_pick_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, f
     assert not out.exists()
 
 
-def test_pick_refuses_a_parameter_the_vehicle_does_not_have(tmp_path, capsys):
+def test_pick_refuses_unknown_parameters_and_unwritable_outputs(tmp_path, capsys):
     bad = [FrontRow(0, {"MC_NOT_A_PARAM": 1.0}, {"mission_time": 1.0, "energy": 2.0}, {})]
     write_front(tmp_path / "front.jsonl", bad)
     out = tmp_path / "out.params"
     one_line_error(pick([str(tmp_path), "--knee", "--out", str(out)], capsys), "MC_NOT_A_PARAM", "point #0")
     assert not out.exists()
+    write_front(tmp_path / "front.jsonl", rows())
+    one_line_error(pick([str(tmp_path), "--knee", "--out", str(tmp_path / "no" / "x.params")], capsys),
+                   "folder", "does not exist")
+    one_line_error(pick([str(tmp_path), "--knee", "--out", str(tmp_path)], capsys), "is a folder")

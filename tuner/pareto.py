@@ -343,5 +343,7 @@ def pick_and_export(front_path: str | Path, out: str | Path, *, knee: bool = Fal
     out = Path(out)
     if not out.parent.is_dir():
         raise ParetoError(f"{out}: folder {out.parent} does not exist")
+    if out.is_dir():
+        raise ParetoError(f"{out}: is a folder, not a .params file")
     write_params_file(out, params, names=list(params))
     return row
