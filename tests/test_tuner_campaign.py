@@ -185,3 +185,28 @@ def test_help_is_fast():
     r = run_cli("--help")
     assert r.returncode == 0 and "run" in r.stdout
     assert time.perf_counter() - t < 1.0
+
+
+def test_the_loop_reads_time_from_the_injected_clock_and_builds_one_backend(tmp_path, monkeypatch):
+    from datetime import datetime, timezone
+
+    import tuner.backends
+    from tuner.campaign import Campaign
+    from tuner.config import load_campaign
+
+    made = []
+    real = tuner.backends.make_backend
+    monkeypatch.setattr(tuner.backends, "make_backend", lambda *a, **k: made.append(a) or real(*a, **k))
+    ticks = iter(range(0, 10_000, 10))  # every reading of the clock is 10 s later
+    cfg = load_campaign(campaign_yaml(tmp_path, population=4)).with_overrides(budget_evaluations=None,
+                                                                               budget_time_s=45.0)
+    c = Campaign(cfg, tmp_path / "run", progress=False, write_rrd=False, clock=lambda: float(next(ticks)),
+                 now=lambda: datetime(2030, 1, 2, tzinfo=timezone.utc))
+    assert c.backend() is c.backend()  # the CLI checks it before the run; the run flies with that one
+    summary = c.run()
+    # GIVEN a 45-s time budget and a clock that moves 10 s per reading THEN the run stops after a few
+    # evaluations however fast they really were, and states the injected times
+    assert 1 <= summary["evaluations"] <= 4 and summary["stop_reason"] == "budget: 45 s wall time"
+    assert summary["wall_s"] % 10 == 0 and summary["finished_at"] == "2030-01-02T00:00:00+00:00"
+    assert [e["t_s"] % 10 for e in history(tmp_path / "run")] == [0.0] * summary["evaluations"]
+    assert len(made) == 1

@@ -174,7 +174,8 @@ def _run(args) -> int:
     backend = args.backend or ("mavlink" if args.connect else None)  # --connect alone means the mavlink backend
     overrides = dict(optimizer=args.optimizer, budget_evaluations=args.budget, budget_time_s=args.time,
                      backend=backend, workers=args.workers, seed=args.seed, connect=args.connect)
-    from tuner.campaign import Campaign, default_run_dir
+    from tuner.campaign import Campaign
+    from tuner.run_dir import default_run_dir
 
     if args.resume:
         if args.config or args.out:
@@ -192,10 +193,8 @@ def _run(args) -> int:
         cfg = load_campaign(args.config).with_overrides(**overrides)
         run_dir = Path(args.out) if args.out else default_run_dir(cfg)
         campaign = Campaign(cfg, run_dir, progress=not args.quiet, write_rrd=not args.no_rrd)
-    from tuner.backends import make_backend
-
     # the backend's configuration errors (URL, mission) before the run directory is made; nothing starts yet
-    make_backend(campaign.cfg.backend, campaign.cfg.eval_setup(), workers=1, connect=campaign.cfg.connect)
+    campaign.backend()
     campaign.check_dir()
     print(f"run directory: {campaign.paths.root}", file=sys.stderr)
     try:

@@ -1,7 +1,8 @@
 """``local`` backend: the simulation core in-process, worker processes in parallel.
 
-With one worker the flights run in the calling process (``evaluate`` always
-does: one flight is not worth a worker's start-up). With more, a pool of
+With one worker the flights run in the calling process, on a thread of its own so
+that ``submit`` does not block (``evaluate`` always runs here: one flight is not worth
+a worker's start-up). With more, a pool of
 ``spawn``-started processes (no fork: the parent may hold threads, torch or rich
 state) each set up once and then fly requests; the compiled kernel comes from
 numba's on-disk cache, which the parent fills first so workers never compile
@@ -14,7 +15,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import threading
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
@@ -59,6 +60,7 @@ class LocalBackend(Backend):
         super().__init__(setup, workers=max(1, int(workers)))
         self.max_attempts = int(max_attempts)
         self._pool: ProcessPoolExecutor | None = None
+        self._thread: ThreadPoolExecutor | None = None  # one worker: flights in this process, off the caller's thread
         self._lock = threading.Lock()
         self._started = False
 
@@ -86,14 +88,10 @@ class LocalBackend(Backend):
                 if self._pool is None:
                     self._pool = self._new_pool()
         if self._pool is None:
-            fut: Future = Future()
-            try:
-                from tuner.flight import evaluate_in_process
-
-                fut.set_result(evaluate_in_process(self.setup, req))
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
-                fut.set_exception(exc)
-            return fut
+            with self._lock:
+                if self._thread is None:
+                    self._thread = ThreadPoolExecutor(1, thread_name_prefix="local-eval")
+            return self._thread.submit(self.evaluate, req)
         outer: Future = Future()
         self._dispatch(req, outer, attempt=1, t0=time.perf_counter())
         return outer
@@ -142,6 +140,8 @@ class LocalBackend(Backend):
     def close(self) -> None:
         with self._lock:
             pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            thread, self._thread = self._thread, None
+        for ex in (pool, thread):
+            if ex is not None:
+                ex.shutdown(wait=True, cancel_futures=True)
         self._started = False
