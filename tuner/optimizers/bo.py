@@ -43,14 +43,8 @@ from typing import Any
 import numpy as np
 
 from tuner.optimizers.base import OptionError, Optimizer
-from tuner.optimizers.generational import check_positive
+from tuner.optimizers.generational import check_positive, check_positive_int
 from tuner.optimizers.torch_threads import check_threads, limited_threads
-
-
-def _positive_int(name: str, option: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise OptionError(f"{name}: {option} must be a positive integer, got {value!r}")
-    return int(value)
 
 
 class BayesianOptimizer(Optimizer):
@@ -73,22 +67,21 @@ class BayesianOptimizer(Optimizer):
         success_tolerance: int = 3,
         failure_tolerance: int | None = None,
         torch_threads: int = 1,
-        budget: int | None = None,
-        infeasible_cost: float | None = None,
+        **common,
     ) -> None:
-        super().__init__(dim, seed, warm_start, budget=budget, infeasible_cost=infeasible_cost)
-        self.n_init = _positive_int(self.name, "n_init", n_init if n_init is not None else 2 * self.dim)
-        self.max_train = _positive_int(self.name, "max_train", max_train)
-        self.num_restarts = _positive_int(self.name, "num_restarts", num_restarts)
-        self.raw_samples = _positive_int(self.name, "raw_samples", raw_samples)
-        self.fit_maxiter = _positive_int(self.name, "fit_maxiter", fit_maxiter)
+        super().__init__(dim, seed, warm_start, **common)
+        self.n_init = check_positive_int(self.name, "n_init", n_init if n_init is not None else 2 * self.dim)
+        self.max_train = check_positive_int(self.name, "max_train", max_train)
+        self.num_restarts = check_positive_int(self.name, "num_restarts", num_restarts)
+        self.raw_samples = check_positive_int(self.name, "raw_samples", raw_samples)
+        self.fit_maxiter = check_positive_int(self.name, "fit_maxiter", fit_maxiter)
         self.length_init = check_positive(self.name, "length_init", length_init)
         self.length_min = check_positive(self.name, "length_min", length_min)
         self.length_max = check_positive(self.name, "length_max", length_max)
         if not self.length_min < self.length_init <= self.length_max:
             raise OptionError(f"{self.name}: need length_min < length_init <= length_max, got {length_min}, {length_init}, {length_max}")
-        self.success_tolerance = _positive_int(self.name, "success_tolerance", success_tolerance)
-        self.failure_tolerance = _positive_int(
+        self.success_tolerance = check_positive_int(self.name, "success_tolerance", success_tolerance)
+        self.failure_tolerance = check_positive_int(
             self.name, "failure_tolerance", failure_tolerance if failure_tolerance is not None else max(4, self.dim)
         )
         self.torch_threads = check_threads(self.name, torch_threads)

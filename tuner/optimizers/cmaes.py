@@ -37,23 +37,10 @@ class _NormalSource:
 class CMAES(GenerationalOptimizer):
     name = "cmaes"
 
-    def __init__(
-        self,
-        dim: int,
-        seed: int,
-        warm_start=None,
-        *,
-        population: int | None = None,
-        sigma0: float = 0.3,
-        iterations: int | None = None,
-        budget: int | None = None,
-        infeasible_cost: float | None = None,
-    ) -> None:
+    def __init__(self, dim: int, seed: int, warm_start=None, *, sigma0: float = 0.3, **common) -> None:
         import cma
 
-        # cma's default population, 4 + 3 ln(d), unless given.
-        pop = population if population is not None else int(4 + 3 * np.log(dim)) if dim >= 1 else 4
-        super().__init__(dim, seed, warm_start, population=pop, iterations=iterations, budget=budget, infeasible_cost=infeasible_cost)
+        super().__init__(dim, seed, warm_start, **common)
         self.sigma0 = check_positive(self.name, "sigma0", sigma0)
         self._scope = GlobalRngScope(int(self.rng.integers(2**31 - 1)))
         x0 = self.warm_start if self.warm_start is not None else np.full(self.dim, 0.5)
@@ -72,6 +59,10 @@ class CMAES(GenerationalOptimizer):
             if self.warm_start is not None:
                 self._es.inject([self._es.boundary_handler.inverse(self.warm_start)], force=True)
         self._cma_x: list[np.ndarray] | None = None  # cma's own arrays for the generation out
+
+    def default_population(self) -> int:
+        """cma's own default, 4 + 3 ln(d)."""
+        return int(4 + 3 * np.log(self.dim))
 
     def _propose(self) -> np.ndarray:
         with self._scope.active():

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from tuner.optimizers.base import OptionError
-from tuner.optimizers.generational import GenerationalOptimizer, check_fraction, check_positive
+from tuner.optimizers.generational import GenerationalOptimizer, check_fraction, check_positive, check_positive_int
 
 SELECTIONS = ("tournament", "proportional")
 
@@ -40,8 +40,6 @@ class GeneticAlgorithm(GenerationalOptimizer):
         seed: int,
         warm_start=None,
         *,
-        population: int = 30,
-        iterations: int | None = None,
         selection: str = "tournament",
         tournament_size: int = 3,
         crossover_rate: float = 0.8,
@@ -49,18 +47,13 @@ class GeneticAlgorithm(GenerationalOptimizer):
         mutation_sigma: float = 0.1,
         elite_fraction: float = 0.1,
         reevaluate_elites: bool = False,
-        budget: int | None = None,
-        infeasible_cost: float | None = None,
+        **common,
     ) -> None:
-        super().__init__(
-            dim, seed, warm_start, population=population, iterations=iterations, budget=budget, infeasible_cost=infeasible_cost
-        )
+        super().__init__(dim, seed, warm_start, **common)
         if selection not in SELECTIONS:
             raise OptionError(f"{self.name}: selection must be one of {', '.join(SELECTIONS)}, got {selection!r}")
-        if isinstance(tournament_size, bool) or not isinstance(tournament_size, int) or tournament_size < 1:
-            raise OptionError(f"{self.name}: tournament_size must be a positive integer, got {tournament_size!r}")
         self.selection = selection
-        self.tournament_size = tournament_size
+        self.tournament_size = check_positive_int(self.name, "tournament_size", tournament_size)
         self.crossover_rate = check_fraction(self.name, "crossover_rate", crossover_rate)
         self.mutation_rate = check_fraction(self.name, "mutation_rate", mutation_rate)
         self.mutation_sigma = check_positive(self.name, "mutation_sigma", mutation_sigma)
@@ -68,7 +61,7 @@ class GeneticAlgorithm(GenerationalOptimizer):
         if self.n_elite >= self.population:
             raise OptionError(f"{self.name}: elite_fraction {elite_fraction!r} leaves no room for children")
         self.reevaluate_elites = bool(reevaluate_elites)
-        if iterations is None and self.budget is not None:
+        if common.get("iterations") is None and self.budget is not None:
             # Later generations ask only the children unless elites are re-evaluated.
             later = self.population if self.reevaluate_elites else self.population - self.n_elite
             self.iterations = 1 + max(0, self.budget - self.population) // later

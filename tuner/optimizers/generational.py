@@ -22,25 +22,33 @@ from tuner.optimizers.base import OptionError, Optimizer
 class GenerationalOptimizer(Optimizer):
     """``population`` members per generation; ``iterations`` generations planned.
 
-    ``iterations`` defaults to ``budget // population`` when a budget is given;
-    once that many generations are told, ``stop()`` says so (methods keep
-    working if asked on).
+    ``iterations`` defaults to ``budget // population`` when a budget is given,
+    else to the method's ``default_iterations``; once that many generations are
+    told, ``stop()`` says so (methods keep working if asked on). The options
+    every generational method takes are parsed here once; a method's
+    ``__init__`` names only its own and passes ``**common`` on.
     """
 
-    def __init__(self, dim, seed, warm_start=None, *, population: int, iterations: int | None = None, **kwargs) -> None:
-        super().__init__(dim, seed, warm_start, **kwargs)
-        if isinstance(population, bool) or not isinstance(population, (int, np.integer)) or population < 1:
-            raise OptionError(f"{self.name}: population must be a positive integer, got {population!r}")
-        if iterations is not None and (isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1):
-            raise OptionError(f"{self.name}: iterations must be a positive integer or None, got {iterations!r}")
-        self.population = int(population)
-        if iterations is None and self.budget is not None:
+    default_iterations: int | None = None
+
+    def __init__(self, dim, seed, warm_start=None, *, population: int | None = None, iterations: int | None = None,
+                 **common) -> None:
+        super().__init__(dim, seed, warm_start, **common)
+        self.population = check_positive_int(self.name, "population",
+                                             self.default_population() if population is None else population)
+        if iterations is not None:
+            iterations = check_positive_int(self.name, "iterations", iterations, what="a positive integer or None")
+        elif self.budget is not None:
             iterations = max(1, self.budget // self.population)
-        self.iterations = None if iterations is None else int(iterations)
+        self.iterations = self.default_iterations if iterations is None else iterations
         self.generation = 0  # generations fully told so far
         self._gen_x: np.ndarray | None = None  # (k, dim) current generation
         self._gen_ids: np.ndarray | None = None  # (k,) candidate id per member, -1 while not asked
         self._gen_costs: np.ndarray | None = None  # (k,) NaN while not told
+
+    def default_population(self) -> int:
+        """Members per generation when the caller gives none (the paper's runs: 30)."""
+        return 30
 
     # -- hooks for the method ------------------------------------------------------------
     @abstractmethod
@@ -107,6 +115,12 @@ class GenerationalOptimizer(Optimizer):
         if self.warm_start is not None:
             X[0] = self.warm_start
         return X
+
+
+def check_positive_int(name: str, option: str, value, *, what: str = "a positive integer") -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise OptionError(f"{name}: {option} must be {what}, got {value!r}")
+    return int(value)
 
 
 def check_fraction(name: str, option: str, value: float, *, allow_zero: bool = True) -> float:

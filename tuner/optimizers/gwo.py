@@ -28,22 +28,10 @@ DEFAULT_ITERATIONS = 100
 class GreyWolfOptimizer(GenerationalOptimizer):
     name = "gwo"
 
-    def __init__(
-        self,
-        dim: int,
-        seed: int,
-        warm_start=None,
-        *,
-        population: int = 30,
-        iterations: int | None = None,
-        budget: int | None = None,
-        infeasible_cost: float | None = None,
-    ) -> None:
-        super().__init__(
-            dim, seed, warm_start, population=population, iterations=iterations, budget=budget, infeasible_cost=infeasible_cost
-        )
-        if self.iterations is None:
-            self.iterations = DEFAULT_ITERATIONS
+    default_iterations = DEFAULT_ITERATIONS
+
+    def __init__(self, dim: int, seed: int, warm_start=None, **common) -> None:
+        super().__init__(dim, seed, warm_start, **common)
         self._wolves: np.ndarray | None = None  # last told positions (population, dim)
         self._leaders_x = np.empty((0, self.dim))  # alpha, beta, delta (best first)
         self._leaders_cost = np.empty(0)

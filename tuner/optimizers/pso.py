@@ -26,24 +26,9 @@ from tuner.optimizers.generational import GenerationalOptimizer, check_positive
 class ParticleSwarmOptimizer(GenerationalOptimizer):
     name = "pso"
 
-    def __init__(
-        self,
-        dim: int,
-        seed: int,
-        warm_start=None,
-        *,
-        population: int = 30,
-        iterations: int | None = None,
-        inertia: float = 0.7,
-        c1: float = 1.5,
-        c2: float = 1.5,
-        v_max: float = 0.5,
-        budget: int | None = None,
-        infeasible_cost: float | None = None,
-    ) -> None:
-        super().__init__(
-            dim, seed, warm_start, population=population, iterations=iterations, budget=budget, infeasible_cost=infeasible_cost
-        )
+    def __init__(self, dim: int, seed: int, warm_start=None, *, inertia: float = 0.7, c1: float = 1.5, c2: float = 1.5,
+                 v_max: float = 0.5, **common) -> None:
+        super().__init__(dim, seed, warm_start, **common)
         self.inertia = float(inertia)
         self.c1 = check_positive(self.name, "c1", c1)
         self.c2 = check_positive(self.name, "c2", c2)
