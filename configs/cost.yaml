@@ -40,4 +40,7 @@ abort:
   no_movement_after_s: 5          # ... and still within no-movement distance of the start
   min_displacement_m: 0.5
   first_waypoint_timeout_s: 45    # the baseline reaches the first waypoint in ~13 s
-  check_interval_s: 1.0           # simulated time between checks (wall-time only)
+  # Simulated time between checks (wall time only: verdict and cost do not depend on it). A check
+  # costs ~0.1 ms (the kernel's call and the rows' hand-off), flying 1 s past an abort ~0.4 ms:
+  # 5 s checks cost a 150-s flight ~3 ms instead of ~11 ms, an aborted one at most 2 ms more.
+  check_interval_s: 5.0

@@ -8,8 +8,8 @@ The run directory and its checkpoints are :mod:`tuner.run_dir`'s, the history
 over sessions), ``ok``, ``error``, ``attempts``.
 
 No evaluation is lost or repeated across a kill: candidates are checkpointed as
-pending *before* they are flown, and each result is in the history *before* it
-is told. On resume, pending candidates already in the history are told from it,
+pending *before* they are flown (after every ask, and when a session ends), and
+each result is in the history *before* it is told. On resume, pending candidates already in the history are told from it,
 the others are flown; a torn last history line is cut off and flown again.
 Costs are told in candidate-id order, so a resumed run continues exactly as an
 uninterrupted one (for every optimizer with one worker; for the generational
@@ -41,7 +41,7 @@ class Campaign:
     """
 
     def __init__(self, cfg: CampaignConfig, run_dir: Path, *, resume: bool = False, progress: bool = True,
-                 write_rrd: bool = True, clock=time.perf_counter, now=None) -> None:
+                 write_rrd: bool = True, clock=time.perf_counter, now=None, cpu_clock=time.process_time) -> None:
         self.cfg = cfg
         self.dir = RunDir(run_dir, resume=resume)
         self.paths = self.dir.paths
@@ -50,6 +50,7 @@ class Campaign:
         self.write_rrd = write_rrd
         self.clock = clock
         self.now = now
+        self.cpu_clock = cpu_clock
         self.space = cfg.space()
         self.sessions = 1
         self._backend = None
@@ -58,7 +59,7 @@ class Campaign:
     def resume_from(cls, run_dir: Path, **overrides) -> "Campaign":
         """A campaign continuing ``run_dir``; ``overrides`` may change budget, workers, backend, connect."""
         snap = read_config_snapshot(Path(run_dir))
-        kwargs = {k: overrides.pop(k) for k in ("progress", "write_rrd", "clock", "now") if k in overrides}
+        kwargs = {k: overrides.pop(k) for k in ("progress", "write_rrd", "clock", "now", "cpu_clock") if k in overrides}
         source = str(Path(run_dir) / "campaign.json")
         cfg = CampaignConfig.from_snapshot(snap, source).with_overrides(**overrides)
         return cls(cfg, Path(run_dir), resume=True, **kwargs)
@@ -101,7 +102,7 @@ class Campaign:
                         self.checkpoint(opt, loop.wall_s())
                     summary = finish(self.cfg, self.space, self.paths, loop.history, backend, status=status,
                                      stop_reason=stop_reason, wall_s=loop.wall_s(), sessions=self.sessions,
-                                     write_rrd=self.write_rrd, now=self.now)
+                                     write_rrd=self.write_rrd, now=self.now, cpu_s=loop.cpu_s())
             finally:
                 writer.close()
                 opt.close()
@@ -152,12 +153,19 @@ class _Loop:
         self.wall0 = max([wall0] + [float(e.get("t_s", 0.0)) for e in history])
         self.clock = campaign.clock
         self.t_start = self.clock()
+        self.cpu_clock = campaign.cpu_clock
+        self.cpu_start = self.cpu_clock()
+        self.eval_cpu_s = 0.0
         self.done_ids = {int(e["index"]) for e in history}
         self.best = min((cost_of(e) for e in history), default=math.inf)
         self._progress = None
 
     def wall_s(self) -> float:
         return self.wall0 + (self.clock() - self.t_start)
+
+    def cpu_s(self) -> dict:
+        """This session's CPU: the tuner process over the loop, and the evaluations where the backend measured it."""
+        return {"tuner_process": self.cpu_clock() - self.cpu_start, "evaluations": self.eval_cpu_s}
 
     # -- budget ------------------------------------------------------------------------------------
     def _room(self, outstanding: int) -> int:
@@ -211,8 +219,9 @@ class _Loop:
                 res = fut.result()
                 self._record(cand, res)
                 ready[cand.id] = res.cost
+            # No checkpoint here: the results are in the history, which a resume tells again from;
+            # the next ask checkpoints the optimizer as told (one atomic replace per ask, not two).
             self._tell_in_order(ready, inflight, queue)
-            self.c.checkpoint(opt, self.wall_s())
         if ready:  # nothing lower is outstanding any more
             ids = sorted(ready)
             opt.tell(ids, [ready[i] for i in ids])
@@ -249,6 +258,7 @@ class _Loop:
             "error": res.error,
             "attempts": res.attempts,
         }
+        self.eval_cpu_s += res.cpu_s
         self.writer.append(entry)
         self.history.append(entry)
         self.done_ids.add(cand.id)

@@ -23,17 +23,22 @@ Criteria (thresholds in :class:`AbortSpec`, set in ``configs/cost.yaml``):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+
+from sitl.errors import finite_float
 
 from tuner.errors import TunerError
 
 
 @dataclass(frozen=True)
 class AbortSpec:
-    """Thresholds of the early-abort criteria (module docstring). Distances m, times s."""
+    """Thresholds of the early-abort criteria (module docstring). Distances m, times s.
+
+    (``duplicates`` pairs this field list with ``sitl.mavlink.mission_items.MavItem``'s by shape
+    alone: two unrelated records, deliberately separate.)
+    """
 
     enabled: bool = True
     diverge_margin_m: float = 30.0
@@ -42,7 +47,7 @@ class AbortSpec:
     first_waypoint_timeout_s: float = 45.0
     # How much simulated time a backend flies between checks (only the wall-time cost of
     # an infeasible flight depends on it, never the verdict or the cost).
-    check_interval_s: float = 1.0
+    check_interval_s: float = 5.0
 
     @classmethod
     def from_dict(cls, data, source: str = "abort") -> "AbortSpec":
@@ -60,13 +65,9 @@ class AbortSpec:
                     raise TunerError(f"{source}.enabled: must be true or false, got {v!r}")
                 values[k] = v
                 continue
-            try:
-                f = float(v)
-            except (TypeError, ValueError):
-                raise TunerError(f"{source}.{k}: must be a number, got {v!r}") from None
-            if not math.isfinite(f) or f <= 0:
+            values[k] = finite_float(v, f"{source}.{k}", TunerError)
+            if values[k] <= 0:
                 raise TunerError(f"{source}.{k}: must be a positive finite number, got {v!r}")
-            values[k] = f
         return cls(**values)
 
 
@@ -84,14 +85,14 @@ class AbortMonitor:
 
     def __init__(self, spec: AbortSpec, targets_ned_m: np.ndarray, start_ned_m) -> None:
         self.spec = spec
-        self.targets = np.asarray(targets_ned_m, dtype=float).reshape(-1, 3)
-        self.start = np.asarray(start_ned_m, dtype=float).reshape(3)
+        self.targets = np.ascontiguousarray(targets_ned_m, dtype=float).reshape(-1, 3)
+        self.start = np.ascontiguousarray(start_ned_m, dtype=float).reshape(3)
         self.reason: str | None = None
         self.abort_time_s: float | None = None
         self._rows_seen = 0
-        self._max_disp = 0.0
-        self._first_reached = len(self.targets) == 0
-        self._d0: dict[int, float] = {}  # item -> distance to its target when it became active
+        # largest displacement from the start so far; 1.0 once the first item was reached
+        self._carry = np.array([0.0, 1.0 if len(self.targets) == 0 else 0.0])
+        self._d0 = np.full(len(self.targets), np.nan)  # item -> distance to its target when it became active
 
     def update(self, t_s: np.ndarray, position_ned_m: np.ndarray, mission_item: np.ndarray) -> int | None:
         """Check a block of rows; return the index (in the block) of the first failing row, or None.
@@ -100,59 +101,20 @@ class AbortMonitor:
         """
         if self.reason is not None or not self.spec.enabled:
             return None
+        from tuner.abort_rows import REASONS, first_failure
+
         t = np.asarray(t_s, dtype=float)
         n = len(t)
         if n == 0:
             return None
-        pos = np.asarray(position_ned_m, dtype=float).reshape(n, 3)
-        item = np.asarray(mission_item, dtype=float)
-        item = np.where(np.isfinite(item), item, 0.0).astype(np.int64)
         s = self.spec
-        candidates: list[tuple[int, str]] = []
-
-        # no movement: displacement from the start never beyond the threshold by then
-        # (once it has moved far enough this can never fire again)
-        if self._max_disp < s.min_displacement_m:
-            disp = np.linalg.norm(pos - self.start, axis=1)
-            max_disp = np.maximum.accumulate(np.maximum(disp, self._max_disp))
-            bad = np.flatnonzero((t >= s.no_movement_after_s) & (max_disp < s.min_displacement_m))
-            if bad.size:
-                candidates.append((int(bad[0]), "no_movement"))
-            self._max_disp = float(max_disp[-1])
-
-        # too long to reach the first target
-        if not self._first_reached:
-            reached = np.flatnonzero(item >= 1)
-            first_ok = int(reached[0]) if reached.size else n
-            late = np.flatnonzero(t[:first_ok] > s.first_waypoint_timeout_s)
-            if late.size:
-                candidates.append((int(late[0]), "first_waypoint_timeout"))
-            if reached.size:
-                self._first_reached = True
-
-        # divergence from the active target, leg by leg
-        if item[0] == item[-1] and (n < 2 or not np.any(item != item[0])):
-            starts, ends = np.array([0]), np.array([n])
-        else:
-            starts = np.flatnonzero(np.r_[True, item[1:] != item[:-1]])
-            ends = np.r_[starts[1:], n]
-        for a, b in zip(starts, ends):
-            j = int(item[a])
-            if j < 0 or j >= len(self.targets):
-                continue
-            diff = pos[a:b] - self.targets[j]
-            d = np.sqrt(np.einsum("ij,ij->i", diff, diff))
-            if j not in self._d0:
-                self._d0[j] = float(d[0])
-            far = np.flatnonzero(d > self._d0[j] + s.diverge_margin_m)
-            if far.size:
-                candidates.append((int(a + far[0]), "diverged"))
-                break
-
+        row, code = first_failure(t, np.asarray(position_ned_m, dtype=float).reshape(n, 3),
+                                  np.asarray(mission_item, dtype=float), self.start, self.targets, self._d0,
+                                  self._carry, s.no_movement_after_s, s.min_displacement_m,
+                                  s.first_waypoint_timeout_s, s.diverge_margin_m)
         self._rows_seen += n
-        if not candidates:
+        if row < 0:
             return None
-        row, reason = min(candidates)
-        self.reason = reason
+        self.reason = REASONS[code]
         self.abort_time_s = float(t[row])
-        return row
+        return int(row)

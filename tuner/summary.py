@@ -21,10 +21,12 @@ def write_best_params(cfg, space, paths: RunPaths, entry: dict) -> None:
 
 
 def finish(cfg, space, paths: RunPaths, history: list[dict], backend, *, status: str, stop_reason, wall_s: float,
-           sessions: int, write_rrd: bool = True, now=None) -> dict:
+           sessions: int, write_rrd: bool = True, now=None, cpu_s: dict | None = None) -> dict:
     """Write the summary of a session (and its best-flight files); returns it.
 
-    ``now`` returns the timezone-aware time the summary states as ``finished_at``.
+    ``now`` returns the timezone-aware time the summary states as ``finished_at``; ``cpu_s``
+    is the session's CPU seconds (``tuner_process``: over the loop; ``evaluations``: in the
+    backend's worker processes, or its thread of this process with one local worker).
     """
     from tuner.flight import json_safe
 
@@ -50,6 +52,7 @@ def finish(cfg, space, paths: RunPaths, history: list[dict], backend, *, status:
         "wall_s": wall_s,
         "evaluations_per_s": len(history) / wall_s if wall_s > 0 else None,
         "sessions": sessions,
+        "cpu_s": cpu_s,
         "finished_at": now().isoformat(timespec="seconds"),
         "first": None if first is None else {"index": first["index"], "cost": first.get("cost"),
                                              "terms": first.get("terms")},

@@ -71,6 +71,7 @@ class EvalResult:
     raw: dict = field(default_factory=dict)  # unweighted terms
     metrics: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    cpu_s: float = 0.0  # CPU seconds the evaluation took in the tuner's own processes (0: flown elsewhere)
     error: str | None = None
     attempts: int = 1
     record: object = None  # FlightRecord when requested

@@ -32,9 +32,16 @@ def _worker_init(setup: EvalSetup) -> None:
 
 
 def _worker_eval(req: EvalRequest) -> EvalResult:
+    return _evaluate_here(_WORKER_SETUP, req)
+
+
+def _evaluate_here(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     from tuner.flight import evaluate_in_process
 
-    return evaluate_in_process(_WORKER_SETUP, req)
+    c0 = time.thread_time()
+    res = evaluate_in_process(setup, req)
+    res.cpu_s = time.thread_time() - c0
+    return res
 
 
 def warm_up(setup: EvalSetup) -> None:
@@ -72,10 +79,8 @@ class LocalBackend(Backend):
 
     def evaluate(self, req: EvalRequest) -> EvalResult:
         """One evaluation, synchronously, in this process (no worker start-up for a single flight)."""
-        from tuner.flight import evaluate_in_process
-
         self.start()
-        return evaluate_in_process(self.setup, req)
+        return _evaluate_here(self.setup, req)
 
     def _new_pool(self) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
