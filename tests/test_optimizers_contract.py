@@ -6,7 +6,7 @@ state round trips) does not depend on size.
 """
 from __future__ import annotations
 
-import pickle
+import json
 
 import numpy as np
 import pytest
@@ -19,6 +19,7 @@ from tuner.optimizers import (
     make_optimizer,
     restore_optimizer,
 )
+from tuner.run_dir import decode_state, encode_state
 
 DIM = 3
 # Options that keep every method small and quick.
@@ -174,7 +175,8 @@ def test_state_round_trip_mid_batch_continues_identically(name):
     # Leave a batch half told, as a campaign killed mid-batch would.
     out = a.ask() or a.pending
     a.tell([out[0].id], [cost(out[0].x)])
-    state = pickle.loads(pickle.dumps(a.state_dict()))
+    # through the run directory's checkpoint format (JSON with a schema, never pickle)
+    state = decode_state(json.loads(json.dumps(encode_state(a.state_dict()), allow_nan=False)))
     b = restore_optimizer(state)
     assert [c.id for c in b.pending] == [c.id for c in a.pending]
     for ca, cb in zip(a.pending, b.pending):

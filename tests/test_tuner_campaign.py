@@ -133,17 +133,18 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path, short_run):
 
 
 def test_a_torn_history_line_is_cut_off_and_flown_again(tmp_path):
-    from tuner.history import HistoryWriter, read_history
+    from tuner.history import HistoryWriter, verify_history
 
     p = tmp_path / "history.jsonl"
     w = HistoryWriter(p)
     w.append({"index": 0, "cost": 1.0})
     w.append({"index": 1, "cost": float("nan")})  # NaN is written as null
     w.close()
-    with open(p, "a") as f:
-        f.write('{"index": 2, "co')  # killed mid-write
-    assert [e["index"] for e in read_history(p, repair=True)] == [0, 1]
-    assert read_history(p)[1]["cost"] is None
+    with open(p, "ab") as f:
+        f.write(b'{"index": 2, "co')  # killed mid-write
+    entries, chain = verify_history(p, 2, w.chain, repair=True)
+    assert [e["index"] for e in entries] == [0, 1] and chain == w.chain
+    assert entries[1]["cost"] is None
     assert p.read_text().endswith("}\n")
 
 

@@ -27,7 +27,8 @@ from concurrent.futures import FIRST_COMPLETED, wait
 from pathlib import Path
 
 from tuner.config import CampaignConfig
-from tuner.history import HistoryWriter, cost_of, read_history
+from tuner.errors import TunerError
+from tuner.history import HistoryWriter, cost_of, verify_history
 from tuner.run_dir import RunDir, read_config_snapshot
 from tuner.summary import finish, write_best_params
 
@@ -74,8 +75,30 @@ class Campaign:
         return self._backend
 
     def check_dir(self) -> None:
-        """Refuse a directory this run can't use (before anything is written)."""
+        """Refuse a directory this run can't use (before anything is written; a resumed one verified)."""
         self.dir.check()
+        if self.resume:
+            self._verified()
+
+    def _verified(self):
+        """(checkpoint, history entries, the last line's sum) of the run to resume, checked against each other.
+
+        The history must be the one the checkpoint was written with (its line count and chained
+        sum), and every line written after it a result of a candidate it has out (asked, not told).
+        """
+        ck = self.dir.read_checkpoint()
+        state = ck["optimizer"]
+        if state.get("name") != self.cfg.optimizer or state.get("dim") != self.space.dim:
+            raise TunerError(f"{self.paths.checkpoint}: optimizer {state.get('name')!r} over {state.get('dim')!r} "
+                             f"parameters; the run's campaign.json says {self.cfg.optimizer!r} over {self.space.dim}")
+        n = ck["history_lines"]
+        history, chain = verify_history(self.paths.history, n, ck["history_sum"])
+        pending = _pending_points(state, self.paths.checkpoint)
+        for k, e in enumerate(history[n:], start=n + 1):
+            if not _same_point(e.get("x"), pending.get(e["index"])):
+                raise TunerError(f"{self.paths.history}:{k}: evaluation #{e['index']} is not a candidate the "
+                                 f"checkpointed optimizer has out")
+        return ck, history, chain
 
     # -- run -------------------------------------------------------------------------------------
     def run(self) -> dict:
@@ -83,9 +106,8 @@ class Campaign:
         backend = self.backend()
         self.dir.acquire(self.cfg.to_snapshot())
         try:
-            opt, wall0 = self._load_or_make_optimizer()
-            history = read_history(self.paths.history, repair=True)
-            writer = HistoryWriter(self.paths.history)
+            opt, wall0, history = self._open()
+            writer = self._writer
             status = "running"
             stop_reason = None
             try:
@@ -119,25 +141,59 @@ class Campaign:
             opts.setdefault("budget", self.cfg.budget_evaluations)
         return opts
 
-    def _load_or_make_optimizer(self):
-        from tuner.optimizers import make_optimizer, restore_optimizer
+    def _open(self):
+        """(optimizer, campaign clock so far, history): new, or restored and checked against each other."""
+        from tuner.optimizers import make_optimizer
 
-        if self.resume:
-            ck = self.dir.read_checkpoint()
-            opt = restore_optimizer(ck["optimizer"])
-            self.sessions = ck["sessions"] + 1
-            return opt, ck["wall_s"]
-        opt = make_optimizer(self.cfg.optimizer, self.space.dim, self.cfg.seed, warm_start=self.space.warm_start,
-                             **self._optimizer_options())
-        self.sessions = 1
-        self.checkpoint(opt, 0.0)
-        return opt, 0.0
+        if not self.resume:
+            opt = make_optimizer(self.cfg.optimizer, self.space.dim, self.cfg.seed, warm_start=self.space.warm_start,
+                                 **self._optimizer_options())
+            self.sessions = 1
+            self._writer = HistoryWriter(self.paths.history)
+            self.checkpoint(opt, 0.0)
+            return opt, 0.0, []
+        ck, history, chain = self._verified()
+        opt = self._restored(ck["optimizer"])
+        verify_history(self.paths.history, ck["history_lines"], ck["history_sum"], repair=True)  # cut a torn tail
+        self.sessions = ck["sessions"] + 1
+        self._writer = HistoryWriter(self.paths.history, lines=len(history), chain=chain)
+        return opt, ck["wall_s"], history
+
+    def _restored(self, state: dict):
+        """The checkpoint's optimizer; one that does not fit this campaign is refused with one line."""
+        from tuner.optimizers import OptimizerError, restore_optimizer
+
+        try:
+            return restore_optimizer(state)
+        except (OptimizerError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            raise TunerError(f"{self.paths.checkpoint}: not an optimizer state this tuner can continue "
+                             f"({type(exc).__name__}: {exc})") from None
 
     def checkpoint(self, opt, wall_s: float) -> None:
-        self.dir.write_checkpoint(opt.state_dict(), wall_s, self.sessions)
+        self.dir.write_checkpoint(opt.state_dict(), wall_s, self.sessions, self._writer.lines, self._writer.chain)
 
     def write_best_params(self, entry: dict) -> None:
         write_best_params(self.cfg, self.space, self.paths, entry)
+
+
+def _pending_points(state: dict, where) -> dict:
+    """Candidate id -> point of the candidates an optimizer state has out (asked, not told)."""
+    import numpy as np
+
+    try:
+        ids = np.asarray(state["pending_ids"], dtype=np.int64).reshape(-1)
+        xs = np.asarray(state["pending_x"], dtype=float).reshape(len(ids), int(state["dim"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise TunerError(f"{where}: damaged optimizer state ({type(exc).__name__}: {exc})") from None
+    return {int(i): x for i, x in zip(ids, xs)}
+
+
+def _same_point(logged, x) -> bool:
+    """A history line's ``x`` is exactly candidate point ``x`` (None: no such candidate)."""
+    if x is None or not isinstance(logged, list) or len(logged) != len(x):
+        return False
+    return all(isinstance(a, (int, float)) and not isinstance(a, bool) and float(a) == float(b)
+               for a, b in zip(logged, x))
 
 
 class _Loop:

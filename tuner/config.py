@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 
 from tuner.errors import TunerError
@@ -45,7 +45,10 @@ _KEYS = {"name", "description", "mission", "search_space", "cost", "vehicle", "w
 def load_yaml(path: Path, what: str):
     from sitl.yaml_io import read_yaml
 
-    return read_yaml(path, what, error=TunerError)
+    try:
+        return read_yaml(path, what, error=TunerError)
+    except UnicodeDecodeError as exc:
+        raise TunerError(f"{path}: {what} is not UTF-8 text (byte {exc.start}: {exc.object[exc.start:exc.start + 1]!r})") from None
 
 
 @dataclass
@@ -99,6 +102,9 @@ class CampaignConfig:
         if not isinstance(data, dict) or data.get("format") != 1:
             raise TunerError(f"{source}: not a campaign snapshot written by this tuner")
         d = {k: v for k, v in data.items() if k in cls.__dataclass_fields__}
+        missing = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING and f.name not in d]
+        if missing:
+            raise TunerError(f"{source}: missing key {missing[0]!r}")
         cfg = cls(**d)
         cfg.source = source
         cfg.validate()

@@ -22,7 +22,8 @@ Contract (checked over every implementation by tests/test_optimizers_contract.py
 * ``best`` is the best feasible (x, cost) told so far; ``stop()`` returns why the
   method considers itself finished, or None. Budgets are the caller's job.
 * ``state_dict()`` is plain data (dicts, lists, str, int, float, bool, None,
-  bytes, numpy arrays) that survives pickling. ``load_state_dict(state)`` on a
+  numpy arrays) that a campaign checkpoints as JSON (``tuner.run_dir.encode_state``;
+  never a pickle, which runs code when loaded). ``load_state_dict(state)`` on a
   freshly made optimizer with the same name, dim, seed, warm start and options
   (or :func:`tuner.optimizers.restore_optimizer`) continues exactly as the
   original would have. Candidates that were pending when the state was taken
@@ -244,7 +245,7 @@ class Optimizer(ABC):
         self.close()
 
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue exactly; plain, picklable data (see module docstring)."""
+        """Everything needed to continue exactly; plain data (see module docstring)."""
         ids = sorted(self._pending)
         state = {
             "format": STATE_FORMAT,

@@ -15,11 +15,11 @@ print nothing and write no files.
 """
 from __future__ import annotations
 
-import pickle
 from typing import Any
 
 import numpy as np
 
+from tuner.optimizers.base import StateError
 from tuner.optimizers.generational import GenerationalOptimizer, check_positive
 from tuner.optimizers.global_rng import GlobalRngScope
 
@@ -59,6 +59,8 @@ class CMAES(GenerationalOptimizer):
             if self.warm_start is not None:
                 self._es.inject([self._es.boundary_handler.inverse(self.warm_start)], force=True)
         self._cma_x: list[np.ndarray] | None = None  # cma's own arrays for the generation out
+        self._told_x: list[np.ndarray] = []  # every generation told to cma, and its costs: the state
+        self._told_costs: list[np.ndarray] = []
 
     def default_population(self) -> int:
         """cma's own default, 4 + 3 ln(d)."""
@@ -75,6 +77,8 @@ class CMAES(GenerationalOptimizer):
     def _update(self, X: np.ndarray, costs: np.ndarray) -> None:
         with self._scope.active():
             self._es.tell(self._cma_x, costs.tolist())
+        self._told_x.append(np.array(self._cma_x, dtype=float))
+        self._told_costs.append(np.array(costs, dtype=float))
         self._cma_x = None
 
     def _stop(self) -> str | None:
@@ -83,14 +87,28 @@ class CMAES(GenerationalOptimizer):
             return "cma: " + ", ".join(f"{k}={v}" for k, v in reasons.items())
         return super()._stop()
 
+    # cma's state is its ask/tell history: a fresh strategy with the same seed, told the same
+    # generations again, is the same strategy (a pickle of it would be smaller, but loading a
+    # pickle runs whatever code it names).
     def _method_state(self) -> dict[str, Any]:
         return {
-            "es": pickle.dumps(self._es),
+            "told_x": np.array(self._told_x, dtype=float).reshape(-1, self.population, self.dim),
+            "told_costs": np.array(self._told_costs, dtype=float).reshape(-1, self.population),
             "cma_x": None if self._cma_x is None else np.array(self._cma_x),
-            "global_rng": self._scope.state(),
         }
 
     def _load_method_state(self, state: dict[str, Any]) -> None:
-        self._es = pickle.loads(state["es"])
-        self._cma_x = None if state["cma_x"] is None else [row.copy() for row in state["cma_x"]]
-        self._scope.load_state(state["global_rng"])
+        for X, costs in zip(np.asarray(state["told_x"], dtype=float), np.asarray(state["told_costs"], dtype=float)):
+            self._cma_x = self._replayed_ask(X)
+            with self._scope.active():
+                self._es.tell(self._cma_x, costs.tolist())
+            self._told_x.append(X.copy())
+            self._told_costs.append(costs.copy())
+        self._cma_x = None if state["cma_x"] is None else self._replayed_ask(np.asarray(state["cma_x"], dtype=float))
+
+    def _replayed_ask(self, expected: np.ndarray) -> list[np.ndarray]:
+        with self._scope.active():
+            xs = self._es.ask()
+        if not np.array_equal(np.array(xs, dtype=float), expected):
+            raise StateError(f"{self.name}: load_state_dict: the replayed generation differs from the state's")
+        return xs
