@@ -4,7 +4,8 @@ With one worker the flights run in the calling process, on a thread of its own s
 that ``submit`` does not block (``evaluate`` always runs here: one flight is not worth
 a worker's start-up). With more, a pool of
 ``spawn``-started processes (no fork: the parent may hold threads, torch or rich
-state) each set up once and then fly requests; the compiled kernel comes from
+state) each set up once, all of them by ``start()`` before the campaign's clock runs,
+and then fly requests; the compiled kernel comes from
 numba's on-disk cache, which the parent fills first so workers never compile
 concurrently. A worker that dies (killed, out of memory) breaks the pool: the
 pool is rebuilt and the evaluations it had in flight are retried, up to
@@ -13,6 +14,7 @@ pool is rebuilt and the evaluations it had in flight are retried, up to
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
@@ -23,12 +25,21 @@ from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
 _WORKER_SETUP: EvalSetup | None = None
 
 
-def _worker_init(setup: EvalSetup) -> None:
+def _worker_init(setup: EvalSetup, ready=None) -> None:
     global _WORKER_SETUP
     _WORKER_SETUP = setup
     import sitl  # noqa: F401  (configures the numba cache directory before numba loads)
 
     warm_up(setup)  # load the compiled kernels once, up front (from the cache the parent filled)
+    if ready is not None:  # the first pool: no worker takes a task before all are set up
+        try:
+            ready.wait(timeout=120.0)
+        except threading.BrokenBarrierError:
+            pass
+
+
+def _worker_ready() -> int:
+    return os.getpid()
 
 
 def _worker_eval(req: EvalRequest) -> EvalResult:
@@ -72,9 +83,19 @@ class LocalBackend(Backend):
         self._started = False
 
     def start(self) -> None:
+        """Load the kernels here, then (with several workers) start them all and wait until each is set up."""
         if self._started:
             return
         warm_up(self.setup)
+        if self.workers > 1:
+            # Start-up (spawn, imports, kernels from the cache) happens before the campaign's clock runs.
+            ready = mp.get_context("spawn").Barrier(self.workers)
+            pool = self._pool = self._new_pool(ready)
+            try:
+                for f in [pool.submit(_worker_ready) for _ in range(self.workers)]:
+                    f.result()
+            except BrokenProcessPool:
+                self._replace_pool(pool)  # a worker died starting: the evaluations retry on a new pool
         self._started = True
 
     def evaluate(self, req: EvalRequest) -> EvalResult:
@@ -82,9 +103,9 @@ class LocalBackend(Backend):
         self.start()
         return _evaluate_here(self.setup, req)
 
-    def _new_pool(self) -> ProcessPoolExecutor:
+    def _new_pool(self, ready=None) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                   initializer=_worker_init, initargs=(self.setup,))
+                                   initializer=_worker_init, initargs=(self.setup, ready))
 
     def submit(self, req: EvalRequest) -> Future:
         self.start()
