@@ -4,7 +4,8 @@
     .venv/bin/python benchmarks/bench_optimizers.py --only bo  # one method
 
 For every method: mean and max time per evaluation over a short run with
-default options, then the time to rebuild it from its state_dict. For BO also
+default options, then the time to rebuild it from its state_dict (through the
+campaign checkpoint's JSON). For BO also
 the time per trust-region ask+tell once 100, 1000 and 3000 points are told
 (the points are told as BO's own initial design, which costs nothing, so the
 figure is the surrogate fit + acquisition at that data size).
@@ -12,12 +13,13 @@ figure is the surrogate fit + acquisition at that data size).
 from __future__ import annotations
 
 import argparse
-import pickle
+import json
 import time
 
 import numpy as np
 
 from tuner.optimizers import OPTIMIZERS, make_optimizer, restore_optimizer
+from tuner.run_dir import decode_state, encode_state
 
 DIM = 15
 OPTIMUM = np.linspace(0.2, 0.8, DIM)
@@ -47,9 +49,10 @@ def per_evaluation(opt, evaluations: int, batch: int | None = None) -> np.ndarra
 def bench_method(name: str, evaluations: int) -> None:
     opt = make_optimizer(name, DIM, 0, budget=evaluations)
     t = per_evaluation(opt, evaluations)
-    state = pickle.dumps(opt.state_dict())
+    # as a campaign checkpoints it: JSON with a schema (tuner.run_dir), read back and replayed
+    state = json.dumps(encode_state(opt.state_dict()), separators=(",", ":"), allow_nan=False)
     t0 = time.perf_counter()
-    restore_optimizer(pickle.loads(state)).close()
+    restore_optimizer(decode_state(json.loads(state))).close()
     t_restore = time.perf_counter() - t0
     opt.close()
     print(
