@@ -49,9 +49,7 @@ class Campaign:
         self.resume = resume
         self.show_progress = progress
         self.write_rrd = write_rrd
-        self.clock = clock
-        self.now = now
-        self.cpu_clock = cpu_clock
+        self.clock, self.now, self.cpu_clock = clock, now, cpu_clock
         self.space = cfg.space()
         self.sessions = 1
         self._backend = None

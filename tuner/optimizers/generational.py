@@ -95,13 +95,8 @@ class GenerationalOptimizer(Optimizer):
         return None
 
     def _state(self) -> dict[str, Any]:
-        return {
-            "generation": self.generation,
-            "gen_x": self._gen_x,
-            "gen_ids": self._gen_ids,
-            "gen_costs": self._gen_costs,
-            "method": self._method_state(),
-        }
+        return {"generation": self.generation, "gen_x": self._gen_x, "gen_ids": self._gen_ids,
+                "gen_costs": self._gen_costs, "method": self._method_state()}
 
     def _load_state(self, state: dict[str, Any]) -> None:
         self.generation = int(state["generation"])
