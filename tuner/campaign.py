@@ -204,7 +204,7 @@ class _Loop:
         self.backend = backend
         self.writer = writer
         self.history = history
-        self.wall0 = max([wall0] + [float(e.get("t_s", 0.0)) for e in history])
+        self.wall0 = max([wall0] + [float(e.get("t_s") or 0.0) for e in history])
         self.clock = campaign.clock
         self.t_start = self.clock()
         self.cpu_clock = campaign.cpu_clock

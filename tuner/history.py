@@ -113,9 +113,10 @@ def verify_history(path: Path, lines: int, chain: str, *, repair: bool = False) 
             raise TunerError(f"{path}:{k}: index {index!r} is not a candidate id")
         if index in seen:
             raise TunerError(f"{path}:{k}: evaluation #{index} a second time")
-        cost = entry.get("cost")
-        if cost is not None and (isinstance(cost, bool) or not isinstance(cost, (int, float)) or not math.isfinite(cost)):
-            raise TunerError(f"{path}:{k}: cost {cost!r} is not a number")
+        for key in ("cost", "t_s"):
+            v = entry.get(key)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+                raise TunerError(f"{path}:{k}: {key} {v!r} is not a number")
         seen.add(index)
         entries.append(entry)
         if k == lines and prev != chain:
