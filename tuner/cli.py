@@ -160,13 +160,31 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130
-    except BrokenPipeError:  # output piped into `head` and the like
-        return 0
+    except BrokenPipeError as exc:
+        if _stdout_gone():  # output piped into `head` and the like: nothing more to say
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+            return 0
+        print(f"tuner: error: a pipe to a worker or vehicle broke ({exc})", file=sys.stderr)
+        return 2
     except Exception as exc:  # noqa: BLE001 - user errors become one line, the rest propagate
         if _is_user_error(exc):
             print(f"tuner: error: {exc}", file=sys.stderr)
             return 2
         raise
+
+
+def _stdout_gone() -> bool:
+    """Whether the reader of stdout has closed it (a pipe's write end then polls as an error)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def _is_user_error(exc: BaseException) -> bool:
@@ -191,7 +209,8 @@ def _run(args) -> int:
     backend = args.backend or ("mavlink" if args.connect else None)  # --connect alone means the mavlink backend
     overrides = dict(optimizer=args.optimizer, budget_evaluations=args.budget, budget_time_s=args.time,
                      backend=backend, workers=args.workers, seed=args.seed, connect=args.connect)
-    from tuner.campaign import Campaign, default_run_dir
+    from tuner.campaign import Campaign
+    from tuner.run_dir import default_run_dir
 
     if args.resume:
         if args.config or args.out:
@@ -209,10 +228,8 @@ def _run(args) -> int:
         cfg = load_campaign(args.config).with_overrides(**overrides)
         run_dir = Path(args.out) if args.out else default_run_dir(cfg)
         campaign = Campaign(cfg, run_dir, progress=not args.quiet, write_rrd=not args.no_rrd)
-    from tuner.backends import make_backend
-
     # the backend's configuration errors (URL, mission) before the run directory is made; nothing starts yet
-    make_backend(campaign.cfg.backend, campaign.cfg.eval_setup(), workers=1, connect=campaign.cfg.connect)
+    campaign.backend()
     campaign.check_dir()
     print(f"run directory: {campaign.paths.root}", file=sys.stderr)
     try:

@@ -1,9 +1,11 @@
 """``local`` backend: the simulation core in-process, worker processes in parallel.
 
-With one worker the flights run in the calling process (``evaluate`` always
-does: one flight is not worth a worker's start-up). With more, a pool of
+With one worker the flights run in the calling process, on a thread of its own so
+that ``submit`` does not block (``evaluate`` always runs here: one flight is not worth
+a worker's start-up). With more, a pool of
 ``spawn``-started processes (no fork: the parent may hold threads, torch or rich
-state) each set up once and then fly requests; the compiled kernel comes from
+state) each set up once, all of them by ``start()`` before the campaign's clock runs,
+and then fly requests; the compiled kernel comes from
 numba's on-disk cache, which the parent fills first so workers never compile
 concurrently. A worker that dies (killed, out of memory) breaks the pool: the
 pool is rebuilt and the evaluations it had in flight are retried, up to
@@ -12,9 +14,10 @@ pool is rebuilt and the evaluations it had in flight are retried, up to
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import threading
 import time
-from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
 from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
@@ -22,18 +25,34 @@ from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
 _WORKER_SETUP: EvalSetup | None = None
 
 
-def _worker_init(setup: EvalSetup) -> None:
+def _worker_init(setup: EvalSetup, ready=None) -> None:
     global _WORKER_SETUP
     _WORKER_SETUP = setup
     import sitl  # noqa: F401  (configures the numba cache directory before numba loads)
 
     warm_up(setup)  # load the compiled kernels once, up front (from the cache the parent filled)
+    if ready is not None:  # the first pool: no worker takes a task before all are set up
+        try:
+            ready.wait(timeout=120.0)
+        except threading.BrokenBarrierError:
+            pass
+
+
+def _worker_ready() -> int:
+    return os.getpid()
 
 
 def _worker_eval(req: EvalRequest) -> EvalResult:
+    return _evaluate_here(_WORKER_SETUP, req)
+
+
+def _evaluate_here(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     from tuner.backends.evaluation import evaluate_in_process
 
-    return evaluate_in_process(_WORKER_SETUP, req)
+    c0 = time.thread_time()
+    res = evaluate_in_process(setup, req)
+    res.cpu_s = time.thread_time() - c0
+    return res
 
 
 def warm_up(setup: EvalSetup) -> None:
@@ -59,25 +78,34 @@ class LocalBackend(Backend):
         super().__init__(setup, workers=max(1, int(workers)))
         self.max_attempts = int(max_attempts)
         self._pool: ProcessPoolExecutor | None = None
+        self._thread: ThreadPoolExecutor | None = None  # one worker: flights in this process, off the caller's thread
         self._lock = threading.Lock()
         self._started = False
 
     def start(self) -> None:
+        """Load the kernels here, then (with several workers) start them all and wait until each is set up."""
         if self._started:
             return
         warm_up(self.setup)
+        if self.workers > 1:
+            # Start-up (spawn, imports, kernels from the cache) happens before the campaign's clock runs.
+            ready = mp.get_context("spawn").Barrier(self.workers)
+            pool = self._pool = self._new_pool(ready)
+            try:
+                for f in [pool.submit(_worker_ready) for _ in range(self.workers)]:
+                    f.result()
+            except BrokenProcessPool:
+                self._replace_pool(pool)  # a worker died starting: the evaluations retry on a new pool
         self._started = True
 
     def evaluate(self, req: EvalRequest) -> EvalResult:
         """One evaluation, synchronously, in this process (no worker start-up for a single flight)."""
-        from tuner.backends.evaluation import evaluate_in_process
-
         self.start()
-        return evaluate_in_process(self.setup, req)
+        return _evaluate_here(self.setup, req)
 
-    def _new_pool(self) -> ProcessPoolExecutor:
+    def _new_pool(self, ready=None) -> ProcessPoolExecutor:
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                   initializer=_worker_init, initargs=(self.setup,))
+                                   initializer=_worker_init, initargs=(self.setup, ready))
 
     def submit(self, req: EvalRequest) -> Future:
         self.start()
@@ -86,14 +114,10 @@ class LocalBackend(Backend):
                 if self._pool is None:
                     self._pool = self._new_pool()
         if self._pool is None:
-            fut: Future = Future()
-            try:
-                from tuner.backends.evaluation import evaluate_in_process
-
-                fut.set_result(evaluate_in_process(self.setup, req))
-            except BaseException as exc:  # noqa: BLE001 - handed to the caller through the future
-                fut.set_exception(exc)
-            return fut
+            with self._lock:
+                if self._thread is None:
+                    self._thread = ThreadPoolExecutor(1, thread_name_prefix="local-eval")
+            return self._thread.submit(self.evaluate, req)
         outer: Future = Future()
         self._dispatch(req, outer, attempt=1, t0=time.perf_counter())
         return outer
@@ -142,6 +166,8 @@ class LocalBackend(Backend):
     def close(self) -> None:
         with self._lock:
             pool, self._pool = self._pool, None
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+            thread, self._thread = self._thread, None
+        for ex in (pool, thread):
+            if ex is not None:
+                ex.shutdown(wait=True, cancel_futures=True)
         self._started = False
