@@ -19,11 +19,11 @@ def _fly_on_the_vehicle_model(mission, repeat_at=()):
     from sitl.mavlink import px4_modes as PX4
     from sitl.mavlink.dialect import mavlink as M
     from sitl.mavlink.mission_items import items_from_mission, plan_from_items
-    from sitl.mavlink.vehicle import VehicleModel
+    from sitl.mavlink.sim_runner import SimRunner
     from sitl.sim.record import FlightRecord
     from sitl.sim.simulation import Simulation
 
-    v = VehicleModel(Simulation(seed=0), speedup=None)
+    v = SimRunner(Simulation(seed=0), speedup=None)
     v.set_mission(plan_from_items(items_from_mission(mission)))
     v.reset(seed=5, time_limit_s=mission.time_limit_s)
     assert v.arm()[0] == M.MAV_RESULT_ACCEPTED

@@ -284,10 +284,10 @@ def sim():
 
 
 def test_a_failing_step_becomes_a_crash_state_not_an_exception(sim, monkeypatch):
-    from sitl.mavlink.vehicle import VehicleModel
+    from sitl.mavlink.sim_runner import SimRunner
 
     sim.reset()
-    v = VehicleModel(sim, speedup=None)
+    v = SimRunner(sim, speedup=None)
     v.arm(force=True)
     sim.set_mode(1)  # MISSION with no mission: busy, steps at max speed
 
@@ -307,11 +307,11 @@ def test_a_failing_step_becomes_a_crash_state_not_an_exception(sim, monkeypatch)
 
 
 def test_clock_holds_on_the_ground_and_runs_flat_out_when_busy(sim):
-    from sitl.mavlink.vehicle import VehicleModel
+    from sitl.mavlink.sim_runner import SimRunner
 
     sim.reset()
     clock = Clock()
-    v = VehicleModel(sim, speedup=None, wall=clock)
+    v = SimRunner(sim, speedup=None, wall=clock)
     assert v.clock_rate() == 0.0
     clock.t = 5.0
     assert v.advance() is None and v.time_s == 0.0 and v.telemetry_clock_s == pytest.approx(5.0)
@@ -321,7 +321,7 @@ def test_clock_holds_on_the_ground_and_runs_flat_out_when_busy(sim):
     assert v.clock_rate() == math.inf
     v.advance()
     assert v.time_s == pytest.approx(v.chunk_steps * sim.dt_s) and v.telemetry_clock_s > 5.0
-    paced = VehicleModel(sim, speedup=10.0, wall=clock)
+    paced = SimRunner(sim, speedup=10.0, wall=clock)
     paced.advance()  # the paced clock starts here
     t0 = sim.time_s
     clock.t += 0.1

@@ -34,7 +34,7 @@ SIM_TO_PX4 = {
     S.MODE_LAND: (MAIN_AUTO, AUTO_LAND),
     S.MODE_TAKEOFF: (MAIN_AUTO, AUTO_TAKEOFF),
 }
-# PX4 AUTO sub mode -> simulation mode (LOITER/READY on the ground become IDLE, see VehicleModel).
+# PX4 AUTO sub mode -> simulation mode (LOITER/READY on the ground become IDLE, see SimRunner).
 PX4_TO_SIM = {
     AUTO_READY: S.MODE_LOITER, AUTO_LOITER: S.MODE_LOITER, AUTO_MISSION: S.MODE_MISSION,
     AUTO_RTL: S.MODE_RTL, AUTO_LAND: S.MODE_LAND, AUTO_TAKEOFF: S.MODE_TAKEOFF,

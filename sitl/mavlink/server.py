@@ -32,7 +32,7 @@ from sitl.mavlink.param_service import ParamService
 from sitl.mavlink.records import RecordStore
 from sitl.mavlink.telemetry import RECORD_COUNTER_NAME, TelemetryService
 from sitl.mavlink.transport import UdpTransport
-from sitl.mavlink.vehicle import VehicleModel
+from sitl.mavlink.sim_runner import SimRunner
 from sitl.mission.mission import DEFAULT_HOME
 
 M = mavlink
@@ -110,7 +110,7 @@ class VehicleServer:
         self.wall = wall
         sysid, compid = config.system_id, M.MAV_COMP_ID_AUTOPILOT1
         self.records = RecordStore(keep=config.keep_records, directory=config.record_dir)
-        self.vehicle = VehicleModel(sim, home=config.home, speedup=config.speedup, records=self.records, wall=wall)
+        self.vehicle = SimRunner(sim, home=config.home, speedup=config.speedup, records=self.records, wall=wall)
         self.metadata = MetadataFiles()
         send = self.send
         self.telemetry = TelemetryService(self.vehicle, send, acoustic_fn=acoustic_fn, system_id=sysid,

@@ -34,7 +34,7 @@ import numpy as np
 from sitl.frames import ned_to_latlon
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.vehicle import Sample, sample_from_view
+from sitl.mavlink.sim_runner import Sample, sample_from_view
 from sitl.mavlink.wire import clamp_int, finite_or
 from sitl.sim import state as S
 

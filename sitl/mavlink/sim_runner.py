@@ -1,8 +1,8 @@
-"""The vehicle behind the MAVLink services: PX4-like arming, modes and mission progress on
-top of the simulation core, the simulation clock, and the flight records.
+"""The simulation run behind the MAVLink services: the simulation clock, mission progress
+and the flight records on top of the simulation core (arming and modes: the commander).
 
 No MAVLink I/O here: services call the command methods (each returns a MAV_RESULT and a
-reason) and read the state; :meth:`VehicleModel.advance` steps the simulation as the
+reason) and read the state; :meth:`SimRunner.advance` steps the simulation as the
 clock allows and returns what happened (mission items reached, crash, flight closed, ...).
 
 The clock (``speedup``):
@@ -108,7 +108,7 @@ def _euler(q) -> np.ndarray:
     return np.array([roll, pitch, yaw])
 
 
-class VehicleModel:
+class SimRunner:
     """One simulated PX4-like quadrotor; see the module docstring for the clock."""
 
     def __init__(self, sim, *, home=DEFAULT_HOME, speedup: float | None = None, records: RecordStore | None = None,
