@@ -303,7 +303,7 @@ def test_a_failing_step_becomes_a_crash_state_not_an_exception(sim, monkeypatch)
     assert v.arm()[0] == M.MAV_RESULT_DENIED
     assert v.current_sample().finite()
     monkeypatch.undo()
-    assert v.reset()[0] == M.MAV_RESULT_ACCEPTED and not v.crashed and v.prearm_failures() == []
+    assert v.reset()[0] == M.MAV_RESULT_ACCEPTED and not v.crashed and v.commander.prearm_failures() == []
 
 
 def test_clock_holds_on_the_ground_and_runs_flat_out_when_busy(sim):

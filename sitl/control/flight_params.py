@@ -39,6 +39,8 @@ class FlightParams(NamedTuple):
     tko_speed: float
     takeoff_alt_m: float
     rtl_alt_m: float
+    rtl_descend_alt_m: float
+    rtl_land_delay_s: float  # < 0: loiter at the descend altitude, no landing
     # attitude / rate
     att_p: np.ndarray  # (3,) 1/s
     yaw_weight: float
@@ -112,7 +114,7 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         vel_int_lim_xy=0.4 * g * math.tan(min(tilt, math.radians(85.0))),
         veld_alpha=_lp_alpha(p["MPC_VELD_LP"], dt),
         land_speed=p["MPC_LAND_SPEED"], tko_speed=p["MPC_TKO_SPEED"], takeoff_alt_m=p["MIS_TAKEOFF_ALT"],
-        rtl_alt_m=p["RTL_RETURN_ALT"],
+        rtl_alt_m=p["RTL_RETURN_ALT"], rtl_descend_alt_m=p["RTL_DESCEND_ALT"], rtl_land_delay_s=p["RTL_LAND_DELAY"],
         att_p=v3("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P"), yaw_weight=p["MC_YAW_WEIGHT"],
         rate_max=np.radians(v3("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX")),
         rate_p=rate_k * v3("MC_ROLLRATE_P", "MC_PITCHRATE_P", "MC_YAWRATE_P"),

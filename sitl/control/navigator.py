@@ -12,7 +12,8 @@ import math
 from numba import njit
 
 from sitl.mission.mission import (ITEM_ACC_RAD, ITEM_CMD, ITEM_D, ITEM_E, ITEM_HOLD, ITEM_N, ITEM_SPEED,
-                                  ITEM_YAW, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT)
+                                  ITEM_YAW, MAV_CMD_NAV_LAND, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF,
+                                  MAV_CMD_NAV_WAYPOINT)
 from sitl.sim.state import (MODE_LAND, MODE_LOITER, MODE_MISSION, MODE_RTL, MODE_TAKEOFF, NAV_ANCHOR_E,
                             NAV_ANCHOR_N, NAV_CONTACT, NAV_DONE, NAV_HOLD_D, NAV_HOLD_E, NAV_HOLD_N, NAV_HOLD_T,
                             NAV_ITEM, NAV_ITEM_CHANGED, NAV_ANCHORED, NAV_MODE, NAV_REACHED, NAV_RTL_PHASE,
@@ -56,6 +57,11 @@ def navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
     nav[NAV_ITEM_CHANGED] = 0.0
     mode = int(nav[NAV_MODE])
     disarm = False
+    if mode == MODE_MISSION and _at_item(nav, mission, MAV_CMD_NAV_RETURN_TO_LAUNCH):
+        nav[NAV_MODE] = MODE_RTL  # PX4: a Return item flies the RTL mode; it is reached at touchdown
+        nav[NAV_RTL_PHASE] = 0.0
+        nav[NAV_ANCHORED] = 0.0
+        mode = MODE_RTL
 
     if mode == MODE_MISSION:
         idx = int(nav[NAV_ITEM])
@@ -140,34 +146,65 @@ def navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
         return _land(nav, x, fp, math.nan, math.nan, pos_sp, vel_ff)
 
     if mode == MODE_RTL:
-        alt = max(fp.rtl_alt_m, -x[2])
-        phase = int(nav[NAV_RTL_PHASE])
-        if phase == 0:  # climb to the return altitude over the current position
-            if nav[NAV_ANCHORED] == 0.0:
-                nav[NAV_ANCHOR_N] = x[0]
-                nav[NAV_ANCHOR_E] = x[1]
-                nav[NAV_HOLD_D] = -alt
-                nav[NAV_ANCHORED] = 1.0
-            pos_sp[0] = nav[NAV_ANCHOR_N]
-            pos_sp[1] = nav[NAV_ANCHOR_E]
-            pos_sp[2] = nav[NAV_HOLD_D]
-            if abs(x[2] - nav[NAV_HOLD_D]) < 1.0:
-                nav[NAV_RTL_PHASE] = 1.0
-        elif phase == 1:  # return over home
-            pos_sp[0] = 0.0
-            pos_sp[1] = 0.0
-            pos_sp[2] = nav[NAV_HOLD_D]
-            limits[0] = min(fp.cruise_m_s, fp.vel_max_xy)
-            if x[0] * x[0] + x[1] * x[1] < 1.0:
-                nav[NAV_RTL_PHASE] = 2.0
-                nav[NAV_ANCHORED] = 0.0  # let the landing latch home as its anchor
-        else:
-            if _land(nav, x, fp, 0.0, 0.0, pos_sp, vel_ff):
-                return True
-        return False
+        return _rtl(nav, x, mission, fp, dt, pos_sp, vel_ff, limits)
 
     # MODE_IDLE: hold where we are
     pos_sp[0] = x[0]
     pos_sp[1] = x[1]
     pos_sp[2] = x[2]
+    return False
+
+
+@njit(cache=True)
+def _at_item(nav, mission, command):
+    idx = int(nav[NAV_ITEM])
+    return mission[0, ITEM_CMD] >= 0.0 and idx < mission.shape[0] and int(mission[idx, ITEM_CMD]) == command
+
+
+@njit(cache=True)
+def _rtl(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
+    """PX4's Return: climb to RTL_RETURN_ALT, fly home, descend to RTL_DESCEND_ALT, wait
+    RTL_LAND_DELAY, land (phases 0-4 in NAV_RTL_PHASE). True at touchdown (disarm)."""
+    alt = max(fp.rtl_alt_m, -x[2])
+    phase = int(nav[NAV_RTL_PHASE])
+    if phase == 0:  # climb to the return altitude over the current position
+        if nav[NAV_ANCHORED] == 0.0:
+            nav[NAV_ANCHOR_N] = x[0]
+            nav[NAV_ANCHOR_E] = x[1]
+            nav[NAV_HOLD_D] = -alt
+            nav[NAV_ANCHORED] = 1.0
+        pos_sp[0] = nav[NAV_ANCHOR_N]
+        pos_sp[1] = nav[NAV_ANCHOR_E]
+        pos_sp[2] = nav[NAV_HOLD_D]
+        if abs(x[2] - nav[NAV_HOLD_D]) < 1.0:
+            nav[NAV_RTL_PHASE] = 1.0
+    elif phase == 1:  # return over home
+        pos_sp[0] = 0.0
+        pos_sp[1] = 0.0
+        pos_sp[2] = nav[NAV_HOLD_D]
+        limits[0] = min(fp.cruise_m_s, fp.vel_max_xy)
+        if x[0] * x[0] + x[1] * x[1] < 1.0:
+            nav[NAV_RTL_PHASE] = 2.0
+            nav[NAV_HOLD_D] = max(nav[NAV_HOLD_D], -fp.rtl_descend_alt_m)
+    elif phase <= 3:  # descend over home, then wait RTL_LAND_DELAY (< 0: for ever)
+        pos_sp[0] = 0.0
+        pos_sp[1] = 0.0
+        pos_sp[2] = nav[NAV_HOLD_D]
+        if phase == 2 and abs(x[2] - nav[NAV_HOLD_D]) < 1.0:
+            nav[NAV_RTL_PHASE] = 3.0
+            nav[NAV_HOLD_T] = 0.0
+        elif phase == 3:
+            nav[NAV_HOLD_T] += dt
+            if fp.rtl_land_delay_s >= 0.0 and nav[NAV_HOLD_T] >= fp.rtl_land_delay_s:
+                nav[NAV_RTL_PHASE] = 4.0
+                nav[NAV_HOLD_T] = 0.0
+                nav[NAV_ANCHORED] = 0.0  # let the landing latch home as its anchor
+    elif _land(nav, x, fp, 0.0, 0.0, pos_sp, vel_ff):
+        if _at_item(nav, mission, MAV_CMD_NAV_RETURN_TO_LAUNCH):  # the mission's Return item is done
+            nav[NAV_REACHED] += 1.0
+            nav[NAV_ITEM] += 1.0
+            nav[NAV_ITEM_CHANGED] = 1.0
+            if int(nav[NAV_ITEM]) >= mission.shape[0]:
+                nav[NAV_DONE] = 1.0
+        return True
     return False

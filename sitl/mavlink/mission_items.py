@@ -2,8 +2,11 @@
 
 Accepted items (the rest is refused with MAV_MISSION_UNSUPPORTED): NAV_WAYPOINT (param1 hold
 s, param2 acceptance radius m, param4 yaw deg), NAV_TAKEOFF (param4 yaw, z altitude),
-NAV_LAND (x/y where to land, 0/0 = where the vehicle is), DO_CHANGE_SPEED (param1 speed
-type 0/1 = horizontal, param2 m/s, -1 = no change; applies to the following items).
+NAV_LAND (x/y where to land, 0/0 = where the vehicle is), NAV_RETURN_TO_LAUNCH (the RTL mode,
+reached at touchdown), DO_CHANGE_SPEED (param1 speed type 0/1 = horizontal, param2 m/s, -1 =
+no change; applies to the following items). NAV_TAKEOFF and NAV_LAND carry their acceptance
+radius in param3 (empty in MAVLink's definition; this SITL's extension, 0 = the default), so
+a mission flown over MAVLink is the mission ``sitl.simulate`` flies.
 
 Frames: MAV_FRAME_GLOBAL(_INT) (altitude AMSL), MAV_FRAME_GLOBAL_RELATIVE_ALT(_INT) (above
 home), MAV_FRAME_LOCAL_NED (x north, y east, z down, metres; x/y scaled 1e4 in
@@ -19,11 +22,11 @@ from dataclasses import dataclass
 
 from sitl.frames import latlon_to_ned, ned_to_latlon
 from sitl.mavlink.dialect import mavlink
-from sitl.mission.mission import (DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT,
-                                  Mission, MissionItem)
+from sitl.mission.mission import (DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF,
+                                  MAV_CMD_NAV_WAYPOINT, Mission, MissionItem)
 
 MAV_CMD_DO_CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
-NAV_COMMANDS = (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LAND)
+NAV_COMMANDS = (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_LAND, MAV_CMD_NAV_RETURN_TO_LAUNCH)
 SUPPORTED_COMMANDS = NAV_COMMANDS + (MAV_CMD_DO_CHANGE_SPEED,)
 
 FRAME_GLOBAL = (mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT)
@@ -159,7 +162,7 @@ def plan_from_items(items, home=DEFAULT_HOME, name: str = "mavlink") -> MissionP
         if it.command not in SUPPORTED_COMMANDS:
             raise MissionItemError(it.seq, mavlink.MAV_MISSION_UNSUPPORTED, f"command {it.command} not supported")
         if it.command == MAV_CMD_DO_CHANGE_SPEED:
-            if int(it.param1) not in (0, 1):
+            if not math.isfinite(it.param1) or int(it.param1) not in (0, 1):
                 raise MissionItemError(it.seq, mavlink.MAV_MISSION_INVALID_PARAM1,
                                        f"speed type {it.param1:g} not supported (0 or 1: horizontal)")
             if math.isfinite(it.param2) and it.param2 > 0:
@@ -167,25 +170,32 @@ def plan_from_items(items, home=DEFAULT_HOME, name: str = "mavlink") -> MissionP
             elif not (it.param2 == -1 or it.param2 == 0 or math.isnan(it.param2)):
                 raise MissionItemError(it.seq, mavlink.MAV_MISSION_INVALID_PARAM2, f"speed {it.param2:g} m/s")
             continue
+        if it.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            out.append(MissionItem(MAV_CMD_NAV_RETURN_TO_LAUNCH, (math.nan, math.nan, math.nan), speed_m_s=speed))
+            nav_seq.append(it.seq)
+            continue
         if it.frame not in FRAME_GLOBAL + FRAME_RELATIVE + FRAME_LOCAL:
             raise MissionItemError(it.seq, mavlink.MAV_MISSION_UNSUPPORTED_FRAME, f"frame {it.frame} not supported")
         if not math.isfinite(it.z):
             raise MissionItemError(it.seq, mavlink.MAV_MISSION_INVALID_PARAM7, f"altitude {it.z}")
         north, east, down, given = _position(it, home)
         yaw = math.radians(it.param4) if math.isfinite(it.param4) else math.nan
+        radius = it.param2 if it.command == MAV_CMD_NAV_WAYPOINT else it.param3
+        acc = float(radius) if math.isfinite(radius) and radius > 0 else math.nan
         if it.command == MAV_CMD_NAV_WAYPOINT:
             if not given:
                 raise MissionItemError(it.seq, mavlink.MAV_MISSION_INVALID_PARAM5_X, "waypoint without position")
             hold = float(it.param1) if math.isfinite(it.param1) and it.param1 > 0 else 0.0
-            acc = float(it.param2) if math.isfinite(it.param2) and it.param2 > 0 else math.nan
             item = MissionItem(MAV_CMD_NAV_WAYPOINT, (north, east, down), acceptance_radius_m=acc,
                                speed_m_s=speed, hold_s=hold, yaw_rad=yaw)
         elif it.command == MAV_CMD_NAV_TAKEOFF:
             if down > 0:
                 raise MissionItemError(it.seq, mavlink.MAV_MISSION_INVALID_PARAM7, "takeoff below home")
-            item = MissionItem(MAV_CMD_NAV_TAKEOFF, (north, east, down), speed_m_s=speed, yaw_rad=yaw)
+            item = MissionItem(MAV_CMD_NAV_TAKEOFF, (north, east, down), acceptance_radius_m=acc, speed_m_s=speed,
+                               yaw_rad=yaw)
         else:
-            item = MissionItem(MAV_CMD_NAV_LAND, (north, east, math.nan), speed_m_s=speed, yaw_rad=yaw)
+            item = MissionItem(MAV_CMD_NAV_LAND, (north, east, math.nan), acceptance_radius_m=acc, speed_m_s=speed,
+                               yaw_rad=yaw)
         out.append(item)
         nav_seq.append(it.seq)
     mission = Mission(items=tuple(out), name=name, home=tuple(home))
@@ -214,8 +224,10 @@ def items_from_mission(mission: Mission, frame: str = "local", home=None) -> lis
         yaw = math.degrees(it.yaw_rad) if math.isfinite(it.yaw_rad) else math.nan
         acc = it.acceptance_radius_m if math.isfinite(it.acceptance_radius_m) else 0.0
         params = dict(param1=it.hold_s, param2=acc, param4=yaw) if it.command == MAV_CMD_NAV_WAYPOINT \
-            else dict(param4=yaw)
-        if math.isnan(n) or math.isnan(e):
+            else dict(param3=acc, param4=yaw)
+        if it.command == MAV_CMD_NAV_RETURN_TO_LAUNCH:
+            add(frame=FRAME_MISSION, command=it.command)
+        elif math.isnan(n) or math.isnan(e):
             alt = 0.0 if math.isnan(d) else -d
             add(frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command=it.command, x=0, y=0, z=alt, **params)
         elif frame == "local":

@@ -2,8 +2,9 @@
 and the flight records on top of the simulation core (arming and modes: the commander).
 
 No MAVLink I/O here: services call the command methods (each returns a MAV_RESULT and a
-reason) and read the state; :meth:`SimRunner.advance` steps the simulation as the
-clock allows and returns what happened (mission items reached, crash, flight closed, ...).
+reason; the rules are the commander's, :mod:`sitl.control.commander`) and read the state;
+:meth:`SimRunner.advance` steps the simulation as the clock allows and returns what
+happened (mission items reached, crash, auto-disarm, flight closed, ...).
 
 The clock (``speedup``):
 
@@ -28,18 +29,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sitl.control.commander import Commander, Result
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.mission_items import MissionPlan, empty_plan
 from sitl.mavlink.records import RecordEntry, RecordStore
 from sitl.mission.mission import DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF
 from sitl.sim import state as S
-
-ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
-TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
-DENIED = mavlink.MAV_RESULT_DENIED
-UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
-FAILED = mavlink.MAV_RESULT_FAILED
 
 _BUSY_MODES = (S.MODE_MISSION, S.MODE_TAKEOFF, S.MODE_LAND, S.MODE_RTL)
 _RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -115,6 +111,7 @@ class SimRunner:
                  chunk_steps: int = 250, record_limit_s: float = 900.0, wall=time.monotonic):
         self.pending_events: list[Event] = []  # from commands, reported by the next advance()
         self.sim = sim
+        self.commander = Commander(sim)
         self.home = tuple(float(v) for v in home)
         self.speedup = None if speedup is None else float(speedup)
         self.records = records if records is not None else RecordStore()
@@ -125,8 +122,6 @@ class SimRunner:
         self.plan: MissionPlan = empty_plan(self.home)
         self.time_limit_s: float | None = None
         self.flight_open = False
-        self.frozen = False  # non-finite state: nothing to step until reset
-        self.freeze_reason = ""
         self._last_good: Sample | None = None
         self._last_row: Sample | None = None  # last stepped row (power, torque, throttle when held)
         self._tau_offset = 0.0
@@ -148,23 +143,27 @@ class SimRunner:
 
     @property
     def armed(self) -> bool:
-        return self.nav[S.NAV_ARMED] != 0.0
+        return self.commander.armed
 
     @property
     def landed(self) -> bool:
-        return self.nav[S.NAV_CONTACT] != 0.0
+        return self.commander.landed
 
     @property
     def sim_mode(self) -> int:
-        return int(self.nav[S.NAV_MODE])
+        return self.commander.mode
+
+    @property
+    def frozen(self) -> bool:  # non-finite state: nothing to step until reset
+        return self.commander.frozen
 
     @property
     def crashed(self) -> bool:
-        return self.frozen or self.sim.crashed
+        return self.commander.crashed
 
     @property
     def crash_reason(self) -> str:
-        return self.freeze_reason if self.frozen else self.sim.crash_reason
+        return self.commander.crash_reason
 
     @property
     def time_s(self) -> float:
@@ -180,7 +179,7 @@ class SimRunner:
 
     @property
     def mission_done(self) -> bool:
-        return self.nav[S.NAV_DONE] != 0.0
+        return self.commander.mission_done
 
     def px4_mode(self) -> tuple[int, int]:
         return PX4.SIM_TO_PX4.get(self.sim_mode, (PX4.MAIN_AUTO, PX4.AUTO_LOITER))
@@ -215,7 +214,7 @@ class SimRunner:
         cmd = self._current_nav_command() if mode == S.MODE_MISSION else -1
         if mode == S.MODE_TAKEOFF or cmd == MAV_CMD_NAV_TAKEOFF:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
-        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav[S.NAV_RTL_PHASE] >= 2):
+        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav[S.NAV_RTL_PHASE] >= 4):
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
@@ -223,16 +222,6 @@ class SimRunner:
         if self.crashed:
             return mavlink.MAV_STATE_EMERGENCY
         return mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
-
-    def prearm_failures(self) -> list[str]:
-        out = []
-        if self.crashed:
-            out.append(f"crashed ({self.crash_reason}): send the reset command")
-        if not self.landed:
-            out.append("vehicle not on the ground")
-        if self.sim_mode == S.MODE_MISSION and self.plan.mission.waypoint_count == 0:
-            out.append("AUTO.MISSION without a mission")
-        return out
 
     def current_sample(self) -> Sample:
         """The live state (the last finite one after a divergence)."""
@@ -261,101 +250,61 @@ class SimRunner:
 
     # --- commands (each returns (MAV_RESULT, reason)) -------------------------------------
     def arm(self, force: bool = False) -> tuple[int, str]:
-        if self.armed:
-            return ACCEPTED, ""
-        if self.crashed:
-            return DENIED, f"Arming denied: crashed ({self.crash_reason}), reset first"
-        failures = self.prearm_failures()
-        if failures and not force:
-            return DENIED, "Preflight Fail: " + failures[0]
-        self.sim.clear_end()
-        if self.landed and self.sim_mode in (S.MODE_RTL, S.MODE_LAND):
-            self.sim.set_mode(S.MODE_IDLE)  # a finished landing: armed it holds, it does not land again
-        if self.mission_done:
-            self.sim.set_current_item(0)  # PX4 restarts a finished mission after landing
-            self._last_item = 0
-        self.sim.arm()
-        self.sim.clear_record()
-        self.flight_open = True
-        return ACCEPTED, ""
+        was_armed = self.armed
+        result = self.commander.arm(force, clock_s=self.telemetry_clock_s)
+        if result[0] == Result.ACCEPTED and not was_armed:
+            self._last_item = int(self.nav[S.NAV_ITEM])
+            self.sim.clear_record()
+            self.flight_open = True
+        return result
 
     def disarm(self, force: bool = False) -> tuple[int, str]:
-        if not self.armed:
-            return ACCEPTED, ""
-        if not self.landed and not force:
-            return DENIED, "Disarming denied: not landed"
-        self.sim.disarm()
-        if self.flight_open:
+        was_armed = self.armed
+        result = self.commander.disarm(force)
+        if was_armed and not self.armed and self.flight_open:
             self._close_flight("disarmed", self.pending_events)
-        return ACCEPTED, ""
+        return result
 
     def set_px4_mode(self, main: int, sub: int) -> tuple[int, str]:
         if main != PX4.MAIN_AUTO or sub not in PX4.PX4_TO_SIM:
-            return UNSUPPORTED, f"mode {PX4.mode_name(main, sub)} not supported (AUTO modes only)"
-        if self.crashed:
-            return TEMPORARILY_REJECTED, "crashed: reset first"
+            return Result.UNSUPPORTED, f"mode {PX4.mode_name(main, sub)} not supported (AUTO modes only)"
         mode = PX4.PX4_TO_SIM[sub]
-        if mode == S.MODE_MISSION:
-            if self.sim_mode == S.MODE_MISSION:
-                # Already flying it: a repeated request (its ACK was lost, the client re-sent it)
-                # must not restart the leg (MAVLink asks commands to be idempotent).
-                return ACCEPTED, ""
+        if mode == S.MODE_MISSION and self.sim_mode != S.MODE_MISSION and not self.crashed:
             return self.start_mission()
-        if mode == S.MODE_TAKEOFF:
-            return self.takeoff(None)
-        if mode == S.MODE_RTL and self.landed:
-            return TEMPORARILY_REJECTED, "RTL: vehicle is landed"
-        if mode == S.MODE_LOITER and self.landed:
-            mode = S.MODE_IDLE  # Hold on the ground: stay put
-        self.sim.set_mode(mode)
-        return ACCEPTED, ""
+        return self.commander.set_mode(mode)
 
     def takeoff(self, altitude_m: float | None) -> tuple[int, str]:
-        """Climb to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT) over the current position."""
-        if self.crashed:
-            return TEMPORARILY_REJECTED, "crashed: reset first"
-        if not self.armed:
-            return TEMPORARILY_REJECTED, "Takeoff denied: arm first"
-        if altitude_m is not None and not (math.isfinite(altitude_m) and 0.0 < altitude_m < 10000.0):
-            return DENIED, f"Takeoff denied: altitude {altitude_m} m"
-        self.sim.takeoff(altitude_m)
-        return ACCEPTED, ""
+        return self.commander.takeoff(altitude_m)
 
     def land(self) -> tuple[int, str]:
-        if self.crashed:
-            return TEMPORARILY_REJECTED, "crashed: reset first"
-        self.sim.set_mode(S.MODE_LAND)
-        return ACCEPTED, ""
+        return self.commander.land()
 
     def rtl(self) -> tuple[int, str]:
-        return self.set_px4_mode(PX4.MAIN_AUTO, PX4.AUTO_RTL)
+        return self.commander.set_mode(S.MODE_RTL)
 
     def start_mission(self, first_seq: int | None = None) -> tuple[int, str]:
-        if self.crashed:
-            return TEMPORARILY_REJECTED, "crashed: reset first"
-        if self.plan.mission.waypoint_count == 0:
-            return DENIED, "Mission rejected: no mission"
-        events = []
+        first = None
         if first_seq is not None and first_seq > 0:
             if first_seq >= self.plan.count:
-                return DENIED, f"Mission rejected: item {first_seq} of {self.plan.count}"
-            self.sim.set_current_item(self.plan.nav_of_seq(first_seq))
-        elif self.mission_done or first_seq == 0:
-            self.sim.set_current_item(0)
-        if int(self.nav[S.NAV_ITEM]) == 0 and self.sim_mode != S.MODE_MISSION:
-            events.append(Event("leading_reached"))
-        self._last_item = int(self.nav[S.NAV_ITEM])
-        self.sim.set_mode(S.MODE_MISSION)
-        self.pending_events.extend(events)
-        return ACCEPTED, ""
+                return Result.DENIED, f"Mission rejected: item {first_seq} of {self.plan.count}"
+            first = self.plan.nav_of_seq(first_seq)
+        elif first_seq == 0:
+            first = 0
+        was_mission = self.sim_mode == S.MODE_MISSION
+        result = self.commander.start_mission(first)
+        if result[0] == Result.ACCEPTED:
+            if int(self.nav[S.NAV_ITEM]) == 0 and not was_mission:
+                self.pending_events.append(Event("leading_reached"))
+            self._last_item = int(self.nav[S.NAV_ITEM])
+        return result
 
     def set_current_seq(self, seq: int) -> tuple[int, str]:
         if not 0 <= seq < max(self.plan.count, 1) or self.plan.count == 0:
-            return DENIED, f"Mission current: no item {seq}"
-        self.sim.set_current_item(self.plan.nav_of_seq(seq))
+            return Result.DENIED, f"Mission current: no item {seq}"
+        self.commander.set_current_item(self.plan.nav_of_seq(seq))
         self._last_item = int(self.nav[S.NAV_ITEM])
         self.pending_events.append(Event("mission_current"))
-        return ACCEPTED, ""
+        return Result.ACCEPTED, ""
 
     def set_mission(self, plan: MissionPlan) -> None:
         self.plan = plan
@@ -385,15 +334,14 @@ class SimRunner:
         self._tau_offset += self.sim.time_s
         self.sim.reset(seed=seed)
         self.sim.set_stop_on_end(False)
-        self.frozen = False
-        self.freeze_reason = ""
+        self.commander.reset()
         self._last_good = None
         self._last_row = None
         self._last_item = 0
         self.time_limit_s = time_limit_s if time_limit_s and time_limit_s > 0 else None
         self._anchor(self.wall())
         self.pending_events.append(Event("mission_current"))
-        return ACCEPTED, ""
+        return Result.ACCEPTED, ""
 
     # --- clock ------------------------------------------------------------------------
     def _busy(self) -> bool:
@@ -436,6 +384,11 @@ class SimRunner:
         if self._rate_now <= 0.0:  # the time since the last call was spent holding
             self._tau_offset += now - self._last_wall
         self._last_wall = now
+        why = self.commander.auto_disarm(self.telemetry_clock_s)
+        if why:
+            events.append(Event("disarmed", text=why))
+            if self.flight_open:
+                self._close_flight("disarmed", events)
         rate = self.clock_rate()
         if rate != self._rate_now:
             self._rate_now = rate
@@ -476,7 +429,7 @@ class SimRunner:
             left = int(round(self.time_limit_s / self.sim.dt_s)) - int(self.nav[S.NAV_STEPS])
             if left <= 0:
                 self._close_flight("time_limit", events)
-                self._hold_if_airborne()
+                self.commander.hold_if_airborne()
                 return n
             n = min(n, left)
         left_rows = int(self.record_limit_s / self.sim.dt_s) - self.sim.rows
@@ -486,10 +439,6 @@ class SimRunner:
                                 severity=mavlink.MAV_SEVERITY_WARNING))
             return n
         return min(n, left_rows)
-
-    def _hold_if_airborne(self) -> None:
-        if self.armed and not self.landed:
-            self.sim.set_mode(S.MODE_LOITER)
 
     def _step(self, n: int, events: list) -> Chunk:
         sim, nav = self.sim, self.nav
@@ -535,13 +484,13 @@ class SimRunner:
                 if reason == "stalled":
                     events.append(Event("stalled", text="Mission stalled: no progress, holding",
                                         severity=mavlink.MAV_SEVERITY_WARNING))
-                    self._hold_if_airborne()
+                    self.commander.hold_if_airborne()
                     if self.landed:
-                        sim.set_mode(S.MODE_IDLE)
+                        self.commander.set_mode(S.MODE_IDLE)
             elif self.time_limit_s is not None and \
                     int(nav[S.NAV_STEPS]) >= int(round(self.time_limit_s / sim.dt_s)):
                 self._close_flight("time_limit", events)
-                self._hold_if_airborne()
+                self.commander.hold_if_airborne()
         return Chunk(view, events)
 
     def _progress_events(self, view: dict, events: list) -> None:
@@ -559,9 +508,7 @@ class SimRunner:
         self._last_item = int(seq[-1])
 
     def _freeze(self, reason: str, events: list) -> None:
-        self.frozen = True
-        self.freeze_reason = reason
-        self.sim.disarm()
+        self.commander.freeze(reason)
         events.append(Event("crash", text=f"Crash: {reason}; reset to fly again",
                             severity=mavlink.MAV_SEVERITY_CRITICAL))
 

@@ -262,7 +262,7 @@ class TelemetryService:
         # stations read that bit (MAVProxy announces "fence breach" otherwise).
         health = _SENSORS | _CONTROL | M.MAV_SYS_STATUS_GEOFENCE
         present = _SENSORS | _CONTROL | _PREARM
-        if not v.prearm_failures():
+        if not v.commander.prearm_failures():
             health |= _PREARM
         if v.frozen:
             health &= ~_NAN_UNHEALTHY

@@ -32,8 +32,10 @@ from sitl.frames import enu_to_ned, latlon_to_ned
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
 
-_TYPES = {"waypoint": MAV_CMD_NAV_WAYPOINT, "takeoff": MAV_CMD_NAV_TAKEOFF, "land": MAV_CMD_NAV_LAND}
+_TYPES = {"waypoint": MAV_CMD_NAV_WAYPOINT, "takeoff": MAV_CMD_NAV_TAKEOFF, "land": MAV_CMD_NAV_LAND,
+          "return": MAV_CMD_NAV_RETURN_TO_LAUNCH}
 _TYPE_NAMES = {v: k for k, v in _TYPES.items()}
 
 # Column layout of Mission.to_array(), shared with the navigator kernel.
@@ -157,7 +159,7 @@ def mission_from_dict(data, source: str = "<mission>") -> Mission:
             raise MissionError(f"{source}: {where}: expected a mapping, got {it!r}")
         typ = it.get("type", "waypoint")
         if typ not in _TYPES:
-            raise MissionError(f"{source}: {where}: unknown type {typ!r} (waypoint, takeoff, land)")
+            raise MissionError(f"{source}: {where}: unknown type {typ!r} (waypoint, takeoff, land, return)")
         allowed = {"type", "x", "y", "z", "lat", "lon", "alt", "acceptance_radius_m", "speed_m_s", "hold_s", "yaw_deg"}
         for k in it:
             if k not in allowed:

@@ -11,7 +11,7 @@ import numpy as np
 
 from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
-from sitl.control.navigator import set_hold_here
+from sitl.control import commander
 from sitl.mission.mission import Mission, load_mission
 from sitl.params.store import ParamStore, load_params
 from sitl.sim import state as S
@@ -89,56 +89,20 @@ class Simulation:
         self.mission = load_mission(mission)
         self._stall_timeout_s = self.mission.stall_timeout_s
         self._bind()
-        nav = self.state.nav
-        nav[S.NAV_ITEM] = 0.0
-        nav[S.NAV_REACHED] = 0.0
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
+        commander.write_new_mission(self.state.nav)
 
+    # Arming and mode writes go through the commander (sitl.control.commander), as in PX4.
     def arm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 1.0
+        commander.write_armed(self.state.nav, True)
 
     def disarm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 0.0
+        commander.write_armed(self.state.nav, False)
 
     def set_mode(self, mode: int) -> None:
-        nav = self.state.nav
-        if int(mode) == S.MODE_LOITER and int(nav[S.NAV_MODE]) != S.MODE_LOITER:
-            set_hold_here(nav, self.state.x)
-        nav[S.NAV_MODE] = float(mode)
-        nav[S.NAV_ANCHORED] = 0.0
-        nav[S.NAV_RTL_PHASE] = 0.0
-        if int(mode) == S.MODE_MISSION:
-            nav[S.NAV_DONE] = 0.0
-            nav[S.NAV_HOLD_T] = 0.0
+        commander.write_mode(self.state.nav, self.state.x, mode)
 
     def set_stop_on_end(self, stop: bool) -> None:
-        self.state.nav[S.NAV_STOP_ON_END] = 1.0 if stop else 0.0
-
-    # --- used by the MAVLink vehicle process (sitl.mavlink) -------------------
-    def set_current_item(self, index: int) -> None:
-        """Fly the mission on from item ``index`` (MAVLink DO_SET_MISSION_CURRENT / MISSION_START)."""
-        nav = self.state.nav
-        nav[S.NAV_ITEM] = float(max(0, int(index)))
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
-
-    def takeoff(self, altitude_m: float | None = None) -> None:
-        """Take off over the current position to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT)."""
-        self.set_mode(S.MODE_TAKEOFF)
-        if altitude_m is not None:
-            nav, x = self.state.nav, self.state.x
-            nav[S.NAV_ANCHORED] = 1.0
-            nav[S.NAV_ANCHOR_N] = x[0]
-            nav[S.NAV_ANCHOR_E] = x[1]
-            nav[S.NAV_HOLD_D] = -float(altitude_m)
-
-    def clear_end(self) -> None:
-        """Let a new flight start after one ended complete or stalled (a crash needs reset())."""
-        self.state.nav[S.NAV_END] = 0.0
-        self.state.nav[S.NAV_STILL_T] = 0.0
+        commander.write_stop_on_end(self.state.nav, stop)
 
     def clear_record(self) -> None:
         """Drop the record rows so far (the buffer is kept): a server between flights."""
