@@ -206,13 +206,30 @@ def test_mission_upload_state_machine_retries_and_cancels():
     assert vehicle.plan.count == len(items)
 
 
-def test_mission_fence_and_rally_hold_nothing():
+def test_mission_fence_and_rally_points_are_kept_and_served_back():
     sent, vehicle, peer = Sent(), FakeVehicle(), _peer()
     svc = MissionService(vehicle, sent, lambda *a: None)
     svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, M.MAV_MISSION_TYPE_FENCE))
     assert sent.of("MISSION_COUNT")[-1].count == 0
-    svc.handle(peer, M.MAVLink_mission_count_message(1, 1, 3, M.MAV_MISSION_TYPE_RALLY))
-    assert sent.of("MISSION_ACK")[-1].type == M.MAV_MISSION_UNSUPPORTED
+    rally = M.MAV_MISSION_TYPE_RALLY
+    svc.handle(peer, M.MAVLink_mission_count_message(1, 1, 2, rally))
+    for seq in range(2):
+        req = sent.of("MISSION_REQUEST_INT")[-1]
+        assert req.seq == seq and req.mission_type == rally
+        svc.handle(peer, M.MAVLink_mission_item_int_message(1, 1, seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                                            M.MAV_CMD_NAV_RALLY_POINT, 0, 1, 0, 0, 0, 0,
+                                                            473977420 + seq, 85455940, 20.0, rally))
+    ack = sent.of("MISSION_ACK")[-1]
+    assert ack.type == M.MAV_MISSION_ACCEPTED and ack.mission_type == rally
+    assert vehicle.plan.count == 0  # the mission is untouched
+    svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, rally))
+    assert sent.of("MISSION_COUNT")[-1].count == 2
+    svc.handle(peer, M.MAVLink_mission_request_int_message(1, 1, 1, rally))
+    item = sent.of("MISSION_ITEM_INT")[-1]
+    assert item.x == 473977421 and item.mission_type == rally
+    svc.handle(peer, M.MAVLink_mission_clear_all_message(1, 1, rally))
+    svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, rally))
+    assert sent.of("MISSION_COUNT")[-1].count == 0
 
 
 # --- FTP service ----------------------------------------------------------------------------

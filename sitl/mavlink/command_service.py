@@ -16,7 +16,8 @@ MAV_CMD_SET_MESSAGE_INTERVAL (511)         p1 message id, p2 interval us (-1 off
                                            for the requesting peer only
 MAV_CMD_GET_MESSAGE_INTERVAL (510)         answered with MESSAGE_INTERVAL
 MAV_CMD_REQUEST_MESSAGE (512)              p1 message id: any stream, AUTOPILOT_VERSION,
-                                           PROTOCOL_VERSION, COMPONENT_METADATA(_INFORMATION)
+                                           PROTOCOL_VERSION, COMPONENT_METADATA(_INFORMATION),
+                                           AVAILABLE_MODES (p2 mode index, 0: all), CURRENT_MODE
 MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES (520), MAV_CMD_REQUEST_PROTOCOL_VERSION (519)
 MAV_CMD_PREFLIGHT_STORAGE (245)            p1 0 read, 1 write, 2 defaults (--param-store)
 MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (246)    p1 1: "reboot" = reset of the simulation
@@ -42,7 +43,8 @@ MAV_CMD_SITL_RESET = M.MAV_CMD_USER_1
 FORCE_MAGIC = 21196
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
                 | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | M.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
-                | M.MAV_PROTOCOL_CAPABILITY_FTP | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2)
+                | M.MAV_PROTOCOL_CAPABILITY_FTP | M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+                | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # reported like PX4 v1.15.0 release (type 255)
 
 
@@ -90,8 +92,8 @@ class CommandService:
         if reason:
             sev = M.MAV_SEVERITY_INFO if result == M.MAV_RESULT_ACCEPTED else M.MAV_SEVERITY_WARNING
             self.statustext(reason, sev, peer)
-        if after is not None:
-            self.send(after, peer)
+        for m in after if isinstance(after, list) else [after] if after is not None else []:
+            self.send(m, peer)
 
     def _execute(self, peer, cmd: int, p: list) -> tuple[int, str, object]:
         v = self.vehicle
@@ -127,6 +129,9 @@ class CommandService:
             return M.MAV_RESULT_ACCEPTED, "", M.MAVLink_message_interval_message(
                 mid & 0xFFFF, self.telemetry.interval_us(peer, mid))
         if cmd == M.MAV_CMD_REQUEST_MESSAGE:
+            if _int(p[0]) == M.MAVLINK_MSG_ID_AVAILABLE_MODES:
+                modes = PX4.available_modes_messages(_int(p[1], 0))
+                return (M.MAV_RESULT_ACCEPTED, "", modes) if modes else (M.MAV_RESULT_DENIED, "", None)
             msg = self.requested_message(_int(p[0]))
             if msg is None:
                 return M.MAV_RESULT_UNSUPPORTED, "", None
@@ -142,18 +147,32 @@ class CommandService:
                 return M.MAV_RESULT_UNSUPPORTED, "", None
             if v.armed and not v.landed:
                 return M.MAV_RESULT_DENIED, "Reboot denied: in air", None
+            before = self._param_values()
             result = v.reset()
-            self.on_reset()
+            self._after_param_change(before)
             return (*result, None)
         if cmd == MAV_CMD_SITL_RESET:
             seed = _int(p[0]) if _int(p[0]) >= 0 else None
             limit = p[3] if math.isfinite(p[3]) and p[3] > 0 else None
+            before = self._param_values()
             result = v.reset(seed=seed, restore_params=p[1] == 1.0, clear_mission=p[2] == 1.0, time_limit_s=limit)
-            self.on_reset()
+            self._after_param_change(before)
             return (*result, None)
         return M.MAV_RESULT_UNSUPPORTED, "", None
 
+    def _param_values(self) -> dict:
+        return self.vehicle.sim.params.as_dict()
+
+    def _after_param_change(self, before: dict) -> None:
+        """Reset bookkeeping, and every value that changed to every client (PX4 broadcasts each change)."""
+        self.on_reset()
+        after = self._param_values()
+        for name, value in after.items():
+            if before.get(name) != value:
+                self.send(self.params.value_message(name))
+
     def _storage(self, action: int) -> tuple[int, str]:
+        before = self._param_values()
         try:
             if action == 0:
                 self.params.load()
@@ -166,7 +185,7 @@ class CommandService:
                 return M.MAV_RESULT_UNSUPPORTED, ""
         except Exception as exc:
             return M.MAV_RESULT_FAILED, f"parameter storage: {exc}"
-        self.on_reset()
+        self._after_param_change(before)
         return M.MAV_RESULT_ACCEPTED, ""
 
     # --- one-off messages -------------------------------------------------------------
@@ -181,6 +200,8 @@ class CommandService:
         if mid == M.MAVLINK_MSG_ID_COMPONENT_INFORMATION:
             return M.MAVLink_component_information_message(self.vehicle.time_boot_ms, self.metadata.general_crc,
                                                            self.metadata.general_uri.encode(), 0, b"")
+        if mid == M.MAVLINK_MSG_ID_CURRENT_MODE:
+            return PX4.current_mode_message(*self.vehicle.px4_mode())
         if mid in STREAMS:
             return self.telemetry.build(mid)
         return None

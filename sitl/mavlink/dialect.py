@@ -1,8 +1,8 @@
-"""The MAVLink dialect of the vehicle: pymavlink's ``common`` (MAVLink 2) plus four upstream messages.
+"""The MAVLink dialect of the vehicle: pymavlink's ``common`` (MAVLink 2) plus six upstream messages.
 
 The pymavlink release pinned here ships a ``common.xml`` without ESC_STATUS (291),
-PROTOCOL_VERSION (300), COMPONENT_INFORMATION (395) and COMPONENT_METADATA (397), all of
-which are in upstream common.xml and used by PX4, QGroundControl and MAVSDK. They are
+PROTOCOL_VERSION (300), COMPONENT_INFORMATION (395) and COMPONENT_METADATA (397), AVAILABLE_MODES (435) and CURRENT_MODE
+(436), all of which are in upstream common.xml and used by PX4, QGroundControl and MAVSDK. They are
 declared here from their field lists and registered in the dialect's message map, so they
 are packed and parsed by pymavlink like any other message. CRC_EXTRA is derived from the
 field list with MAVLink's own rule (name, then base type and name of each non-extension
@@ -105,6 +105,12 @@ _EXTRA = {
                                     ("peripherals_metadata_uri", "char", 100)]),
     "COMPONENT_METADATA": (397, [("time_boot_ms", "uint32_t", 0), ("file_crc", "uint32_t", 0),
                                  ("uri", "char", 100)]),
+    # the standard modes protocol (upstream common.xml), answered as PX4 does
+    "AVAILABLE_MODES": (435, [("number_modes", "uint8_t", 0), ("mode_index", "uint8_t", 0),
+                              ("standard_mode", "uint8_t", 0), ("custom_mode", "uint32_t", 0),
+                              ("properties", "uint32_t", 0), ("mode_name", "char", 35)]),
+    "CURRENT_MODE": (436, [("standard_mode", "uint8_t", 0), ("custom_mode", "uint32_t", 0),
+                           ("intended_custom_mode", "uint32_t", 0)]),
 }
 
 for _name, (_id, _fields) in _EXTRA.items():

@@ -2,8 +2,10 @@
 general metadata file, which lists the parameter metadata file; both are fetched over
 MAVLink FTP (``mftp://metadata/...``) as QGroundControl does.
 
-The parameter file follows MAVLink's parameter.schema.json (name, type, default, min, max,
-units, shortDesc, group) from the one parameter table, :data:`sitl.params.table.PARAMS`.
+The parameter file follows MAVLink's parameter.schema.json (version 2; name, type, default,
+min, max, units, shortDesc, group) from the one parameter table,
+:data:`sitl.params.table.PARAMS`; the general file follows general.schema.json (a simulated
+vehicle has no hardware version, so none is given).
 """
 from __future__ import annotations
 
@@ -46,7 +48,7 @@ def parameters_json() -> bytes:
         if d.unit:
             entry["units"] = d.unit
         params.append(entry)
-    return json.dumps({"version": 1, "scope": "Firmware", "parameters": params}, indent=1).encode()
+    return json.dumps({"version": 2, "parameters": params}, indent=1).encode()
 
 
 class MetadataFiles:
@@ -59,7 +61,6 @@ class MetadataFiles:
             "vendorName": vendor,
             "modelName": model,
             "firmwareVersion": version,
-            "hardwareVersion": "sim",
             "metadataTypes": [{"type": COMP_METADATA_TYPE_PARAMETER, "uri": URI_PREFIX + PARAMETERS_PATH,
                                "fileCrc": crc32_px4(self.parameters)}],
         }

@@ -11,8 +11,10 @@ An empty upload clears the mission. A late duplicate of the final item gets the 
 again (the client missed it).
 
 Download: MISSION_REQUEST_LIST -> MISSION_COUNT; MISSION_REQUEST_INT(seq) -> MISSION_ITEM_INT.
-Clear: MISSION_CLEAR_ALL -> MISSION_ACK. Fence and rally types hold nothing here: downloads
-report 0 items, uploads of items are refused with MAV_MISSION_UNSUPPORTED.
+Clear: MISSION_CLEAR_ALL -> MISSION_ACK. Fence and rally points (mission_type 1, 2;
+MAV_PROTOCOL_CAPABILITY_MISSION_FENCE/RALLY) go through the same upload, download and clear
+and are kept as sent; the simulated vehicle does not act on them (no geofence breach, no
+rally point on Return).
 """
 from __future__ import annotations
 
@@ -33,6 +35,7 @@ class _Upload:
     next_seq: int = 0
     deadline: float = 0.0
     retries: int = 0
+    mission_type: int = M.MAV_MISSION_TYPE_MISSION
 
 
 class MissionService:
@@ -48,6 +51,7 @@ class MissionService:
         self.wall = wall
         self._uploads: dict = {}  # peer -> _Upload
         self._last_done: dict = {}  # peer -> (count, ack type) of its last finished upload
+        self._kept: dict = {M.MAV_MISSION_TYPE_FENCE: (), M.MAV_MISSION_TYPE_RALLY: ()}  # type -> MavItems
 
     def _for_us(self, msg) -> bool:
         return msg.target_system in (0, self.system_id) and msg.target_component in (0, self.component_id)
@@ -56,7 +60,8 @@ class MissionService:
         self.send(M.MAVLink_mission_ack_message(peer.system_id, peer.component_id, result, mission_type), peer)
 
     def _request(self, peer, up: _Upload) -> None:
-        self.send(M.MAVLink_mission_request_int_message(peer.system_id, peer.component_id, up.next_seq, 0), peer)
+        self.send(M.MAVLink_mission_request_int_message(peer.system_id, peer.component_id, up.next_seq,
+                                                        up.mission_type), peer)
         up.deadline = self.wall() + self.item_timeout_s
 
     def handle(self, peer, msg) -> None:
@@ -69,13 +74,21 @@ class MissionService:
         elif t in ("MISSION_ITEM_INT", "MISSION_ITEM"):
             self._item(peer, msg, mtype)
         elif t == "MISSION_REQUEST_LIST":
-            n = self.vehicle.plan.count if mtype == M.MAV_MISSION_TYPE_MISSION else 0
+            n = self.vehicle.plan.count if mtype == M.MAV_MISSION_TYPE_MISSION else len(self._kept.get(mtype, ()))
             self.send(M.MAVLink_mission_count_message(peer.system_id, peer.component_id, n, mtype), peer)
         elif t in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
             self._send_item(peer, msg.seq, mtype)
         elif t == "MISSION_CLEAR_ALL":
             if mtype == M.MAV_MISSION_TYPE_MISSION:
                 self.vehicle.set_mission(empty_plan(self.vehicle.home))
+            elif mtype in self._kept:
+                self._kept[mtype] = ()
+            elif mtype != M.MAV_MISSION_TYPE_ALL:
+                self._ack(peer, M.MAV_MISSION_UNSUPPORTED, mtype)
+                return
+            else:
+                self.vehicle.set_mission(empty_plan(self.vehicle.home))
+                self._kept = {k: () for k in self._kept}
             self._ack(peer, M.MAV_MISSION_ACCEPTED, mtype)
         elif t == "MISSION_SET_CURRENT":
             result, reason = self.vehicle.set_current_seq(msg.seq)
@@ -85,17 +98,21 @@ class MissionService:
 
     def _count(self, peer, count: int, mtype: int) -> None:
         self._uploads.pop(peer, None)
-        if mtype != M.MAV_MISSION_TYPE_MISSION:
-            self._ack(peer, M.MAV_MISSION_ACCEPTED if count == 0 else M.MAV_MISSION_UNSUPPORTED, mtype)
+        if mtype != M.MAV_MISSION_TYPE_MISSION and mtype not in self._kept:
+            self._ack(peer, M.MAV_MISSION_UNSUPPORTED, mtype)
+            return
+        if count == 0 and mtype in self._kept:
+            self._kept[mtype] = ()
+            self._ack(peer, M.MAV_MISSION_ACCEPTED, mtype)
             return
         if count == 0:
             self.vehicle.set_mission(empty_plan(self.vehicle.home))
             self._ack(peer, M.MAV_MISSION_ACCEPTED)
             return
         if count > MAX_ITEMS:
-            self._ack(peer, M.MAV_MISSION_NO_SPACE)
+            self._ack(peer, M.MAV_MISSION_NO_SPACE, mtype)
             return
-        up = _Upload(count=count, items=[None] * count)
+        up = _Upload(count=count, items=[None] * count, mission_type=mtype)
         self._uploads[peer] = up
         self._request(peer, up)
 
@@ -106,14 +123,15 @@ class MissionService:
             if last is not None and msg.seq == last[0] - 1:
                 self._ack(peer, last[1], mtype)
             return
-        if mtype != M.MAV_MISSION_TYPE_MISSION:
+        if mtype != up.mission_type:
             return
         if msg.seq != up.next_seq:
             self._request(peer, up)  # out of sequence: ask again for the expected item
             return
         item = MavItem.from_message(msg)
         try:
-            plan_from_items([item], self.vehicle.home)  # check this item alone now
+            if mtype == M.MAV_MISSION_TYPE_MISSION:
+                plan_from_items([item], self.vehicle.home)  # check this item alone now
         except MissionItemError as exc:
             self._finish(peer, up, exc.result, str(exc))
             return
@@ -122,6 +140,10 @@ class MissionService:
         up.retries = 0
         if up.next_seq < up.count:
             self._request(peer, up)
+            return
+        if mtype != M.MAV_MISSION_TYPE_MISSION:
+            self._kept[mtype] = tuple(up.items)
+            self._finish(peer, up, M.MAV_MISSION_ACCEPTED, "")
             return
         try:
             plan = plan_from_items(up.items, self.vehicle.home)
@@ -134,12 +156,15 @@ class MissionService:
     def _finish(self, peer, up: _Upload, result: int, reason: str) -> None:
         self._uploads.pop(peer, None)
         self._last_done[peer] = (up.count, result)
-        self._ack(peer, result)
+        self._ack(peer, result, up.mission_type)
         if reason:
             self.statustext(f"Mission upload refused: {reason}", M.MAV_SEVERITY_WARNING, peer)
 
     def _send_item(self, peer, seq: int, mtype: int) -> None:
         plan = self.vehicle.plan
+        if mtype in self._kept and 0 <= seq < len(self._kept[mtype]):
+            self.send(self._kept[mtype][seq].to_message(peer.system_id, peer.component_id), peer)
+            return
         if mtype != M.MAV_MISSION_TYPE_MISSION or not 0 <= seq < plan.count:
             self._ack(peer, M.MAV_MISSION_INVALID_SEQUENCE, mtype)
             return
@@ -155,7 +180,7 @@ class MissionService:
             up.retries += 1
             if up.retries > self.retries:
                 self._uploads.pop(peer, None)
-                self._ack(peer, M.MAV_MISSION_OPERATION_CANCELLED)
+                self._ack(peer, M.MAV_MISSION_OPERATION_CANCELLED, up.mission_type)
             else:
                 self._request(peer, up)
 

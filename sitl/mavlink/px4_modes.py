@@ -41,6 +41,37 @@ PX4_TO_SIM = {
 }
 
 
+# The standard modes protocol (AVAILABLE_MODES): the modes this vehicle flies, with PX4's
+# MAV_STANDARD_MODE for each (Hold has none: NON_STANDARD) and the names QGroundControl shows.
+STANDARD_MODE_NON_STANDARD, STANDARD_MODE_SAFE_RECOVERY, STANDARD_MODE_MISSION = 0, 5, 6
+STANDARD_MODE_LAND, STANDARD_MODE_TAKEOFF = 7, 8
+AVAILABLE_MODES = (
+    (AUTO_LOITER, STANDARD_MODE_NON_STANDARD, "Hold"),
+    (AUTO_MISSION, STANDARD_MODE_MISSION, "Mission"),
+    (AUTO_RTL, STANDARD_MODE_SAFE_RECOVERY, "Return"),
+    (AUTO_LAND, STANDARD_MODE_LAND, "Land"),
+    (AUTO_TAKEOFF, STANDARD_MODE_TAKEOFF, "Takeoff"),
+)
+
+
+def available_modes_messages(index: int = 0) -> list:
+    """AVAILABLE_MODES for mode ``index`` (1-based), or all of them for 0; [] for no such mode."""
+    n = len(AVAILABLE_MODES)
+    picks = range(1, n + 1) if index == 0 else ([index] if 1 <= index <= n else [])
+    out = []
+    for k in picks:
+        sub, standard, name = AVAILABLE_MODES[k - 1]
+        out.append(mavlink.MAVLink_available_modes_message(n, k, standard, custom_mode(MAIN_AUTO, sub), 0,
+                                                           name.encode()))
+    return out
+
+
+def current_mode_message(main: int, sub: int):
+    standard = next((m[1] for m in AVAILABLE_MODES if main == MAIN_AUTO and m[0] == sub), STANDARD_MODE_NON_STANDARD)
+    custom = custom_mode(main, sub)
+    return mavlink.MAVLink_current_mode_message(standard, custom, custom)
+
+
 def custom_mode(main: int, sub: int) -> int:
     return ((main & 0xFF) << 16) | ((sub & 0xFF) << 24)
 

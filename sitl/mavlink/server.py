@@ -22,6 +22,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.command_service import CommandService
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
@@ -204,6 +205,8 @@ class VehicleServer:
                 self.send(self.telemetry.mission_current())
             elif k in ("mode", "disarmed", "crash"):
                 self.send(self.telemetry.heartbeat())
+                if k == "mode":
+                    self.send(PX4.current_mode_message(*self.vehicle.px4_mode()))
             elif k == "flight_closed":
                 self.send(M.MAVLink_named_value_int_message(self.vehicle.time_boot_ms, RECORD_COUNTER_NAME,
                                                             ev.entry.number))
