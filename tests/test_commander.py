@@ -125,3 +125,25 @@ def test_do_change_speed_with_a_non_finite_type_is_invalid_param1(speed_type):
     with pytest.raises(MissionItemError) as err:
         plan_from_items(items)
     assert err.value.seq == 1 and err.value.result == M.MAV_MISSION_INVALID_PARAM1
+
+
+@pytest.mark.parametrize("values", [{"SIH_MASS": 0.0}, {"SIH_IXX": 0.0}, {"SIH_IXX": 0.01, "SIH_IXY": 0.02}],
+                         ids=["zero-mass", "zero-ixx", "not-positive-definite"])
+def test_physical_parameters_are_refused_as_a_set_and_the_vehicle_still_flies(values):
+    from sitl.errors import ParamError
+    from sitl.sim.simulation import Simulation
+
+    sim = Simulation(seed=0, wind=False)
+    before = sim.params.as_dict()
+    with pytest.raises(ParamError, match="SIH_"):
+        sim.set_params({"MPC_XY_P": 1.1, **values})
+    with pytest.raises(ParamError, match="SIH_"):
+        sim.set_param(*next(iter(values.items()))) if len(values) == 1 else sim.set_params(values)
+    assert sim.params.as_dict() == before  # nothing stored, not even the valid MPC_XY_P
+    sim.set_mission(load_mission(MISSIONS / "hover.yaml"))
+    sim.arm()
+    sim.set_mode(S.MODE_MISSION)
+    sim.run(20.0)
+    assert not sim.crashed and -sim.state.x[2] == pytest.approx(10.0, abs=0.5)
+    with pytest.raises(ParamError, match="SIH_MASS"):
+        Simulation(params={"SIH_MASS": 0.0})

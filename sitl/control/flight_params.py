@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.control.allocation import allocation_matrix, effectiveness_matrix
+from sitl.params.physical import inertia_matrix
 from sitl.vehicle.dynamics import BodyParams, make_body_params
 
 
@@ -136,11 +137,6 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         crash_cos_tilt=math.cos(math.radians(p["SIM_CRASH_TILT"])), crash_vz_m_s=p["SIM_CRASH_VZ"],
         stall_timeout_s=float(stall_timeout_s),
     )
-    inertia = np.array([
-        [p["SIH_IXX"], p["SIH_IXY"], p["SIH_IXZ"]],
-        [p["SIH_IXY"], p["SIH_IYY"], p["SIH_IYZ"]],
-        [p["SIH_IXZ"], p["SIH_IYZ"], p["SIH_IZZ"]],
-    ])
-    bp = make_body_params(p["SIH_MASS"], inertia, v3("SIM_CD_X", "SIM_CD_Y", "SIM_CD_Z"),
+    bp = make_body_params(p["SIH_MASS"], inertia_matrix(p), v3("SIM_CD_X", "SIM_CD_Y", "SIM_CD_Z"),
                           v3("SIM_CA_X", "SIM_CA_Y", "SIM_CA_Z"), g)
     return fp, bp

@@ -13,6 +13,7 @@ from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
 from sitl.control import commander
 from sitl.mission.mission import Mission, load_mission
+from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
 from sitl.sim import state as S
 from sitl.sim.record import FIELDS, FlightRecord, allocate_buffers, grow_buffers
@@ -44,6 +45,7 @@ class Simulation:
         self.airframe = load_airframe(vehicle)
         self.params = ParamStore(self.airframe.params, source=self.airframe.source)
         self.params.update(load_params(params))
+        check_physical(self.params, self.airframe.source)
         if seed is not None:
             self.params.set("SIM_SEED", int(seed))
         self.wind = bool(wind)
@@ -61,12 +63,16 @@ class Simulation:
 
     def set_param(self, name: str, value) -> float:
         """Validate and set one parameter (ParamError leaves it unchanged); rebinds the gains."""
-        v = self.params.set(name, value)
-        self._bind()
-        return v
+        self.set_params({name: value})
+        return self.params[name]
 
     def set_params(self, values) -> None:
-        self.params.update(load_params(values))
+        """Validate and set several parameters, all or none (the physical ones as a set)."""
+        values = load_params(values)
+        trial = ParamStore(self.params.as_dict())
+        trial.update(values)
+        check_physical(trial)
+        self.params.update(values)
         self._bind()
 
     @property
