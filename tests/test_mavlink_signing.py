@@ -53,3 +53,107 @@ def test_without_a_key_unsigned_traffic_is_accepted():
             assert link.param_get("CA_ROTOR_COUNT") == 4
         finally:
             link.close()
+
+
+# --- the attacks of issue 11 item 8, with raw sockets ------------------------------------------
+class RawClient:
+    """A UDP socket with its own pymavlink codec (its own source address)."""
+
+    def __init__(self, address, key=None, link_id=0, timestamp=None):
+        import socket
+
+        from sitl.mavlink.dialect import mavlink as M
+        from sitl.mavlink.wire import setup_signing
+
+        host, port = address.split(":")
+        self.to = (host, int(port))
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.1)
+        self.mav = M.MAVLink(None, 255, 190)
+        self.mav.robust_parsing = True
+        if key is not None:
+            setup_signing(self.mav, key, link_id=link_id)
+            if timestamp is not None:
+                self.mav.signing.timestamp = timestamp
+
+    def pack(self, msg) -> bytes:
+        return msg.pack(self.mav)
+
+    def send_raw(self, data: bytes) -> None:
+        self.sock.sendto(data, self.to)
+
+    def send(self, msg) -> bytes:
+        data = self.pack(msg)
+        self.send_raw(data)
+        return data
+
+    def receive(self, seconds: float) -> list:
+        import socket
+        import time
+
+        out, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
+            try:
+                data, _ = self.sock.recvfrom(65535)
+            except socket.timeout:
+                continue
+            out += [m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
+        return out
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def _param_set(value: float):
+    from sitl.mavlink.dialect import mavlink as M
+
+    return M.MAVLink_param_set_message(1, 1, b"MPC_XY_P", value, M.MAV_PARAM_TYPE_REAL32)
+
+
+def _param_read():
+    from sitl.mavlink.dialect import mavlink as M
+
+    return M.MAVLink_param_request_read_message(1, 1, b"MPC_XY_P", -1)
+
+
+def _echoes(msgs) -> list[float]:
+    return [round(m.param_value, 4) for m in msgs if m.get_type() == "PARAM_VALUE" and m.param_id == "MPC_XY_P"]
+
+
+def test_a_replayed_packet_from_a_new_address_is_refused(signed_sitl):
+    signed_sitl.client(signing_key=signing_key(KEY_HEX)).close()  # the vehicle is up
+    key = signing_key(KEY_HEX)
+    a, b = RawClient(signed_sitl.address, key, link_id=7), RawClient(signed_sitl.address)
+    try:
+        first = a.send(_param_set(1.3))
+        assert 1.3 in _echoes(a.receive(0.5))
+        a.send(_param_set(1.2))
+        assert 1.2 in _echoes(a.receive(0.5))
+        b.send_raw(first)  # the captured 1.3 packet, from another address
+        assert b.receive(1.5) == []  # not a peer: no echo, no telemetry
+        a.send(_param_read())
+        assert _echoes(a.receive(0.5)) == [1.2]  # and not executed
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_forged_packet_from_a_new_address_does_not_lock_out_the_next_client(signed_sitl):
+    from sitl.mavlink.wire import signing_timestamp_now
+
+    signed_sitl.client(signing_key=signing_key(KEY_HEX)).close()
+    far_future = signing_timestamp_now() + 10 ** 12
+    forger = RawClient(signed_sitl.address, signing_key("not the key"), link_id=3, timestamp=far_future)
+    good = RawClient(signed_sitl.address, signing_key(KEY_HEX), link_id=3)
+    try:
+        forger.send(_param_set(1.7))  # same stream id (link 3, 255/190) as the client after it
+        assert forger.receive(1.0) == []
+        good.send(_param_read())
+        msgs = good.receive(1.0)
+        assert _echoes(msgs) and 1.7 not in _echoes(msgs)
+        assert any(m.get_type() == "HEARTBEAT" and m._signed for m in msgs)  # served as a peer
+    finally:
+        forger.close()
+        good.close()
+    assert signed_sitl.alive()

@@ -30,6 +30,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                    help="MAVLink 2 signing key: 64 hex digits or a passphrase (SHA-256); unsigned traffic is refused")
     g.add_argument("--home", metavar="LAT,LON,ALT", help="home position, deg, deg, m AMSL (default PX4 SITL's Zurich)")
     g.add_argument("--record-dir", metavar="DIR", help="also write every flight record (.npz) to DIR")
+    g.add_argument("--record-max-mb", type=float, default=256.0, metavar="MB",
+                   help="longest flight record kept in memory, MB (default 256: 8 min at SIM_DT 1 ms)")
+    g.add_argument("--records-max-mb", type=float, default=1024.0, metavar="MB",
+                   help="all flight records kept together, MB (default 1024; the oldest go first)")
     g.add_argument("--no-wind", action="store_true", help="disable Dryden turbulence and mean wind")
     g.add_argument("--verbose", action="store_true", help="print the vehicle's STATUSTEXT messages on stderr")
 
@@ -79,12 +83,18 @@ def config_from_args(args: argparse.Namespace):
             key = signing_key(args.signing_key)
         except ValueError as exc:
             raise ConfigError(f"--signing-key: {exc}") from None
+    for flag, mb in (("--record-max-mb", args.record_max_mb), ("--records-max-mb", args.records_max_mb)):
+        if not (math.isfinite(mb) and 1.0 <= mb <= 1e6):
+            raise ConfigError(f"{flag}: expected 1..1e6 MB, got {mb:g}")
+    if args.records_max_mb < args.record_max_mb:
+        raise ConfigError(f"--records-max-mb {args.records_max_mb:g} is less than --record-max-mb {args.record_max_mb:g}")
     if args.seed is not None and not 0 <= args.seed <= 2147483647:
         raise ConfigError(f"--seed: must be 0..2147483647, got {args.seed}")
     return ServerConfig(port=args.udp, bind=args.bind, speedup=speedup, vehicle=args.vehicle, params=args.params,
                         param_store=args.param_store, seed=args.seed, instance=args.instance,
                         wind=not args.no_wind, home=home, gcs=[_endpoint(g) for g in args.gcs],
-                        signing_key=key, record_dir=args.record_dir, verbose=args.verbose)
+                        signing_key=key, record_dir=args.record_dir, verbose=args.verbose,
+                        record_max_bytes=int(args.record_max_mb * 1e6), records_max_bytes=int(args.records_max_mb * 1e6))
 
 
 def run(args: argparse.Namespace) -> int:

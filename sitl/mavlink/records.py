@@ -10,7 +10,8 @@ Each closed record is serialised once as an uncompressed ``.npz`` in the layout
 :meth:`sitl.sim.record.FlightRecord.save` writes (arrays plus ``__meta__`` JSON, loadable
 with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compress (about
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
-The newest ``keep`` records stay in memory (and are written to ``directory`` if given).
+The newest ``keep`` records stay in memory (and are written to ``directory`` if given), as
+many of them as fit in ``max_total_bytes`` together (the newest always stays).
 """
 from __future__ import annotations
 
@@ -68,8 +69,9 @@ class RecordEntry:
 class RecordStore:
     """Closed flight records by number; the newest ``keep`` are retained."""
 
-    def __init__(self, keep: int = 16, directory: str | Path | None = None):
+    def __init__(self, keep: int = 16, directory: str | Path | None = None, max_total_bytes: int = 1_000_000_000):
         self.keep = max(1, int(keep))
+        self.max_total_bytes = int(max_total_bytes)
         self.directory = Path(directory) if directory else None
         self._entries: dict[int, RecordEntry] = {}
         self.last_number = 0
@@ -86,7 +88,8 @@ class RecordStore:
                             duration_s=float(record.t_s[-1] - record.t_s[0]) if n else 0.0,
                             created_unix_s=time.time())
         self._entries[number] = entry
-        while len(self._entries) > self.keep:
+        while len(self._entries) > self.keep or \
+                (len(self._entries) > 1 and self.total_bytes() > self.max_total_bytes):
             del self._entries[min(self._entries)]
         if self.directory is not None:
             self.directory.mkdir(parents=True, exist_ok=True)
@@ -94,6 +97,9 @@ class RecordStore:
             tmp.write_bytes(data)
             tmp.replace(self.directory / entry.name)
         return entry
+
+    def total_bytes(self) -> int:
+        return sum(e.size for e in self._entries.values())
 
     def get(self, number: int) -> RecordEntry | None:
         return self._entries.get(number)

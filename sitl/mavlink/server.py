@@ -56,6 +56,8 @@ class ServerConfig:
     signing_key: bytes | None = None
     record_dir: str | None = None
     keep_records: int = 16
+    record_max_bytes: int = 256_000_000  # one flight record
+    records_max_bytes: int = 1_000_000_000  # all records kept
     verbose: bool = False
 
     @property
@@ -110,8 +112,10 @@ class VehicleServer:
         self.transport = transport
         self.wall = wall
         sysid, compid = config.system_id, M.MAV_COMP_ID_AUTOPILOT1
-        self.records = RecordStore(keep=config.keep_records, directory=config.record_dir)
-        self.vehicle = SimRunner(sim, home=config.home, speedup=config.speedup, records=self.records, wall=wall)
+        self.records = RecordStore(keep=config.keep_records, directory=config.record_dir,
+                                   max_total_bytes=config.records_max_bytes)
+        self.vehicle = SimRunner(sim, home=config.home, speedup=config.speedup, records=self.records,
+                                 record_max_bytes=config.record_max_bytes, wall=wall)
         self.metadata = MetadataFiles()
         send = self.send
         self.telemetry = TelemetryService(self.vehicle, send, acoustic_fn=acoustic_fn, system_id=sysid,

@@ -36,6 +36,7 @@ from sitl.mavlink.mission_items import MissionPlan, empty_plan
 from sitl.mavlink.records import RecordEntry, RecordStore
 from sitl.mission.mission import DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF
 from sitl.sim import state as S
+from sitl.sim.record import max_rows
 
 _BUSY_MODES = (S.MODE_MISSION, S.MODE_TAKEOFF, S.MODE_LAND, S.MODE_RTL)
 _RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -108,7 +109,8 @@ class SimRunner:
     """One simulated PX4-like quadrotor; see the module docstring for the clock."""
 
     def __init__(self, sim, *, home=DEFAULT_HOME, speedup: float | None = None, records: RecordStore | None = None,
-                 chunk_steps: int = 250, record_limit_s: float = 900.0, wall=time.monotonic):
+                 chunk_steps: int = 250, record_limit_s: float = 900.0, record_max_bytes: int = 256_000_000,
+                 wall=time.monotonic):
         self.pending_events: list[Event] = []  # from commands, reported by the next advance()
         self.sim = sim
         self.commander = Commander(sim)
@@ -117,6 +119,8 @@ class SimRunner:
         self.records = records if records is not None else RecordStore()
         self.chunk_steps = int(chunk_steps)
         self.record_limit_s = float(record_limit_s)
+        # one record at most (SIM_DT 0.5 ms: 242 s); the simulation's buffers never grow past it
+        sim.max_record_rows = min(sim.max_record_rows, max_rows(record_max_bytes))
         self.wall = wall
         self.launch_params = sim.params.as_dict()
         self.plan: MissionPlan = empty_plan(self.home)
@@ -432,7 +436,8 @@ class SimRunner:
                 self.commander.hold_if_airborne()
                 return n
             n = min(n, left)
-        left_rows = int(self.record_limit_s / self.sim.dt_s) - self.sim.rows
+        limit_rows = min(int(self.record_limit_s / self.sim.dt_s), self.sim.max_record_rows)
+        left_rows = limit_rows - self.sim.rows
         if left_rows <= 0:
             self._close_flight("record_limit", events)
             events.append(Event("flight_note", text="flight record full: recording stopped",

@@ -11,8 +11,10 @@ its own pymavlink codec so that sequence numbers and signing streams are per lin
 Robustness: datagrams are parsed one at a time with a fresh parser state (a truncated or
 junk datagram cannot corrupt the next one), parsing never raises, and at most
 ``max_batch`` datagrams are taken per call so that a flood cannot stall the simulation.
-With a signing key, packets without a valid signature are dropped before they can make
-their sender a peer.
+With a signing key, every frame is checked by :class:`sitl.mavlink.signing.SigningVerifier`
+before it is parsed (authentic, fresh for its source and stream): anything else is dropped
+before it can make its sender a peer or change any state. Each peer then has a codec that
+signs what the vehicle sends it and a parser without the key.
 """
 from __future__ import annotations
 
@@ -22,6 +24,7 @@ import time
 from dataclasses import dataclass, field
 
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.signing import SigningVerifier
 from sitl.mavlink.wire import setup_signing
 
 MAX_PEERS = 16
@@ -34,7 +37,8 @@ class Peer:
     """One remote MAVLink endpoint (a ground station, the tuner, MAVSDK)."""
 
     address: tuple[str, int]
-    codec: object
+    codec: object  # sends (and signs) to this peer
+    parser: object = None  # parses what it sends (signatures are checked before, see SigningVerifier)
     fixed: bool = False
     last_heard: float = 0.0
     system_id: int = 0  # source system of its last packet
@@ -92,8 +96,9 @@ class UdpTransport:
         self.peers: dict[tuple[str, int], Peer] = {}
         self._dormant: dict[tuple[str, int], Peer] = {}
         self._link_ids = 0
-        # Packets that fail to parse or to verify, before a peer exists for them.
-        self._stranger = _new_codec(system_id, component_id, signing_key, 0)
+        # Packets that fail to parse, before a peer exists for them.
+        self._stranger = _new_codec(system_id, component_id, None, 0)
+        self._verifier = SigningVerifier(signing_key) if signing_key is not None else None
         self.bad_packets = 0
         self.send_errors = 0
         for addr in fixed_peers:
@@ -104,7 +109,8 @@ class UdpTransport:
         self._link_ids = (self._link_ids + 1) % 256
         peer = Peer(address=address, codec=_new_codec(self.system_id, self.component_id, self.signing_key,
                                                       self._link_ids),
-                    fixed=fixed, last_heard=self.wall())
+                    parser=_new_codec(self.system_id, self.component_id, None, 0), fixed=fixed,
+                    last_heard=self.wall())
         self._admit(peer)
         return peer
 
@@ -143,11 +149,17 @@ class UdpTransport:
         return out
 
     def _parse_datagram(self, data: bytes, addr, out) -> None:
+        if self._verifier is not None:
+            n_bad = self._verifier.rejected
+            data = self._verifier.filter(data, addr)
+            self.bad_packets += self._verifier.rejected - n_bad
+            if not data:
+                return
         peer = self.peers.get(addr)
         if peer is None and addr in self._dormant:
             peer = self._dormant.pop(addr)
             self._admit(peer)
-        codec = peer.codec if peer is not None else self._stranger
+        codec = peer.parser if peer is not None else self._stranger
         _reset_parser(codec)
         try:
             msgs = codec.parse_buffer(data) or []
@@ -165,10 +177,6 @@ class UdpTransport:
                 continue
             if peer is None:
                 peer = self._add_peer(addr)
-                if codec.signing.secret_key is not None:
-                    # Carry the accepted stream timestamps over to the peer's own codec.
-                    peer.codec.signing.stream_timestamps.update(codec.signing.stream_timestamps)
-                    peer.codec.signing.timestamp = max(peer.codec.signing.timestamp, codec.signing.timestamp)
             peer.last_heard = self.wall()
             peer.received += 1
             hdr = m.get_header()

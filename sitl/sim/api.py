@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from sitl.errors import SitlError
 from sitl.mission.mission import MAV_CMD_NAV_LAND, load_mission
 from sitl.sim.record import FlightRecord
 
@@ -30,6 +31,10 @@ def simulate(mission, params=None, seed: int = 0, duration: float | None = None,
     sim.arm()
     sim.set_mode(MODE_MISSION)
     limit = m.time_limit_s if duration is None else float(duration)
+    try:
+        sim.check_record_room(int(round(limit / sim.dt_s)))
+    except SitlError as exc:
+        raise SitlError(f"duration {limit:g} s: {exc}") from None
     sim.run(limit)
     rec = sim.record()
     rec.meta["time_limit_s"] = limit

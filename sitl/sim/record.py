@@ -3,6 +3,11 @@
 Frames: NED world (x north, y east, z down; altitude = -z), FRD body, quaternion
 [w, x, y, z] body -> NED. One row per control step at the simulation time ``t_s``
 (the state *after* the step). Saved and loaded as ``.npz``.
+
+Memory: a row is :data:`ROW_BYTES` (528 B); the buffers grow in chunks of
+:data:`GROW_ROWS` as the flight goes on (not by doubling, not up front for the whole time
+limit), and never past :data:`MAX_RECORD_BYTES` (a 900-s flight at SIM_DT's 0.5-ms minimum
+is 0.95 GB).
 """
 from __future__ import annotations
 
@@ -40,6 +45,20 @@ FIELDS: dict[str, tuple[int, str]] = {
     "mission_item": (0, "index of the mission item being flown"),
     "landed": (0, "1 while in ground contact"),
 }
+
+
+ROW_BYTES = 8 * sum(max(cols, 1) for cols, _ in FIELDS.values())  # float64 columns
+GROW_ROWS = 16384  # 8.7 MB per growth step
+MAX_RECORD_BYTES = 2 * 1024 ** 3  # one flight record in memory, at most
+
+
+def max_rows(max_bytes: int = MAX_RECORD_BYTES) -> int:
+    """Rows of a flight record that fit in ``max_bytes``."""
+    return int(max_bytes) // ROW_BYTES
+
+
+def record_bytes(rows: int) -> int:
+    return int(rows) * ROW_BYTES
 
 
 class RecordBuffers(NamedTuple):

@@ -16,7 +16,9 @@ from sitl.mission.mission import Mission, load_mission
 from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
 from sitl.sim import state as S
-from sitl.sim.record import FIELDS, FlightRecord, allocate_buffers, grow_buffers
+from sitl.errors import SitlError
+from sitl.sim.record import (FIELDS, GROW_ROWS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers, grow_buffers,
+                             max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
 
@@ -41,7 +43,9 @@ class Simulation:
     ``seed`` (turbulence), ``wind`` (Dryden turbulence and mean wind on/off).
     """
 
-    def __init__(self, vehicle=None, params=None, seed: int | None = None, wind: bool = True):
+    def __init__(self, vehicle=None, params=None, seed: int | None = None, wind: bool = True,
+                 max_record_bytes: int = MAX_RECORD_BYTES):
+        self.max_record_rows = max_rows(max_record_bytes)
         self.airframe = load_airframe(vehicle)
         self.params = ParamStore(self.airframe.params, source=self.airframe.source)
         self.params.update(load_params(params))
@@ -120,13 +124,33 @@ class Simulation:
         return {name: getattr(self._buf, name)[start:stop] for name in FIELDS}
 
     # --- stepping -------------------------------------------------------------
+    def check_record_room(self, n_steps: int) -> None:
+        """Raise SitlError if n_steps more rows would not fit in the record limit."""
+        if self._rows + n_steps > self.max_record_rows:
+            raise SitlError(f"{n_steps} steps of {self.dt_s:g} s need a {record_bytes(self._rows + n_steps) / 1e9:.3g} GB "
+                            f"flight record, over the {record_bytes(self.max_record_rows) / 1e9:.3g} GB limit "
+                            f"({self.max_record_rows * self.dt_s:.0f} s at this SIM_DT)")
+
     def step(self, n_steps: int) -> int:
-        """Run up to n_steps control steps; returns how many ran (fewer if the flight ended)."""
-        if n_steps <= 0:
-            return 0
+        """Run up to n_steps control steps; returns how many ran (fewer if the flight ended).
+
+        The record grows as the flight goes on (never up front for all n_steps), so a long
+        time limit costs memory only for the steps flown."""
+        self.check_record_room(n_steps)
+        total = 0
+        while total < n_steps:
+            n = min(n_steps - total, GROW_ROWS)
+            done = self._step_chunk(n)
+            total += done
+            if done < n:
+                break
+        return total
+
+    def _step_chunk(self, n_steps: int) -> int:
         need = self._rows + n_steps
         if need > self._buf.t_s.shape[0]:
-            self._buf = grow_buffers(self._buf, max(need, 2 * self._buf.t_s.shape[0]))
+            cap = self._buf.t_s.shape[0]  # by half again (copies stay linear in the rows), at least a chunk
+            self._buf = grow_buffers(self._buf, min(self.max_record_rows, max(need, cap + max(GROW_ROWS, cap // 2))))
         # Noise drawn for steps that did not run stays queued for the next call, so the
         # turbulence is a function of simulated time only, whatever the chunking.
         short = n_steps - self._pending_noise.shape[0]
