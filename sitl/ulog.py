@@ -22,7 +22,9 @@ rotor_acoustics (ours)           swl_db, swl_dba (source level, dB re 1 pW), rpm
 The parameters of the flight go in as ULog parameters (INT32 as int32_t, REAL32 as float),
 the record's end reason and mission as info messages. pyulog writes the file from a ULog
 object; it has no public constructor for one built from arrays, so :func:`ulog_bytes`
-fills the same fields its reader fills (pinned pyulog 1.3).
+fills the same fields its reader fills (pinned pyulog 1.3). pyulog writes the definitions
+and subscriptions; the data messages, one per topic per step, are packed here with numpy
+in the same layout (pyulog packs them field by field: ~100x slower for a 150-s flight).
 """
 from __future__ import annotations
 
@@ -115,14 +117,24 @@ def ulog_bytes(rec, acoustics: bool = True) -> bytes:
     u = ULog(None)
     u._file_version = 1
     u._start_timestamp = int(round(rec.t_s[0] * 1e6)) if n else 0
+    row_layout, payloads = [], []
     for msg_id, (name, (fmt, columns)) in enumerate(_topics(rec, *swl).items()):
         u._message_formats[name] = ULog.MessageFormat(f"{name}:{fmt}".encode(), None)
         logged = ULog._MessageAddLogged(struct.pack("<BH", 0, msg_id) + name.encode(), None, u._message_formats)
+        u._data_list.append(ULog.Data(logged))  # no samples: subscription only
         arr = np.zeros(n, dtype=logged.dtype)
         for field in arr.dtype.names:
             arr[field] = columns[field]
-        logged.buffer = bytearray(arr.tobytes())
-        u._data_list.append(ULog.Data(logged))
+        # a ULog data message: uint16 size, uint8 'D', uint16 msg_id, the fields (packed)
+        row_layout += [(f"size{msg_id}", "<u2"), (f"type{msg_id}", "u1"), (f"id{msg_id}", "<u2"),
+                       (f"data{msg_id}", arr.dtype)]
+        payloads.append((msg_id, arr))
+    rows = np.zeros(n, dtype=row_layout)  # one step's messages side by side: sorted by timestamp
+    for msg_id, arr in payloads:
+        rows[f"size{msg_id}"] = 2 + arr.dtype.itemsize
+        rows[f"type{msg_id}"] = ord("D")
+        rows[f"id{msg_id}"] = msg_id
+        rows[f"data{msg_id}"] = arr
     meta = rec.meta
     info = {"sys_name": "sitl", "ver_hw": "SITL", "sys_toolchain": "numba",
             "sim_mission": str(meta.get("mission", "")), "sim_end_reason": str(meta.get("record_closed_by",
@@ -136,4 +148,5 @@ def ulog_bytes(rec, acoustics: bool = True) -> bytes:
             u._initial_parameters[name] = int(value) if d.is_int else float(value)
     buf = io.BytesIO()
     u.write_ulog(buf)
+    buf.write(rows.tobytes())
     return buf.getvalue()

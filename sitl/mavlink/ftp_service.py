@@ -9,7 +9,9 @@ File system (paths with or without a leading ``/``)::
 
 Operations: ListDirectory, OpenFileRO, ReadFile, BurstReadFile, CalcFileCRC32,
 TerminateSession, ResetSessions; writes are refused with FileProtected. Opening a file
-snapshots it, so a session reads one consistent version. A request that repeats the last
+snapshots it, so a session reads one consistent version; once the file is gone (a record
+dropped by the store or erased over the log protocol) its open sessions answer
+FileNotFound. A request that repeats the last
 one (same seq) gets the same response again without being executed twice (the client lost
 the response). A burst sends up to ``burst_packets`` data packets of 239 bytes from the
 requested offset, the last one flagged burst_complete; the client asks for the next burst
@@ -85,6 +87,12 @@ class VirtualFiles:
             return entry.data if entry is not None else None
         return None
 
+    def exists(self, path: str) -> bool:
+        path = normalize(path)
+        if path.startswith("records/") and path != "records/index.json":
+            return self.records.by_name(path[len("records/"):]) is not None
+        return path in self.metadata.files() or path == "records/index.json"
+
     def crc32(self, path: str) -> int | None:
         path = normalize(path)
         if path.startswith("records/"):
@@ -150,32 +158,33 @@ class FtpService:
         if opcode == OP_LIST:
             return self._list(seq, session, data.split(b"\x00", 1)[0].decode("ascii", "replace"), offset)
         if opcode == OP_OPEN_RO:
-            content = self.files.read(data.split(b"\x00", 1)[0].decode("ascii", "replace"))
+            path = data.split(b"\x00", 1)[0].decode("ascii", "replace")
+            content = self.files.read(path)
             if content is None:
                 return self._nak(seq, session, opcode, ERR_FILE_NOT_FOUND)
             free = [i for i in range(MAX_SESSIONS) if i not in sessions]
             if not free:
                 return self._nak(seq, session, opcode, ERR_NO_SESSIONS)
             sid = free[0]
-            sessions[sid] = content
+            sessions[sid] = (path, content)
             return self._ack(seq, sid, opcode, data=struct.pack("<I", len(content)))
         if opcode == OP_CRC32:
             crc = self.files.crc32(data.split(b"\x00", 1)[0].decode("ascii", "replace"))
             if crc is None:
                 return self._nak(seq, session, opcode, ERR_FILE_NOT_FOUND)
             return self._ack(seq, session, opcode, data=struct.pack("<I", crc))
-        if opcode == OP_READ:
-            content = sessions.get(session)
-            if content is None:
+        if opcode in (OP_READ, OP_BURST):
+            if session not in sessions:
                 return self._nak(seq, session, opcode, ERR_INVALID_SESSION)
+            path, content = sessions[session]
+            if not self.files.exists(path):
+                return self._nak(seq, session, opcode, ERR_FILE_NOT_FOUND)
+        if opcode == OP_READ:
             if offset >= len(content):
                 return self._nak(seq, session, opcode, ERR_EOF)
             n = min(size or DATA_MAX, DATA_MAX)
             return self._ack(seq, session, opcode, offset=offset, data=content[offset:offset + n])
         if opcode == OP_BURST:
-            content = sessions.get(session)
-            if content is None:
-                return self._nak(seq, session, opcode, ERR_INVALID_SESSION)
             if offset >= len(content):
                 return self._nak(seq, session, opcode, ERR_EOF)
             self._burst(peer, seq, session, content, offset)

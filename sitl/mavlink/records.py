@@ -11,7 +11,9 @@ Each closed record is serialised once as an uncompressed ``.npz`` in the layout
 with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compress (about
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
 The newest ``keep`` records stay in memory (and are written to ``directory`` if given), as
-many of them as fit in ``max_total_bytes`` together (the newest always stays).
+many of them as fit in ``max_total_bytes`` together (the newest always stays). The log
+protocol serves each as ULog (:mod:`sitl.ulog`), built on its first request and kept with
+the record.
 """
 from __future__ import annotations
 
@@ -74,6 +76,7 @@ class RecordStore:
         self.max_total_bytes = int(max_total_bytes)
         self.directory = Path(directory) if directory else None
         self._entries: dict[int, RecordEntry] = {}
+        self._ulogs: dict[int, bytes] = {}
         self.last_number = 0
 
     def add(self, record: FlightRecord, end_reason: str) -> RecordEntry:
@@ -90,6 +93,7 @@ class RecordStore:
         self._entries[number] = entry
         while len(self._entries) > self.keep or \
                 (len(self._entries) > 1 and self.total_bytes() > self.max_total_bytes):
+            self._ulogs.pop(min(self._entries), None)
             del self._entries[min(self._entries)]
         if self.directory is not None:
             self.directory.mkdir(parents=True, exist_ok=True)
@@ -100,6 +104,17 @@ class RecordStore:
 
     def total_bytes(self) -> int:
         return sum(e.size for e in self._entries.values())
+
+    def ulog(self, number: int) -> bytes | None:
+        """Record ``number`` as a ULog file (None if not kept)."""
+        entry = self._entries.get(number)
+        if entry is None:
+            return None
+        if number not in self._ulogs:
+            from sitl.ulog import ulog_bytes
+
+            self._ulogs[number] = ulog_bytes(FlightRecord.load(io.BytesIO(entry.data)))
+        return self._ulogs[number]
 
     def get(self, number: int) -> RecordEntry | None:
         return self._entries.get(number)
@@ -120,3 +135,4 @@ class RecordStore:
 
     def clear(self) -> None:
         self._entries.clear()
+        self._ulogs.clear()

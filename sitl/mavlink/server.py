@@ -253,7 +253,7 @@ class VehicleServer:
             else:
                 wait_tau = telemetry.next_due_s(peers) - vehicle.telemetry_clock_s
                 wait_wall = wait_tau / rate if rate > 0 else wait_tau
-                timeout = max(0.0, min(vehicle.next_wakeup_s(), wait_wall, 0.05))
+                timeout = max(0.0, min(vehicle.next_wakeup_s(), wait_wall, self.logs.next_due_s(), 0.05))
             try:
                 select.select([transport.sock], [], [], timeout)
             except (InterruptedError, ValueError):
