@@ -6,6 +6,7 @@ Only argparse here; the server and the simulation are imported when it runs, so 
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +46,17 @@ def _endpoint(text: str) -> tuple[str, int]:
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ConfigError(f"--gcs: expected HOST:PORT, got {text!r}")
     return host, int(port)
+
+
+def _loopback(address: str) -> bool:
+    import ipaddress
+
+    if address == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(address).is_loopback
+    except ValueError:
+        return False  # a host name: it may resolve to anything
 
 
 def config_from_args(args: argparse.Namespace):
@@ -88,6 +100,9 @@ def config_from_args(args: argparse.Namespace):
             raise ConfigError(f"{flag}: expected 1..1e6 MB, got {mb:g}")
     if args.records_max_mb < args.record_max_mb:
         raise ConfigError(f"--records-max-mb {args.records_max_mb:g} is less than --record-max-mb {args.record_max_mb:g}")
+    if key is None and not _loopback(args.bind):
+        print(f"sitl: warning: --bind {args.bind} without --signing-key: anyone who can reach this port can "
+              "arm the vehicle, upload missions and set parameters (give --signing-key)", file=sys.stderr)
     if args.seed is not None and not 0 <= args.seed <= 2147483647:
         raise ConfigError(f"--seed: must be 0..2147483647, got {args.seed}")
     return ServerConfig(port=args.udp, bind=args.bind, speedup=speedup, vehicle=args.vehicle, params=args.params,

@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+from pathlib import Path
 
 
 def register(sub) -> None:
@@ -20,17 +22,31 @@ def register(sub) -> None:
     p.set_defaults(func=_simulate)
 
 
+def _check_writable_dir(directory: Path, flag: str) -> None:
+    from sitl.errors import SitlError
+
+    if not directory.is_dir():
+        raise SitlError(f"{flag}: directory {directory} does not exist")
+    if not os.access(directory, os.W_OK):
+        raise SitlError(f"{flag}: directory {directory} is not writable")
+
+
 def _simulate(args: argparse.Namespace) -> int:
     from sitl.errors import SitlError
     from sitl.sim.api import simulate, summary
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise SitlError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if args.save:  # before flying: a flight is not lost to a typo in the path
+        _check_writable_dir(Path(args.save).resolve().parent, "--save")
     rec = simulate(args.mission, params=args.params, seed=args.seed, duration=args.duration,
                    wind=not args.no_wind, vehicle=args.vehicle)
     out = summary(rec)
     if args.save:
-        out["record"] = str(rec.save(args.save))
+        try:
+            out["record"] = str(rec.save(args.save))
+        except OSError as exc:
+            raise SitlError(f"--save {args.save}: cannot write the record ({exc.strerror})") from None
     if args.json:
         print(json.dumps(out, indent=2))
     else:
