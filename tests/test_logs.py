@@ -118,8 +118,11 @@ def test_log_data_is_paced_and_arrives_whole(flight):
     assert len(sent) == 25 and svc.next_due_s() == pytest.approx(0.001)
     while svc.poll() or svc.next_due_s() < float("inf"):
         clock.t += 0.01
-    data = b"".join(bytes(m.data[:m.count]) for m in sent)
-    assert [m.ofs for m in sent] == list(range(0, len(data) + 1, LOG_DATA_MAX))[:len(sent)]
+    codec = M.MAVLink(None, 1, 1)
+    got = [codec.parse_buffer(m.pack(codec))[0] for m in sent]  # what goes on the wire, parsed
+    assert {m.get_type() for m in got} == {"LOG_DATA"} and {m.id for m in got} == {1}
+    data = b"".join(bytes(m.data[:m.count]) for m in got)
+    assert [m.ofs for m in got] == list(range(0, len(data) + 1, LOG_DATA_MAX))[:len(got)]
     assert data == store.ulog(1) and _read(data).get_dataset("vehicle_attitude")
 
 

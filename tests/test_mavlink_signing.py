@@ -4,6 +4,7 @@ from __future__ import annotations
 import pytest
 
 from mavlink_helpers import SitlProcess, require_simulation
+from raw_mavlink import RawClient
 from sitl.mavlink.client import LinkError, SitlClient
 from sitl.mavlink.wire import signing_key
 
@@ -56,55 +57,6 @@ def test_without_a_key_unsigned_traffic_is_accepted():
 
 
 # --- the attacks of issue 11 item 8, with raw sockets ------------------------------------------
-class RawClient:
-    """A UDP socket with its own pymavlink codec (its own source address)."""
-
-    def __init__(self, address, key=None, link_id=0, timestamp=None):
-        import socket
-
-        from sitl.mavlink.dialect import mavlink as M
-        from sitl.mavlink.wire import setup_signing
-
-        host, port = address.split(":")
-        self.to = (host, int(port))
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.1)
-        self.mav = M.MAVLink(None, 255, 190)
-        self.mav.robust_parsing = True
-        if key is not None:
-            setup_signing(self.mav, key, link_id=link_id)
-            if timestamp is not None:
-                self.mav.signing.timestamp = timestamp
-
-    def pack(self, msg) -> bytes:
-        return msg.pack(self.mav)
-
-    def send_raw(self, data: bytes) -> None:
-        self.sock.sendto(data, self.to)
-
-    def send(self, msg) -> bytes:
-        data = self.pack(msg)
-        self.send_raw(data)
-        return data
-
-    def receive(self, seconds: float) -> list:
-        import socket
-        import time
-
-        out, end = [], time.monotonic() + seconds
-        while time.monotonic() < end:
-            try:
-                data, _ = self.sock.recvfrom(65535)
-            except socket.timeout:
-                continue
-            out += [m for m in (self.mav.parse_buffer(data) or []) if m.get_type() != "BAD_DATA"]
-        return out
-
-    def close(self) -> None:
-        self.sock.close()
-
-
 def _param_set(value: float):
     from sitl.mavlink.dialect import mavlink as M
 

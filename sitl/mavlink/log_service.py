@@ -14,18 +14,29 @@ dates a file, and simulation time restarts at every reset.
 """
 from __future__ import annotations
 
+import struct
 import time
 
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.wire import RawMessage
 
 M = mavlink
 LOG_DATA_MAX = 90
 ALL = 0xFFFFFFFF
 
 
+class _LogDataTemplate:
+    id = M.MAVLINK_MSG_ID_LOG_DATA
+    crc_extra = M.MAVLink_log_data_message.crc_extra
+
+    @staticmethod
+    def get_type() -> str:
+        return "LOG_DATA"
+
+
 class LogService:
-    def __init__(self, records, send, system_id: int = 1, component_id: int = 1, rate_pps: float = 8000.0,
-                 burst: int = 32, wall=time.monotonic):
+    def __init__(self, records, send, system_id: int = 1, component_id: int = 1, rate_pps: float = 4000.0,
+                 burst: int = 64, wall=time.monotonic):
         self.records = records
         self.send = send
         self.system_id = system_id
@@ -36,6 +47,8 @@ class LogService:
         self._streams: dict = {}  # peer -> [log id, data, next offset, end offset]
         self._credit = 0.0  # packets that may go now (token bucket)
         self._credit_at = wall()
+        # the class, not an instance: LOG_DATA has a field named ``id`` that shadows the message id
+        self._template = _LogDataTemplate
 
     def handle(self, peer, msg) -> None:
         if msg.target_system not in (0, self.system_id) or msg.target_component not in (0, self.component_id):
@@ -84,8 +97,9 @@ class LogService:
             self._credit -= share
             for _ in range(share):
                 chunk = data[ofs:min(end, ofs + LOG_DATA_MAX)]
-                self.send(M.MAVLink_log_data_message(log_id, ofs, len(chunk),
-                                                     list(chunk) + [0] * (LOG_DATA_MAX - len(chunk))), peer)
+                # packed directly (wire order ofs, id, count, data), as FTP's bursts: ~10x cheaper
+                payload = struct.pack("<IHB", ofs, log_id, len(chunk)) + chunk.ljust(LOG_DATA_MAX, b"\x00")
+                self.send(RawMessage(self._template, payload), peer)
                 ofs += len(chunk)
                 if len(chunk) < LOG_DATA_MAX or ofs >= end:
                     del self._streams[peer]
