@@ -5,6 +5,8 @@ parameters or the mission put them back with the SITL reset.
 """
 from __future__ import annotations
 
+import io
+
 import json
 import math
 import struct
@@ -351,15 +353,19 @@ def test_flight_records_are_also_served_by_the_log_protocol(link):
             entries[m.id] = m
             if len(entries) == m.num_logs:
                 break
-    assert entries[newest["flight"]].size == newest["size"]
+    size = entries[newest["flight"]].size  # the record as ULog (the .npz stays on FTP)
     link.send(M.MAVLink_log_request_data_message(1, 1, newest["flight"], 0, 0xFFFFFFFF))
     data = bytearray()
-    for m in link.messages(10.0):
+    for m in link.messages(30.0):
         if m.get_type() == "LOG_DATA" and m.id == newest["flight"] and m.ofs == len(data):
             data += bytes(m.data[:m.count])
             if m.count < 90:
                 break
-    assert len(data) == newest["size"] and crc32_px4(bytes(data)) == newest["crc32"]
+    assert len(data) == size and bytes(data[:7]) == b"ULog\x01\x12\x35"
+    from pyulog import ULog
+
+    att = ULog(io.BytesIO(bytes(data))).get_dataset("vehicle_attitude")
+    assert len(att.data["timestamp"]) == newest["rows"]
 
 
 def test_default_telemetry_covers_the_listed_messages_at_px4_rates(sitl):
