@@ -40,14 +40,17 @@ class RawClient:
         self.send_raw(data)
         return data
 
-    def messages(self, seconds: float):
-        """Every message that arrives within ``seconds`` (a generator: stop early to stop waiting)."""
+    def datagrams(self, seconds: float):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             try:
-                data, _ = self.sock.recvfrom(65535)
+                yield self.sock.recvfrom(65535)[0]
             except socket.timeout:
                 continue
+
+    def messages(self, seconds: float):
+        """Every message that arrives within ``seconds`` (a generator: stop early to stop waiting)."""
+        for data in self.datagrams(seconds):
             for m in self.mav.parse_buffer(data) or []:
                 if m.get_type() != "BAD_DATA":
                     yield m
@@ -55,12 +58,7 @@ class RawClient:
     def log_data(self, seconds: float, log_id: int):
         """(ofs, data) of each LOG_DATA for ``log_id`` within ``seconds``, read straight off the frames
         (pymavlink's generic parser in pure Python cannot keep up with a log download)."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            try:
-                buf, _ = self.sock.recvfrom(65535)
-            except socket.timeout:
-                continue
+        for buf in self.datagrams(seconds):
             i = 0
             while i + 12 <= len(buf) and buf[i] == 0xFD:
                 n, signed = buf[i + 1], buf[i + 2] & 1

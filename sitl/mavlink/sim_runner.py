@@ -97,6 +97,10 @@ def sample_from_view(view: dict, i: int) -> Sample:
     return s
 
 
+def _commander_state(name: str) -> property:
+    return property(lambda self: getattr(self.commander, name), doc=f"the commander's {name}")
+
+
 def _euler(q) -> np.ndarray:
     w, x, y, z = (float(v) for v in q)
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
@@ -145,29 +149,11 @@ class SimRunner:
     def nav(self):
         return self.sim.state.nav
 
-    @property
-    def armed(self) -> bool:
-        return self.commander.armed
-
-    @property
-    def landed(self) -> bool:
-        return self.commander.landed
-
-    @property
-    def sim_mode(self) -> int:
-        return self.commander.mode
-
-    @property
-    def frozen(self) -> bool:  # non-finite state: nothing to step until reset
-        return self.commander.frozen
-
-    @property
-    def crashed(self) -> bool:
-        return self.commander.crashed
-
-    @property
-    def crash_reason(self) -> str:
-        return self.commander.crash_reason
+    # The commander's state, which the services read as the vehicle's (frozen: a non-finite
+    # state, nothing to step until reset).
+    armed, landed, frozen, crashed, crash_reason, mission_done = (
+        _commander_state(name) for name in ("armed", "landed", "frozen", "crashed", "crash_reason", "mission_done"))
+    sim_mode = _commander_state("mode")
 
     @property
     def time_s(self) -> float:
@@ -181,9 +167,6 @@ class SimRunner:
     def telemetry_clock_s(self) -> float:
         return self.sim.time_s + self._tau_offset
 
-    @property
-    def mission_done(self) -> bool:
-        return self.commander.mission_done
 
     def px4_mode(self) -> tuple[int, int]:
         return PX4.SIM_TO_PX4.get(self.sim_mode, (PX4.MAIN_AUTO, PX4.AUTO_LOITER))

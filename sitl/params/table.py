@@ -100,7 +100,8 @@ _TABLE = [
     _p("Sensors", "IMU_DGYRO_CUTOFF", _R, 30.0, 0.0, 1000.0, "Hz", "Cutoff frequency of the angular acceleration (D-term) filter"),
     # --- Vehicle setup that QGroundControl's PX4 plugin reads on connect (its Airframe, Sensors,
     # Radio, Power and Safety pages); the simulated vehicle needs no calibration, RC or battery
-    # setup, so these describe it as set up and are not read by the simulation.
+    # setup, so these describe it as set up and are not read by the simulation. (Table rows:
+    # alike by design, as every block of this table.)
     _p("System", "SYS_AUTOSTART", _I, 1100, 0, 9999999, "", "Airframe (PX4 autostart id; 1100: SIH quadcopter X, the simulated vehicle)"),
     _p("System", "SYS_HAS_MAG", _I, 1, 0, 1, "", "Magnetometer present (simulated: always calibrated)"),
     _p("Sensor Calibration", "CAL_GYRO0_ID", _I, 1310988, 0, 2147483647, "", "Gyroscope 0 device id (nonzero: calibrated; simulated sensor)"),
