@@ -1,11 +1,11 @@
 """The MAVLink vehicle process (`sitl --udp PORT`): a PX4-like quadrotor over MAVLink 2.
 
-Layers (each module one job): ``transport`` (UDP socket, peers, per-peer pymavlink codec,
-signing) -> ``server`` (router and main loop) -> services ``param_service``,
-``mission_service``, ``command_service``, ``telemetry``, ``ftp_service``, ``log_service``
--> ``vehicle``
-(arming, PX4 modes, mission progress, the simulation clock and the flight records, over
-:class:`sitl.sim.simulation.Simulation`). ``client`` (+ ``ftp_client``) is the other side,
+Layers (each module one job): ``transport`` (UDP socket, peers, per-peer pymavlink codec;
+incoming signatures checked by ``signing``) -> ``server`` (router and main loop) -> services
+``param_service``, ``mission_service``, ``command_service``, ``telemetry``, ``ftp_service``,
+``log_service`` -> ``sim_runner`` (PX4 modes, mission progress, the simulation clock and the
+flight records, over :class:`sitl.sim.simulation.Simulation`; arming and mode rules are
+:mod:`sitl.control.commander`'s). ``client`` (+ ``ftp_client``) is the other side,
 for the tuner and for scripts. Dialect: pymavlink's ``common`` plus the upstream messages
 that release lacks (``dialect``).
 
@@ -28,7 +28,8 @@ Flight record transfer (what the tuner scores from)
    re-requests, then CalcFileCRC32 against the bytes received (PX4's CRC-32), and
    ``FlightRecord.load`` (the zip members carry their own CRC-32 too). A 150-s composite
    flight is ~7.5 MB, ~31 000 packets, fetched in about 0.25 s on loopback. The same
-   records are the logs of the log protocol (``log_service``), for ground stations.
+   records, as ULog (:mod:`sitl.ulog`), are the logs of the log protocol (``log_service``),
+   for ground stations.
 
 The SITL reset: MAV_CMD_USER_1 (31010), p1 seed (< 0 or NaN: keep SIM_SEED), p2 = 1:
 restore the launch parameters, p3 = 1: clear the mission, p4 evaluation time limit in
