@@ -42,6 +42,9 @@ class _Files:
     def read(self, path):
         return self.files.get(path.lstrip("/"))
 
+    def exists(self, path):
+        return path.lstrip("/") in self.files
+
     def crc32(self, path):
         d = self.read(path)
         return None if d is None else crc32_px4(d)

@@ -23,7 +23,7 @@ def test_a_long_time_limit_costs_memory_only_for_the_steps_flown():
     sim.set_mode(S.MODE_MISSION)
     done = sim.run(20000.0)  # the mission ends after ~50 s
     assert sim.ended and done * sim.dt_s < 120.0
-    assert sim._buf.t_s.shape[0] <= 1.5 * done + 16384  # not 2.5 M rows (1.3 GB) up front
+    assert sim._buf.t_s.shape[0] * ROW_BYTES < 40e6  # not 2.5 M rows (1.3 GB) up front
 
 
 def test_a_duration_beyond_the_record_limit_is_one_clear_error():

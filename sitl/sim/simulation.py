@@ -137,6 +137,7 @@ class Simulation:
         The record grows as the flight goes on (never up front for all n_steps), so a long
         time limit costs memory only for the steps flown."""
         self.check_record_room(n_steps)
+        self._reserve(self._rows + min(n_steps, 4 * GROW_ROWS))  # a usual flight: one allocation
         total = 0
         while total < n_steps:
             n = min(n_steps - total, GROW_ROWS)
@@ -146,11 +147,13 @@ class Simulation:
                 break
         return total
 
-    def _step_chunk(self, n_steps: int) -> int:
-        need = self._rows + n_steps
-        if need > self._buf.t_s.shape[0]:
-            cap = self._buf.t_s.shape[0]  # by half again (copies stay linear in the rows), at least a chunk
+    def _reserve(self, need: int) -> None:
+        cap = self._buf.t_s.shape[0]
+        if need > cap:  # by half again (copies stay linear in the rows), at least a chunk
             self._buf = grow_buffers(self._buf, min(self.max_record_rows, max(need, cap + max(GROW_ROWS, cap // 2))))
+
+    def _step_chunk(self, n_steps: int) -> int:
+        self._reserve(self._rows + n_steps)
         # Noise drawn for steps that did not run stays queued for the next call, so the
         # turbulence is a function of simulated time only, whatever the chunking.
         short = n_steps - self._pending_noise.shape[0]
