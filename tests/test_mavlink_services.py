@@ -207,13 +207,30 @@ def test_mission_upload_state_machine_retries_and_cancels():
     assert vehicle.plan.count == len(items)
 
 
-def test_mission_fence_and_rally_hold_nothing():
+def test_mission_fence_and_rally_points_are_kept_and_served_back():
     sent, vehicle, peer = Sent(), FakeVehicle(), _peer()
     svc = MissionService(vehicle, sent, lambda *a: None)
     svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, M.MAV_MISSION_TYPE_FENCE))
     assert sent.of("MISSION_COUNT")[-1].count == 0
-    svc.handle(peer, M.MAVLink_mission_count_message(1, 1, 3, M.MAV_MISSION_TYPE_RALLY))
-    assert sent.of("MISSION_ACK")[-1].type == M.MAV_MISSION_UNSUPPORTED
+    rally = M.MAV_MISSION_TYPE_RALLY
+    svc.handle(peer, M.MAVLink_mission_count_message(1, 1, 2, rally))
+    for seq in range(2):
+        req = sent.of("MISSION_REQUEST_INT")[-1]
+        assert req.seq == seq and req.mission_type == rally
+        svc.handle(peer, M.MAVLink_mission_item_int_message(1, 1, seq, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+                                                            M.MAV_CMD_NAV_RALLY_POINT, 0, 1, 0, 0, 0, 0,
+                                                            473977420 + seq, 85455940, 20.0, rally))
+    ack = sent.of("MISSION_ACK")[-1]
+    assert ack.type == M.MAV_MISSION_ACCEPTED and ack.mission_type == rally
+    assert vehicle.plan.count == 0  # the mission is untouched
+    svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, rally))
+    assert sent.of("MISSION_COUNT")[-1].count == 2
+    svc.handle(peer, M.MAVLink_mission_request_int_message(1, 1, 1, rally))
+    item = sent.of("MISSION_ITEM_INT")[-1]
+    assert item.x == 473977421 and item.mission_type == rally
+    svc.handle(peer, M.MAVLink_mission_clear_all_message(1, 1, rally))
+    svc.handle(peer, M.MAVLink_mission_request_list_message(1, 1, rally))
+    assert sent.of("MISSION_COUNT")[-1].count == 0
 
 
 # --- FTP service ----------------------------------------------------------------------------
@@ -226,6 +243,9 @@ class Files:
 
     def read(self, path):
         return self.files.get(path.lstrip("/"))
+
+    def exists(self, path):
+        return path.lstrip("/") in self.files
 
     def crc32(self, path):
         d = self.read(path)
@@ -285,10 +305,10 @@ def sim():
 
 
 def test_a_failing_step_becomes_a_crash_state_not_an_exception(sim, monkeypatch):
-    from sitl.mavlink.vehicle import VehicleModel
+    from sitl.mavlink.sim_runner import SimRunner
 
     sim.reset()
-    v = VehicleModel(sim, speedup=None)
+    v = SimRunner(sim, speedup=None)
     v.arm(force=True)
     sim.set_mode(1)  # MISSION with no mission: busy, steps at max speed
 
@@ -304,15 +324,15 @@ def test_a_failing_step_becomes_a_crash_state_not_an_exception(sim, monkeypatch)
     assert v.arm()[0] == M.MAV_RESULT_DENIED
     assert v.current_sample().finite()
     monkeypatch.undo()
-    assert v.reset()[0] == M.MAV_RESULT_ACCEPTED and not v.crashed and v.prearm_failures() == []
+    assert v.reset()[0] == M.MAV_RESULT_ACCEPTED and not v.crashed and v.commander.prearm_failures() == []
 
 
 def test_clock_holds_on_the_ground_and_runs_flat_out_when_busy(sim):
-    from sitl.mavlink.vehicle import VehicleModel
+    from sitl.mavlink.sim_runner import SimRunner
 
     sim.reset()
     clock = Clock()
-    v = VehicleModel(sim, speedup=None, wall=clock)
+    v = SimRunner(sim, speedup=None, wall=clock)
     assert v.clock_rate() == 0.0
     clock.t = 5.0
     assert v.advance() is None and v.time_s == 0.0 and v.telemetry_clock_s == pytest.approx(5.0)
@@ -322,7 +342,7 @@ def test_clock_holds_on_the_ground_and_runs_flat_out_when_busy(sim):
     assert v.clock_rate() == math.inf
     v.advance()
     assert v.time_s == pytest.approx(v.chunk_steps * sim.dt_s) and v.telemetry_clock_s > 5.0
-    paced = VehicleModel(sim, speedup=10.0, wall=clock)
+    paced = SimRunner(sim, speedup=10.0, wall=clock)
     paced.advance()  # the paced clock starts here
     t0 = sim.time_s
     clock.t += 0.1

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.control.allocation import allocation_matrix, effectiveness_matrix
+from sitl.params.physical import inertia_matrix
 from sitl.vehicle.dynamics import BodyParams, make_body_params
 
 
@@ -39,6 +40,8 @@ class FlightParams(NamedTuple):
     tko_speed: float
     takeoff_alt_m: float
     rtl_alt_m: float
+    rtl_descend_alt_m: float
+    rtl_land_delay_s: float  # < 0: loiter at the descend altitude, no landing
     # attitude / rate
     att_p: np.ndarray  # (3,) 1/s
     yaw_weight: float
@@ -112,7 +115,7 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         vel_int_lim_xy=0.4 * g * math.tan(min(tilt, math.radians(85.0))),
         veld_alpha=_lp_alpha(p["MPC_VELD_LP"], dt),
         land_speed=p["MPC_LAND_SPEED"], tko_speed=p["MPC_TKO_SPEED"], takeoff_alt_m=p["MIS_TAKEOFF_ALT"],
-        rtl_alt_m=p["RTL_RETURN_ALT"],
+        rtl_alt_m=p["RTL_RETURN_ALT"], rtl_descend_alt_m=p["RTL_DESCEND_ALT"], rtl_land_delay_s=p["RTL_LAND_DELAY"],
         att_p=v3("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P"), yaw_weight=p["MC_YAW_WEIGHT"],
         rate_max=np.radians(v3("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX")),
         rate_p=rate_k * v3("MC_ROLLRATE_P", "MC_PITCHRATE_P", "MC_YAWRATE_P"),
@@ -134,11 +137,6 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         crash_cos_tilt=math.cos(math.radians(p["SIM_CRASH_TILT"])), crash_vz_m_s=p["SIM_CRASH_VZ"],
         stall_timeout_s=float(stall_timeout_s),
     )
-    inertia = np.array([
-        [p["SIH_IXX"], p["SIH_IXY"], p["SIH_IXZ"]],
-        [p["SIH_IXY"], p["SIH_IYY"], p["SIH_IYZ"]],
-        [p["SIH_IXZ"], p["SIH_IYZ"], p["SIH_IZZ"]],
-    ])
-    bp = make_body_params(p["SIH_MASS"], inertia, v3("SIM_CD_X", "SIM_CD_Y", "SIM_CD_Z"),
+    bp = make_body_params(p["SIH_MASS"], inertia_matrix(p), v3("SIM_CD_X", "SIM_CD_Y", "SIM_CD_Z"),
                           v3("SIM_CA_X", "SIM_CA_Y", "SIM_CA_Z"), g)
     return fp, bp

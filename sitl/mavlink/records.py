@@ -10,7 +10,10 @@ Each closed record is serialised once as an uncompressed ``.npz`` in the layout
 :meth:`sitl.sim.record.FlightRecord.save` writes (arrays plus ``__meta__`` JSON, loadable
 with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compress (about
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
-The newest ``keep`` records stay in memory (and are written to ``directory`` if given).
+The newest ``keep`` records stay in memory (and are written to ``directory`` if given), as
+many of them as fit in ``max_total_bytes`` together (the newest always stays). The log
+protocol serves each as ULog (:mod:`sitl.ulog`), built on its first request and kept with
+the record.
 
 A client that needs only some arrays reads ``flight_NNNN.npz?fields=a,b,...``: the same
 layout with those arrays and the meta (a tuner scoring a flight needs ~40 % of the bytes).
@@ -71,11 +74,13 @@ class RecordEntry:
 class RecordStore:
     """Closed flight records by number; the newest ``keep`` are retained."""
 
-    def __init__(self, keep: int = 16, directory: str | Path | None = None):
+    def __init__(self, keep: int = 16, directory: str | Path | None = None, max_total_bytes: int = 1_000_000_000):
         self.keep = max(1, int(keep))
+        self.max_total_bytes = int(max_total_bytes)
         self.directory = Path(directory) if directory else None
         self._entries: dict[int, RecordEntry] = {}
         self._subsets: dict[tuple[str, tuple[str, ...]], tuple[bytes, int]] = {}
+        self._ulogs: dict[int, bytes] = {}
         self.last_number = 0
 
     def add(self, record: FlightRecord, end_reason: str) -> RecordEntry:
@@ -90,7 +95,9 @@ class RecordStore:
                             duration_s=float(record.t_s[-1] - record.t_s[0]) if n else 0.0,
                             created_unix_s=time.time())
         self._entries[number] = entry
-        while len(self._entries) > self.keep:
+        while len(self._entries) > self.keep or \
+                (len(self._entries) > 1 and self.total_bytes() > self.max_total_bytes):
+            self._ulogs.pop(min(self._entries), None)
             del self._entries[min(self._entries)]
         self._subsets.clear()  # the subsets asked for are of the newest record
         if self.directory is not None:
@@ -99,6 +106,20 @@ class RecordStore:
             tmp.write_bytes(data)
             tmp.replace(self.directory / entry.name)
         return entry
+
+    def total_bytes(self) -> int:
+        return sum(e.size for e in self._entries.values())
+
+    def ulog(self, number: int) -> bytes | None:
+        """Record ``number`` as a ULog file (None if not kept)."""
+        entry = self._entries.get(number)
+        if entry is None:
+            return None
+        if number not in self._ulogs:
+            from sitl.ulog import ulog_bytes
+
+            self._ulogs[number] = ulog_bytes(FlightRecord.load(io.BytesIO(entry.data)))
+        return self._ulogs[number]
 
     def get(self, number: int) -> RecordEntry | None:
         return self._entries.get(number)
@@ -138,3 +159,4 @@ class RecordStore:
     def clear(self) -> None:
         self._entries.clear()
         self._subsets.clear()
+        self._ulogs.clear()

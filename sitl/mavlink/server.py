@@ -22,6 +22,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.command_service import CommandService
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
@@ -33,7 +34,7 @@ from sitl.mavlink.records import RecordStore
 from sitl.mavlink.protocol import RECORD_COUNTER_NAME
 from sitl.mavlink.telemetry import TelemetryService
 from sitl.mavlink.transport import UdpTransport
-from sitl.mavlink.vehicle import VehicleModel
+from sitl.mavlink.sim_runner import SimRunner
 from sitl.mission.mission import DEFAULT_HOME
 
 M = mavlink
@@ -56,6 +57,8 @@ class ServerConfig:
     signing_key: bytes | None = None
     record_dir: str | None = None
     keep_records: int = 16
+    record_max_bytes: int = 256_000_000  # one flight record
+    records_max_bytes: int = 1_000_000_000  # all records kept
     verbose: bool = False
 
     @property
@@ -110,8 +113,10 @@ class VehicleServer:
         self.transport = transport
         self.wall = wall
         sysid, compid = config.system_id, M.MAV_COMP_ID_AUTOPILOT1
-        self.records = RecordStore(keep=config.keep_records, directory=config.record_dir)
-        self.vehicle = VehicleModel(sim, home=config.home, speedup=config.speedup, records=self.records, wall=wall)
+        self.records = RecordStore(keep=config.keep_records, directory=config.record_dir,
+                                   max_total_bytes=config.records_max_bytes)
+        self.vehicle = SimRunner(sim, home=config.home, speedup=config.speedup, records=self.records,
+                                 record_max_bytes=config.record_max_bytes, wall=wall)
         self.metadata = MetadataFiles()
         send = self.send
         self.telemetry = TelemetryService(self.vehicle, send, acoustic_fn=acoustic_fn, system_id=sysid,
@@ -205,6 +210,8 @@ class VehicleServer:
                 self.send(self.telemetry.mission_current())
             elif k in ("mode", "disarmed", "crash"):
                 self.send(self.telemetry.heartbeat())
+                if k == "mode":
+                    self.send(PX4.current_mode_message(*self.vehicle.px4_mode()))
             elif k == "flight_closed":
                 self.send(M.MAVLink_named_value_int_message(self.vehicle.time_boot_ms, RECORD_COUNTER_NAME,
                                                             ev.entry.number))
@@ -247,7 +254,7 @@ class VehicleServer:
             else:
                 wait_tau = telemetry.next_due_s(peers) - vehicle.telemetry_clock_s
                 wait_wall = wait_tau / rate if rate > 0 else wait_tau
-                timeout = max(0.0, min(vehicle.next_wakeup_s(), wait_wall, 0.05))
+                timeout = max(0.0, min(vehicle.next_wakeup_s(), wait_wall, self.logs.next_due_s(), 0.05))
             try:
                 select.select([transport.sock], [], [], timeout)
             except (InterruptedError, ValueError):

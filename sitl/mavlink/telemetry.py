@@ -34,7 +34,7 @@ from sitl.frames import ned_to_latlon
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.protocol import RECORD_COUNTER_NAME, STREAMS
-from sitl.mavlink.vehicle import Sample, sample_from_view
+from sitl.mavlink.sim_runner import Sample, sample_from_view
 from sitl.mavlink.wire import clamp_int, finite_or
 from sitl.sim import state as S
 
@@ -233,7 +233,7 @@ class TelemetryService:
         # stations read that bit (MAVProxy announces "fence breach" otherwise).
         health = _SENSORS | _CONTROL | M.MAV_SYS_STATUS_GEOFENCE
         present = _SENSORS | _CONTROL | _PREARM
-        if not v.prearm_failures():
+        if not v.commander.prearm_failures():
             health |= _PREARM
         if v.frozen:
             health &= ~_NAN_UNHEALTHY

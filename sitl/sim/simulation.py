@@ -11,11 +11,14 @@ import numpy as np
 
 from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
-from sitl.control.navigator import set_hold_here
+from sitl.control import commander
 from sitl.mission.mission import Mission, load_mission
+from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
 from sitl.sim import state as S
-from sitl.sim.record import FIELDS, FlightRecord, allocate_buffers, grow_buffers
+from sitl.errors import SitlError
+from sitl.sim.record import (FIELDS, GROW_ROWS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers, grow_buffers,
+                             max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
 
@@ -40,10 +43,13 @@ class Simulation:
     ``seed`` (turbulence), ``wind`` (Dryden turbulence and mean wind on/off).
     """
 
-    def __init__(self, vehicle=None, params=None, seed: int | None = None, wind: bool = True):
+    def __init__(self, vehicle=None, params=None, seed: int | None = None, wind: bool = True,
+                 max_record_bytes: int = MAX_RECORD_BYTES):
+        self.max_record_rows = max_rows(max_record_bytes)
         self.airframe = load_airframe(vehicle)
         self.params = ParamStore(self.airframe.params, source=self.airframe.source)
         self.params.update(load_params(params))
+        check_physical(self.params, self.airframe.source)
         if seed is not None:
             self.params.set("SIM_SEED", int(seed))
         self.wind = bool(wind)
@@ -61,12 +67,16 @@ class Simulation:
 
     def set_param(self, name: str, value) -> float:
         """Validate and set one parameter (ParamError leaves it unchanged); rebinds the gains."""
-        v = self.params.set(name, value)
-        self._bind()
-        return v
+        self.set_params({name: value})
+        return self.params[name]
 
     def set_params(self, values) -> None:
-        self.params.update(load_params(values))
+        """Validate and set several parameters, all or none (the physical ones as a set)."""
+        values = load_params(values)
+        trial = ParamStore(self.params.as_dict())
+        trial.update(values)
+        check_physical(trial)
+        self.params.update(values)
         self._bind()
 
     @property
@@ -89,56 +99,20 @@ class Simulation:
         self.mission = load_mission(mission)
         self._stall_timeout_s = self.mission.stall_timeout_s
         self._bind()
-        nav = self.state.nav
-        nav[S.NAV_ITEM] = 0.0
-        nav[S.NAV_REACHED] = 0.0
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
+        commander.write_new_mission(self.state.nav)
 
+    # Arming and mode writes go through the commander (sitl.control.commander), as in PX4.
     def arm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 1.0
+        commander.write_armed(self.state.nav, True)
 
     def disarm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 0.0
+        commander.write_armed(self.state.nav, False)
 
     def set_mode(self, mode: int) -> None:
-        nav = self.state.nav
-        if int(mode) == S.MODE_LOITER and int(nav[S.NAV_MODE]) != S.MODE_LOITER:
-            set_hold_here(nav, self.state.x)
-        nav[S.NAV_MODE] = float(mode)
-        nav[S.NAV_ANCHORED] = 0.0
-        nav[S.NAV_RTL_PHASE] = 0.0
-        if int(mode) == S.MODE_MISSION:
-            nav[S.NAV_DONE] = 0.0
-            nav[S.NAV_HOLD_T] = 0.0
+        commander.write_mode(self.state.nav, self.state.x, mode)
 
     def set_stop_on_end(self, stop: bool) -> None:
-        self.state.nav[S.NAV_STOP_ON_END] = 1.0 if stop else 0.0
-
-    # --- used by the MAVLink vehicle process (sitl.mavlink) -------------------
-    def set_current_item(self, index: int) -> None:
-        """Fly the mission on from item ``index`` (MAVLink DO_SET_MISSION_CURRENT / MISSION_START)."""
-        nav = self.state.nav
-        nav[S.NAV_ITEM] = float(max(0, int(index)))
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
-
-    def takeoff(self, altitude_m: float | None = None) -> None:
-        """Take off over the current position to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT)."""
-        self.set_mode(S.MODE_TAKEOFF)
-        if altitude_m is not None:
-            nav, x = self.state.nav, self.state.x
-            nav[S.NAV_ANCHORED] = 1.0
-            nav[S.NAV_ANCHOR_N] = x[0]
-            nav[S.NAV_ANCHOR_E] = x[1]
-            nav[S.NAV_HOLD_D] = -float(altitude_m)
-
-    def clear_end(self) -> None:
-        """Let a new flight start after one ended complete or stalled (a crash needs reset())."""
-        self.state.nav[S.NAV_END] = 0.0
-        self.state.nav[S.NAV_STILL_T] = 0.0
+        commander.write_stop_on_end(self.state.nav, stop)
 
     def clear_record(self) -> None:
         """Drop the record rows so far (the buffer is kept): a server between flights."""
@@ -150,13 +124,36 @@ class Simulation:
         return {name: getattr(self._buf, name)[start:stop] for name in FIELDS}
 
     # --- stepping -------------------------------------------------------------
+    def check_record_room(self, n_steps: int) -> None:
+        """Raise SitlError if n_steps more rows would not fit in the record limit."""
+        if self._rows + n_steps > self.max_record_rows:
+            raise SitlError(f"{n_steps} steps of {self.dt_s:g} s need a {record_bytes(self._rows + n_steps) / 1e9:.3g} GB "
+                            f"flight record, over the {record_bytes(self.max_record_rows) / 1e9:.3g} GB limit "
+                            f"({self.max_record_rows * self.dt_s:.0f} s at this SIM_DT)")
+
     def step(self, n_steps: int) -> int:
-        """Run up to n_steps control steps; returns how many ran (fewer if the flight ended)."""
-        if n_steps <= 0:
-            return 0
-        need = self._rows + n_steps
-        if need > self._buf.t_s.shape[0]:
-            self._buf = grow_buffers(self._buf, max(need, 2 * self._buf.t_s.shape[0]))
+        """Run up to n_steps control steps; returns how many ran (fewer if the flight ended).
+
+        The record grows as the flight goes on (never up front for all n_steps), so a long
+        time limit costs memory only for the steps flown."""
+        self.check_record_room(n_steps)
+        self._reserve(self._rows + min(n_steps, 4 * GROW_ROWS))  # a usual flight: one allocation
+        total = 0
+        while total < n_steps:
+            n = min(n_steps - total, GROW_ROWS)
+            done = self._step_chunk(n)
+            total += done
+            if done < n:
+                break
+        return total
+
+    def _reserve(self, need: int) -> None:
+        cap = self._buf.t_s.shape[0]
+        if need > cap:  # by half again (copies stay linear in the rows), at least a chunk
+            self._buf = grow_buffers(self._buf, min(self.max_record_rows, max(need, cap + max(GROW_ROWS, cap // 2))))
+
+    def _step_chunk(self, n_steps: int) -> int:
+        self._reserve(self._rows + n_steps)
         # Noise drawn for steps that did not run stays queued for the next call, so the
         # turbulence is a function of simulated time only, whatever the chunking.
         short = n_steps - self._pending_noise.shape[0]

@@ -49,7 +49,7 @@ from tuner.errors import TunerError
 # evaluation flown to its end (someone else commanded the vehicle, or the limits are off).
 _CLOSED_BY_FLIGHT = ("complete", "landed", "crashed", "stalled", "time_limit")
 _FLOAT32_EXACT_INT = 1 << 24  # COMMAND_LONG parameters are float32: integers beyond are rounded
-_RECORD_LIMIT_S = 900.0  # the vehicle's record_limit_s (sitl.mavlink.vehicle)
+_RECORD_LIMIT_S = 900.0  # the vehicle's record_limit_s (sitl.mavlink.sim_runner)
 
 
 class _Retry(Exception):
