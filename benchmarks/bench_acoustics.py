@@ -3,6 +3,9 @@ ground map of the whole mission.
 
 Targets (issue 3): emission adds at most 20 % to the simulation-core benchmark (one 150-s
 flight, bench_simulation.py, measured in the same run); the ground map of a 150-s mission <= 1 s.
+Issue 10: `sitl.simulate` of the composite mission with ground maps <= 2x the same call with
+source spectra only, both next to the bare kernel (acoustics=None), all measured in this run
+(CPU time of this process, median of --repeat, so that other load on the machine counts less).
 
 The flight is synthesised (the composite training mission flown at 5 m/s along straight
 legs with 2-s smoothed corners, attitude from the acceleration, rotor speeds from the
@@ -134,6 +137,30 @@ def main() -> None:
           f"(target <= 1 s); {res.n_receivers.mean():.0f} receivers per frame")
     print("summary:", {k: round(v, 2) for k, v in summary_fields(res).items()})
     assert spectra.shape == (n, model.bands.n)
+    simulate_ratios(args.repeat)
+
+
+def simulate_ratios(repeat: int) -> dict:
+    """sitl.simulate of the composite mission: bare kernel, source spectra only, with maps (CPU ms)."""
+    import statistics
+
+    import sitl
+
+    mission = REPO / "configs" / "missions" / "composite_train.yaml"
+    out = {}
+    for label in (None, "source", "maps"):
+        sitl.simulate(mission, acoustics=label)
+    for _ in range(repeat):  # interleaved, so that a change of load hits all three alike
+        for label in (None, "source", "maps"):
+            t0 = time.process_time()
+            rec = sitl.simulate(mission, acoustics=label)
+            out.setdefault(label, []).append(time.process_time() - t0)
+    ms = {k: 1e3 * statistics.median(v) for k, v in out.items()}
+    print(f"sitl.simulate composite mission ({rec.t_s[-1]:.1f} s flown, CPU ms, median of {repeat}): "
+          f"bare kernel {ms[None]:.1f}, source only {ms['source']:.1f}, with maps {ms['maps']:.1f} "
+          f"-> maps / source = {ms['maps'] / ms['source']:.2f} (target <= 2); maps add "
+          f"{ms['maps'] - ms['source']:.1f} ms")
+    return ms
 
 
 if __name__ == "__main__":

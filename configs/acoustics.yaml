@@ -33,4 +33,4 @@ frame_dt_s: 0.1           # acoustic frame for maps, LAmax and max(SWL): indepen
 noise_cost:
   p: 12                   # exponent of the paper's ||s||_p^p + max(s)
 
-keep_series: true         # keep the per-frame receiver levels (sparse) in the result
+keep_series: false        # keep the per-frame receiver levels (sparse) in the result (costs a log each)

@@ -15,7 +15,7 @@ from sitl.acoustics.propagation import spreading_loss_dB
 from sitl.errors import ConfigError
 
 GEO = RotorGeometry.quad("plus", 0.32)
-CFG = AcousticsConfig()
+CFG = AcousticsConfig(keep_series=True)
 
 
 def hover(duration=3.0, dt=0.008, alt=20.0, rpm=1700.0):

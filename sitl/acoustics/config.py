@@ -54,7 +54,7 @@ class AcousticsConfig:
     grid: GridConfig = field(default_factory=GridConfig)
     frame_dt_s: float = 0.1
     noise_cost: NoiseCostConfig = field(default_factory=NoiseCostConfig)
-    keep_series: bool = True  # keep the sparse per-frame receiver levels
+    keep_series: bool = False  # keep the sparse per-frame receiver levels (a log per receiver and frame)
 
 
 # field -> (check, message) for the numeric ranges

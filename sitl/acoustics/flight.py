@@ -12,8 +12,9 @@ Conventions of the summary figures (paper, Results: "arithmetic means over time"
 - avg_spl_receivers_dB: per frame, the arithmetic mean in dB over the active (culled)
   receivers; then its time mean over frames with any active receiver;
 - max_laeq_dB: the largest LAeq over the grid, LAeq over the whole flight duration.
-LAmax / Lmax are the largest frame levels (a 0.1-s Leq: close to the IEC "F" maximum while
-levels change slowly); SEL is the A-weighted exposure re 1 s, LAeq + 10 log10(T / 1 s).
+LAmax / Lmax are the largest frame levels (a 0.1-s Leq); LAFmax the largest A-weighted level
+with IEC 61672-1 time weighting F (125 ms) over the frames' levels; SEL is the A-weighted
+exposure re 1 s, LAeq + 10 log10(T / 1 s).
 """
 from __future__ import annotations
 
@@ -27,7 +28,8 @@ from sitl.acoustics.config import AcousticsConfig
 from sitl.acoustics.emission import DB_FLOOR, EmissionModel, build_emission_model, load_spectrum_model, source_energy
 from sitl.acoustics.geometry import RotorGeometry
 from sitl.acoustics.grid import ReceiverGrid
-from sitl.acoustics.ground_map import build_frames, frame_ids, map_kernel, max_cells_per_frame
+from sitl.acoustics.ground_map import (BLOCK_FRAMES, NEAR_M, block_states, build_frames, frame_ids, map_kernel,
+                                       max_cells_per_frame, plan_blocks)
 from sitl.acoustics.noise_cost import NoiseCost, noise_cost_term
 from sitl.acoustics.propagation import absorption_factor_table
 from sitl.acoustics.atmosphere import absorption_dB_per_m
@@ -59,7 +61,8 @@ class AcousticResult:
     Source (toward the nadir, dB re 1 pW): swl_bands_dB (N, B), swl_dB (N,), swl_dBA (N,),
     frame_swl_dB (F,). Receivers (dB re 20 uPa): spl_avg_dB / spla_avg_dB (F,) mean over the
     n_receivers (F,) active cells; maps (n, n), NaN where no frame reached the cell: leq_dB,
-    laeq_dB (over duration_s), lmax_dB, lamax_dB, sel_dB (A-weighted, re 1 s). Sparse
+    laeq_dB (over duration_s), lmax_dB, lamax_dB (largest frame levels), lafmax_dB (the largest
+    A-weighted level with time weighting F, 125 ms), sel_dB (A-weighted, re 1 s). Sparse
     per-frame levels: series_ptr (F + 1,) into series_cell (i * n + j), series_spl_dB,
     series_spla_dB.
     """
@@ -83,6 +86,7 @@ class AcousticResult:
     laeq_dB: np.ndarray
     lmax_dB: np.ndarray
     lamax_dB: np.ndarray
+    lafmax_dB: np.ndarray
     sel_dB: np.ndarray
     series_ptr: np.ndarray
     series_cell: np.ndarray
@@ -175,7 +179,8 @@ class FlightAcoustics:
         self._aw = 10.0 ** (model.bands.a_weights_dB / 10.0)
         shape = grid.shape
         self._e_a, self._e_z = np.zeros(shape), np.zeros(shape)
-        self._la_max, self._lz_max = np.full(shape, -np.inf), np.full(shape, -np.inf)
+        self._la_max, self._lz_max, self._laf_max = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+        self._laf_y, self._laf_t = np.zeros(shape), np.full(shape, -np.inf)  # F-weighting state
         self._t_origin = None
         self._t_last = None
         self._pending = None
@@ -219,7 +224,8 @@ class FlightAcoustics:
         chunk = (ids, step, pos, quat, rpm, thr, tor)
         if self._pending is not None:
             chunk = tuple(np.concatenate([p, c]) for p, c in zip(self._pending, chunk))
-        cut = int(np.searchsorted(chunk[0], chunk[0][-1]))  # the last frame may still grow
+        # The last group of frames may still grow (blocks never cross a group, so chunks do not change them).
+        cut = int(np.searchsorted(chunk[0], (chunk[0][-1] // BLOCK_FRAMES) * BLOCK_FRAMES))
         self._run_frames(tuple(a[:cut] for a in chunk))
         self._pending = tuple(a[cut:] for a in chunk)
 
@@ -229,6 +235,8 @@ class FlightAcoustics:
             return
         cfg, g = self.config, self.grid
         fr = build_frames(ids, self._t_origin, cfg.frame_dt_s, step, pos, quat, rpm, thr, tor, self.model.rpm_exponent)
+        bounds = plan_blocks(fr.ids, fr.position_ned_m, fr.rpm, g.height_m, NEAR_M)
+        b_rpm, b_thr, b_tor, s_f = block_states(fr, bounds, self.model.rpm_exponent)
         dmax = float(np.max(np.abs(fr.position_ned_m[:, 2]) + g.height_m)) + cfg.grid.radius_m + 2.0
         dmax = math.hypot(dmax, cfg.grid.radius_m) + 1.0
         if self._abs_tab is None or dmax > self._abs_max:
@@ -240,11 +248,13 @@ class FlightAcoustics:
         ptr = np.zeros(nf + 1 if keep else 0, dtype=np.int64)
         cell, slp, sla = np.empty(cap, np.int64), np.empty(cap, np.float32), np.empty(cap, np.float32)
         lp, la, na = np.empty(nf), np.empty(nf), np.zeros(nf, dtype=np.int64)
-        nnz = map_kernel(fr.position_ned_m, fr.rotation, fr.rpm, fr.thrust_N, fr.torque_Nm, fr.duration_s,
-                         self.model.geometry.positions_body_m, self._with_tones, *self.model.params(),
+        nnz = map_kernel(bounds, fr.position_ned_m, fr.rotation, b_rpm, b_thr, b_tor, fr.t_start_s, fr.duration_s,
+                         s_f, self.model.geometry.positions_body_m, self._with_tones, *self.model.params(),
                          self._aw, self._abs_tab, 0.1, g.x0_m, g.y0_m, g.spacing_m, g.n, g.height_m,
-                         cfg.grid.radius_m, self._e_a, self._e_z, self._la_max, self._lz_max, lp, la, na,
-                         keep, ptr, cell, slp, sla)
+                         cfg.grid.radius_m, self._e_a, self._e_z, self._la_max, self._lz_max, self._laf_max,
+                         self._laf_y, self._laf_t, lp, la, na, keep, ptr, cell, slp, sla)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            lp, la = np.where(na > 0, lp / na, np.nan), np.where(na > 0, la / na, np.nan)
         f = self._frames
         f["t"].append(fr.t_mid_s)
         f["dur"].append(fr.duration_s)
@@ -278,6 +288,8 @@ class FlightAcoustics:
             laeq = np.where(reached, 10.0 * np.log10(self._e_a / duration), np.nan)
             leq = np.where(reached, 10.0 * np.log10(self._e_z / duration), np.nan)
             sel = np.where(reached, 10.0 * np.log10(self._e_a / 1.0), np.nan)
+            lmax, lamax, lafmax = (np.where(reached, 10.0 * np.log10(np.maximum(e, 1.0)), np.nan)
+                                   for e in (self._lz_max, self._la_max, self._laf_max))
         keep = self.config.keep_series and self.maps
         ptr = np.r_[0, fr["ptr"]].astype(np.int64) if keep else np.zeros(0, dtype=np.int64)
         return AcousticResult(
@@ -286,8 +298,7 @@ class FlightAcoustics:
             frame_t_s=fr["t"], frame_duration_s=fr["dur"], frame_swl_dB=frame_swl, spl_avg_dB=fr["lp"],
             spla_avg_dB=fr["la"], n_receivers=fr["n"].astype(np.int64), grid=self.grid,
             radius_m=self.config.grid.radius_m, duration_s=duration, leq_dB=leq, laeq_dB=laeq,
-            lmax_dB=np.where(reached, self._lz_max, np.nan), lamax_dB=np.where(reached, self._la_max, np.nan),
-            sel_dB=sel, series_ptr=ptr, series_cell=fr["cell"].astype(np.int64),
+            lmax_dB=lmax, lamax_dB=lamax, lafmax_dB=lafmax, sel_dB=sel, series_ptr=ptr, series_cell=fr["cell"].astype(np.int64),
             series_spl_dB=fr["slp"].astype(np.float32), series_spla_dB=fr["sla"].astype(np.float32),
             noise_p=self.config.noise_cost.p)
 

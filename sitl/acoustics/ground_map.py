@@ -5,14 +5,29 @@ aligned to the start of the flight) so that the result does not depend on the si
 step. Within a frame each rotor's emission uses its energy-equivalent speed
 (mean of rpm^(K/10), the power law of emission.py) and mean thrust and torque; the
 geometry is the frame's middle step. Per frame, only cells whose centre lies within
-radius_m of the vehicle's ground point are evaluated (radius culling). Each rotor is
-propagated from its own hub with its own radiation angle and distance; absorption uses the
+radius_m of the vehicle's ground point are evaluated (radius culling). Absorption uses the
 distance from the vehicle centre (hubs are <= 0.32 m apart, < 0.05 dB of absorption at 10 kHz).
 
-Per frame and rotor, the emission is tabulated for the range of zeta the active receivers
-span, on u = sqrt(1 - cos zeta) = sqrt(2) sin(zeta / 2) (uniform in zeta to within a factor
-1.4, and needs no arccos per receiver; nodes every 0.004, i.e. 0.33-0.46 deg), so a receiver
-costs two reads per band and rotor.
+Cost (issue 10: a 150-s mission on a 1-m grid in tens of ms, maps within 0.2 dB of the
+per-rotor, per-frame sums; tests/test_acoustics_map_reference.py):
+- Near receivers (within NEAR_M of the vehicle centre, or all while the vehicle is within
+  GRAZING_M of the ground) are propagated from each rotor's hub with its own radiation angle
+  and distance. Farther ones see the rotors from the centre (the hub offsets change a rotor's
+  distance by <= 4 % and cancel to first order between opposite rotors; their spread about
+  the axis is kept as a smear of the angle), so a receiver reads one vehicle spectrum
+  instead of one per rotor.
+- The emission is tabulated for the range of zeta the receivers span, on
+  u = sqrt(1 - cos zeta) = sqrt(2) sin(zeta / 2) (uniform in zeta to within a factor 1.4, and
+  needs no arccos per receiver; nodes every U_STEP, U_STEP_FAR), so a receiver costs two
+  reads per node value; the BPF tones are evaluated every TONE_EVERY nodes. For far
+  receivers the table is contracted with the band absorption at three distance nodes
+  spanning the receivers' distances (quadratic in distance: the factor 10^(-alpha d / 10)
+  varies by < 0.6 dB at 12.5 kHz across them) and with the A weights, so the bands are
+  summed once per node, not once per receiver.
+- Blocks: while the vehicle is higher than NEAR_M above the receivers and its rotor speeds
+  stay within BLOCK_RPM_TOL, up to BLOCK_FRAMES consecutive frames share one table, built
+  from the block's energy-mean rotor state. Each frame keeps its own geometry (culling,
+  radiation angle, distance) and its own sound power relative to the block's (rpm^(K/10)).
 """
 from __future__ import annotations
 
@@ -24,16 +39,26 @@ from numba import njit
 
 from sitl.acoustics.emission import rotor_energy_into
 from sitl.acoustics.geometry import rotation_matrices
+from sitl.vector_math import log_fast
 
-U_STEP = 0.004  # node spacing in u = sqrt(1 - cos zeta)
+U_STEP = 0.006  # node spacing in u = sqrt(1 - cos zeta), near cells
+U_STEP_FAR = 0.016  # and far cells (the directivity's curvature: < 0.03 dB of interpolation error)
+NEAR_M = 8.0  # receivers closer to the vehicle centre than this are propagated rotor by rotor,
+GRAZING_M = 0.5  # and all of them while the vehicle is this low above them
+BLOCK_FRAMES = 16  # frames per aligned group; a block never crosses a group (streaming gives the same blocks)
+BLOCK_RPM_TOL = 0.02  # a block's rotor speeds stay within 2 % of its first frame's
+TONE_EVERY = 4  # table nodes per evaluation of the BPF tones
+TAU_FAST_S = 0.125  # IEC 61672-1 time weighting F
+_DB_PER_LN = 10.0 / math.log(10.0)
 
 
 @dataclass(frozen=True)
 class Frames:
-    """Acoustic frames: (F,) mid times and durations, s; (F, 3) position NED, m; (F, 3, 3)
-    body->NED rotation; (F, n_rotors) equivalent rpm, mean thrust N and torque N m."""
+    """Acoustic frames: (F,) frame ids, start times and durations, s; (F, 3) position NED, m;
+    (F, 3, 3) body->NED rotation; (F, n_rotors) equivalent rpm, mean thrust N and torque N m."""
 
-    t_mid_s: np.ndarray
+    ids: np.ndarray
+    t_start_s: np.ndarray
     duration_s: np.ndarray
     position_ned_m: np.ndarray
     rotation: np.ndarray
@@ -43,6 +68,10 @@ class Frames:
 
     def __len__(self) -> int:
         return int(self.duration_s.shape[0])
+
+    @property
+    def t_mid_s(self) -> np.ndarray:
+        return self.t_start_s + 0.5 * self.duration_s
 
 
 def frame_ids(t_end_s: np.ndarray, step_s: np.ndarray, t_origin_s: float, frame_dt_s: float) -> np.ndarray:
@@ -61,135 +90,342 @@ def build_frames(ids, t_origin_s, frame_dt_s, step_s, position, quaternion_wxyz,
     thr = np.add.reduceat(w * thrust, starts, axis=0) / dur[:, None]
     tor = np.add.reduceat(w * torque, starts, axis=0) / dur[:, None]
     mid = (starts + ends - 1) // 2
-    return Frames(t_origin_s + (ids[starts] + 0.5) * frame_dt_s, dur, np.ascontiguousarray(position[mid]),
-                  rotation_matrices(quaternion_wxyz[mid]), np.ascontiguousarray(rpm_eq), np.ascontiguousarray(thr),
-                  np.ascontiguousarray(tor))
+    fid = ids[starts]
+    # A frame starts at its nominal start, or at the flight's start for the first one.
+    t0 = np.maximum(t_origin_s + fid * frame_dt_s, t_origin_s)
+    return Frames(fid, t0, dur, np.ascontiguousarray(position[mid]), rotation_matrices(quaternion_wxyz[mid]),
+                  np.ascontiguousarray(rpm_eq), np.ascontiguousarray(thr), np.ascontiguousarray(tor))
 
 
 @njit(cache=True)
-def map_kernel(pos, rot, rpm, thrust, torque, dur, rotors_body, with_tones,
+def plan_blocks(ids, pos, rpm, height, near_m):
+    """(n_blocks + 1,) frame index bounds of the blocks (see the module docstring)."""
+    n = ids.shape[0]
+    out = np.empty(n + 1, dtype=np.int64)
+    nb = 0
+    f = 0
+    while f < n:
+        out[nb] = f
+        nb += 1
+        e = f + 1
+        if -pos[f, 2] - height >= near_m:
+            g = ids[f] // BLOCK_FRAMES
+            while e < n and ids[e] // BLOCK_FRAMES == g and -pos[e, 2] - height >= near_m:
+                same = True
+                for r in range(rpm.shape[1]):
+                    if abs(rpm[e, r] - rpm[f, r]) > BLOCK_RPM_TOL * rpm[f, r]:
+                        same = False
+                if not same:
+                    break
+                e += 1
+        f = e
+    out[nb] = n
+    return out[:nb + 1]
+
+
+def block_states(fr: Frames, bounds: np.ndarray, rpm_exponent: float):
+    """Per block: energy-mean rpm, mean thrust and torque over its frames; and per frame its sound power relative to its block's, by the rpm^(K/10) law
+    (direction-free: the nadir spectra would mix in their directivity as the vehicle tilts)."""
+    starts = bounds[:-1]
+    w = fr.duration_s
+    dur = np.add.reduceat(w, starts)
+    k = 0.1 * rpm_exponent
+    rpm = (np.add.reduceat(w[:, None] * fr.rpm ** k, starts, axis=0) / dur[:, None]) ** (1.0 / k)
+    thr = np.add.reduceat(w[:, None] * fr.thrust_N, starts, axis=0) / dur[:, None]
+    tor = np.add.reduceat(w[:, None] * fr.torque_Nm, starts, axis=0) / dur[:, None]
+    power = np.sum(fr.rpm ** k, axis=1)
+    mean = np.repeat(np.sum(rpm ** k, axis=1), np.diff(bounds))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(mean > 0.0, power / mean, 1.0)
+    return np.ascontiguousarray(rpm), np.ascontiguousarray(thr), np.ascontiguousarray(tor), s
+
+
+@njit(cache=True, inline="always")
+def _absorption(abs_tab, abs_step, d, b):
+    xd = d / abs_step
+    kd = min(int(xd), abs_tab.shape[0] - 2)
+    wd = min(xd - kd, 1.0)
+    return (1.0 - wd) * abs_tab[kd, b] + wd * abs_tab[kd + 1, b]
+
+
+@njit(cache=True)
+def _emission_rows(tab, tone_tmp, k_lo, k_hi, u_step, rotors, rpm, thrust, torque, with_tones, table, zstep,
+                   shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi):
+    """tab[k - k_lo] = the band energies of `rotors` (summed) toward u = k u_step. The BPF
+    tones (smooth in zeta, and a Bessel series each) are evaluated every TONE_EVERY nodes, as
+    the difference of the spectra with and without them, and interpolated in between."""
+    for k in range(k_lo, k_hi + 1):
+        row = tab[k - k_lo]
+        row[:] = 0.0
+        uk = k * u_step
+        ck = max(-1.0, 1.0 - uk * uk)
+        for r in rotors:
+            rotor_energy_into(row, ck, rpm[r], thrust[r], torque[r], False, table, zstep, shift_min, rpm_ref,
+                              kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
+    if not with_tones or n_harm == 0:
+        return
+    nb = tab.shape[1]
+    n_k = k_hi - k_lo + 1
+    n_t = (n_k - 1 + TONE_EVERY - 1) // TONE_EVERY + 1  # tone nodes; the last one at or beyond k_hi
+    for t in range(n_t):
+        full = tone_tmp[t]
+        full[:] = 0.0
+        broad = tone_tmp[n_t]
+        broad[:] = 0.0
+        uk = (k_lo + t * TONE_EVERY) * u_step
+        ck = max(-1.0, 1.0 - uk * uk)
+        for r in rotors:
+            rotor_energy_into(full, ck, rpm[r], thrust[r], torque[r], True, table, zstep, shift_min, rpm_ref,
+                              kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
+            rotor_energy_into(broad, ck, rpm[r], thrust[r], torque[r], False, table, zstep, shift_min, rpm_ref,
+                              kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
+        for bb in range(nb):
+            full[bb] = max(full[bb] - broad[bb], 0.0)
+    for kk in range(n_k):
+        t = kk // TONE_EVERY
+        w = (kk - t * TONE_EVERY) / TONE_EVERY
+        if w == 0.0:
+            for bb in range(nb):
+                tab[kk, bb] += tone_tmp[t, bb]
+        else:
+            for bb in range(nb):
+                tab[kk, bb] += (1.0 - w) * tone_tmp[t, bb] + w * tone_tmp[t + 1, bb]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_body, with_tones,
                table, zstep, shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0,
                band_lo, band_hi,
                aw_lin, abs_tab, abs_step, x0, y0, spacing, n, height, radius,
-               e_a, e_z, la_max, lz_max, avg_lp, avg_la, n_active,
+               e_a, e_z, la_max, lz_max, laf_max, laf_y, laf_t, sum_lp, sum_la, n_active,
                keep_series, ser_ptr, ser_cell, ser_lp, ser_la):
-    """Propagate every frame to the active cells; accumulate exposure (energy x s) and maxima
-    per cell, the mean level over active cells per frame and, if keep_series, the sparse
-    per-frame levels. Energies are re 1 pW at the source and re (20 uPa)^2 at receivers."""
-    n_frames = pos.shape[0]
+    """Propagate every block of frames (bounds; frame geometry pos, rot; block rotor states rpm,
+    thrust, torque; s_f each frame's power over its block's) to the active cells. Accumulates
+    per cell the exposures e_z, e_a (energy x s), the frame maxima lz_max, la_max and the
+    F-weighted maximum laf_max (energies; laf_y, laf_t: the filter's state and time); per
+    frame the sum of the levels (dB) over active cells and their count; if keep_series, the
+    sparse per-frame levels. Energies are re 1 pW at the source and re (20 uPa)^2 at
+    receivers. Returns the series' length."""
+    n_blk = bounds.shape[0] - 1
     n_rot = rotors_body.shape[0]
     nb = band_lo.shape[0]
-    nd = abs_tab.shape[0]
-    half = int(math.ceil(radius / spacing)) + 1
-    max_cells = (2 * half + 1) * (2 * half + 1)
-    cells = np.empty(max_cells, dtype=np.int64)
-    cz = np.empty((max_cells, n_rot))  # u = sqrt(1 - cos zeta) per cell and rotor
-    dist = np.empty((max_cells, n_rot))
-    dcen = np.empty(max_cells)
-    n_nodes = int(math.sqrt(2.0) / U_STEP) + 4
-    node_tab = np.zeros((n_rot, n_nodes, nb))
-    node_lo = np.empty(n_rot, dtype=np.int64)
-    hub = np.empty((n_rot, 3))
-    band = np.empty(nb)
     zr = -height
     r2 = radius * radius
     inv_4pi = 1.0 / (4.0 * math.pi)
+    half_rho2 = 0.0  # half the mean square distance of the hubs from the rotor axis through the centre
+    for r in range(n_rot):
+        half_rho2 += 0.5 * (rotors_body[r, 0] ** 2 + rotors_body[r, 1] ** 2) / n_rot
+    reach = 0.0  # largest horizontal spread of a block's positions, for the buffers
+    for b in range(n_blk):
+        for f in range(bounds[b], bounds[b + 1]):
+            reach = max(reach, math.sqrt((pos[f, 0] - pos[bounds[b], 0]) ** 2 + (pos[f, 1] - pos[bounds[b], 1]) ** 2))
+    half = int(math.ceil((radius + reach) / spacing)) + 1
+    max_cells = (2 * half + 1) * (2 * half + 1)
+    cells = np.empty(max_cells, dtype=np.int64)
+    near = np.zeros(max_cells, dtype=np.bool_)
+    dcen = np.empty(max_cells)
+    cz = np.empty((max_cells, n_rot))  # near cells: u per rotor
+    dist = np.empty((max_cells, n_rot))
+    on = np.zeros((BLOCK_FRAMES, max_cells), dtype=np.bool_)
+    ub = np.empty((BLOCK_FRAMES, max_cells))  # far cells: u and distance from the centre, per frame
+    db = np.empty((BLOCK_FRAMES, max_cells))
+    n_nodes = int(math.sqrt(2.0) / U_STEP) + 4
+    node_tab = np.zeros((n_rot, n_nodes, nb))  # near cells: per rotor
+    veh_tab = np.zeros((n_nodes, nb))
+    tone_tmp = np.zeros((n_nodes // TONE_EVERY + 3, nb))
+    far_tab = np.zeros((n_nodes, 6))  # far cells: (broadband, A) x 3 distance nodes
+    node_lo = np.empty(n_rot, dtype=np.int64)
+    hub = np.empty((n_rot, 3))
+    band = np.empty(nb)
+    absd = np.empty((3, nb))
+    prod = np.ones((BLOCK_FRAMES, 2))  # running products of the levels' energies (one log per ~20 cells)
+    a_f = np.empty(BLOCK_FRAMES)
+    ser_lp_tmp = np.empty((BLOCK_FRAMES, max_cells if keep_series else 1), dtype=np.float32)
+    ser_la_tmp = np.empty((BLOCK_FRAMES, max_cells if keep_series else 1), dtype=np.float32)
+    one_rotor = np.empty(1, dtype=np.int64)
+    all_rotors = np.arange(n_rot)
     nnz = 0
     if keep_series:
         ser_ptr[0] = 0
-    for f in range(n_frames):
-        px, py, pz = pos[f, 0], pos[f, 1], pos[f, 2]
-        ax, ay, az = rot[f, 0, 2], rot[f, 1, 2], rot[f, 2, 2]
-        for r in range(n_rot):
-            for i in range(3):
-                hub[r, i] = pos[f, i] + rot[f, i, 0] * rotors_body[r, 0] + rot[f, i, 1] * rotors_body[r, 1] \
-                    + rot[f, i, 2] * rotors_body[r, 2]
-        i_lo = max(0, int(math.ceil((px - radius - x0) / spacing)))
-        i_hi = min(n - 1, int(math.floor((px + radius - x0) / spacing)))
-        j_lo = max(0, int(math.ceil((py - radius - y0) / spacing)))
-        j_hi = min(n - 1, int(math.floor((py + radius - y0) / spacing)))
+    for blk in range(n_blk):
+        f0, f1 = bounds[blk], bounds[blk + 1]
+        nf = f1 - f0
+        xlo, xhi, ylo, yhi = pos[f0, 0], pos[f0, 0], pos[f0, 1], pos[f0, 1]
+        for f in range(f0, f1):
+            xlo, xhi = min(xlo, pos[f, 0]), max(xhi, pos[f, 0])
+            ylo, yhi = min(ylo, pos[f, 1]), max(yhi, pos[f, 1])
+        i_lo = max(0, int(math.ceil((xlo - radius - x0) / spacing)))
+        i_hi = min(n - 1, int(math.floor((xhi + radius - x0) / spacing)))
+        j_lo = max(0, int(math.ceil((ylo - radius - y0) / spacing)))
+        j_hi = min(n - 1, int(math.floor((yhi + radius - y0) / spacing)))
+        if nf == 1:
+            for r in range(n_rot):
+                for i in range(3):
+                    hub[r, i] = pos[f0, i] + rot[f0, i, 0] * rotors_body[r, 0] + rot[f0, i, 1] * rotors_body[r, 1] \
+                        + rot[f0, i, 2] * rotors_body[r, 2]
         m = 0
+        n_near = 0
+        umin, umax, dmin, dmax = 2.0, 0.0, 1e300, 0.0
         for i in range(i_lo, i_hi + 1):
             cx = x0 + i * spacing
             for j in range(j_lo, j_hi + 1):
                 cy = y0 + j * spacing
-                if (cx - px) * (cx - px) + (cy - py) * (cy - py) > r2:
+                hit = False
+                for fi in range(nf):
+                    f = f0 + fi
+                    vx, vy, vz = cx - pos[f, 0], cy - pos[f, 1], zr - pos[f, 2]
+                    h2 = vx * vx + vy * vy
+                    on[fi, m] = h2 <= r2
+                    if not on[fi, m]:
+                        continue
+                    hit = True
+                    d = math.sqrt(h2 + vz * vz)
+                    db[fi, m] = d
+                    # The hubs' spread about the axis smears the angle: on the axis every rotor is
+                    # seen at ~rho / d, where the centre's direction would give 0 (the emission has a
+                    # slope at zeta = 0); far from it the smear is of second order.
+                    ub[fi, m] = math.sqrt(max(0.0, 1.0 - (vx * rot[f, 0, 2] + vy * rot[f, 1, 2] + vz * rot[f, 2, 2]) / d)
+                                          + half_rho2 / (d * d))
+                if not hit:
                     continue
                 cells[m] = i * n + j
-                for r in range(n_rot):
-                    vx, vy, vz = cx - hub[r, 0], cy - hub[r, 1], zr - hub[r, 2]
-                    d = math.sqrt(vx * vx + vy * vy + vz * vz)
-                    d = max(d, 1e-9)
-                    cz[m, r] = math.sqrt(max(0.0, 1.0 - (vx * ax + vy * ay + vz * az) / d))
-                    dist[m, r] = max(d, 1.0)  # near-field floor (propagation.MIN_DISTANCE_M)
-                dcen[m] = math.sqrt((cx - px) ** 2 + (cy - py) ** 2 + (zr - pz) ** 2)
+                # Multi-frame blocks have no near cells; near the ground every receiver is grazing.
+                near[m] = nf == 1 and (db[0, m] < NEAR_M or zr - pos[f0, 2] < GRAZING_M)
+                if near[m]:
+                    n_near += 1
+                    dcen[m] = db[0, m]
+                    ax, ay, az = rot[f0, 0, 2], rot[f0, 1, 2], rot[f0, 2, 2]
+                    for r in range(n_rot):
+                        wx, wy, wz = cx - hub[r, 0], cy - hub[r, 1], zr - hub[r, 2]
+                        dr = max(math.sqrt(wx * wx + wy * wy + wz * wz), 1e-9)
+                        cz[m, r] = math.sqrt(max(0.0, 1.0 - (wx * ax + wy * ay + wz * az) / dr))
+                        dist[m, r] = max(dr, 1.0)  # near-field floor (propagation.MIN_DISTANCE_M)
+                else:
+                    for fi in range(nf):
+                        if on[fi, m]:
+                            umin, umax = min(umin, ub[fi, m]), max(umax, ub[fi, m])
+                            dmin, dmax = min(dmin, db[fi, m]), max(dmax, db[fi, m])
                 m += 1
-        n_active[f] = m
-        if m == 0:
-            avg_lp[f] = np.nan
-            avg_la[f] = np.nan
-            if keep_series:
-                ser_ptr[f + 1] = nnz
-            continue
-        # Emission of each rotor on the u nodes its receivers span.
-        for r in range(n_rot):
-            umin, umax = 2.0, 0.0
-            for q in range(m):
-                umin = min(umin, cz[q, r])
-                umax = max(umax, cz[q, r])
-            k_lo = int(math.floor(umin / U_STEP))
-            k_hi = int(math.ceil(umax / U_STEP)) + 1
-            node_lo[r] = k_lo
-            for k in range(k_lo, k_hi + 1):
-                row = node_tab[r, k - k_lo]
-                row[:] = 0.0
-                uk = k * U_STEP
-                ck = max(-1.0, 1.0 - uk * uk)
-                rotor_energy_into(row, ck, rpm[f, r], thrust[f, r], torque[f, r], with_tones, table, zstep,
-                                  shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0,
-                                  band_lo, band_hi)
-        sum_lp = 0.0
-        sum_la = 0.0
-        for q in range(m):
-            band[:] = 0.0
+        far_lo = 0
+        inv_span = 0.0
+        if m > n_near:  # the vehicle's table for the far cells, contracted with absorption and A weights
+            far_lo = int(math.floor(umin / U_STEP_FAR))
+            k_hi = int(math.ceil(umax / U_STEP_FAR)) + 1
+            _emission_rows(veh_tab, tone_tmp, far_lo, k_hi, U_STEP_FAR, all_rotors, rpm[blk], thrust[blk], torque[blk], with_tones, table,
+                           zstep, shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0,
+                           band_lo, band_hi)
+            dspan = dmax - dmin
+            for l in range(3):
+                for bb in range(nb):
+                    absd[l, bb] = _absorption(abs_tab, abs_step, dmin + 0.5 * l * dspan, bb)
+            for k in range(k_hi - far_lo + 1):
+                for l in range(3):
+                    sz = 0.0
+                    sa = 0.0
+                    for bb in range(nb):
+                        e = veh_tab[k, bb] * absd[l, bb]
+                        sz += e
+                        sa += e * aw_lin[bb]
+                    far_tab[k, l] = sz
+                    far_tab[k, 3 + l] = sa
+            inv_span = 1.0 / dspan if dspan > 1e-9 else 0.0
+        if n_near > 0:  # per-rotor tables for the near cells
             for r in range(n_rot):
-                x = cz[q, r] / U_STEP - node_lo[r]
-                k = int(math.floor(x))
-                w = x - k
-                g = inv_4pi / (dist[q, r] * dist[q, r])
-                a0 = g * (1.0 - w)
-                a1 = g * w
-                for b in range(nb):
-                    band[b] += a0 * node_tab[r, k, b] + a1 * node_tab[r, k + 1, b]
-            xd = dcen[q] / abs_step
-            kd = min(int(xd), nd - 2)
-            wd = min(xd - kd, 1.0)
-            ez = 0.0
-            ea = 0.0
-            for b in range(nb):
-                e = band[b] * ((1.0 - wd) * abs_tab[kd, b] + wd * abs_tab[kd + 1, b])
-                ez += e
-                ea += e * aw_lin[b]
-            lp = 10.0 * math.log10(max(ez, 1.0))
-            la = 10.0 * math.log10(max(ea, 1.0))
+                ulo, uhi = 2.0, 0.0
+                for q in range(m):
+                    if near[q]:
+                        ulo, uhi = min(ulo, cz[q, r]), max(uhi, cz[q, r])
+                k_lo = int(math.floor(ulo / U_STEP))
+                node_lo[r] = k_lo
+                one_rotor[0] = r
+                _emission_rows(node_tab[r], tone_tmp, k_lo, int(math.ceil(uhi / U_STEP)) + 1, U_STEP, one_rotor, rpm[blk], thrust[blk],
+                               torque[blk], with_tones, table, zstep, shift_min, rpm_ref, kexp, share, n_harm,
+                               n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
+        for fi in range(nf):
+            sum_lp[f0 + fi] = 0.0
+            sum_la[f0 + fi] = 0.0
+            n_active[f0 + fi] = 0
+            prod[fi, 0] = 1.0
+            prod[fi, 1] = 1.0
+            a_f[fi] = math.exp(-dur[f0 + fi] / TAU_FAST_S)
+        for q in range(m):
             c = cells[q]
             ci = c // n
             cj = c - ci * n
-            e_z[ci, cj] += ez * dur[f]
-            e_a[ci, cj] += ea * dur[f]
-            lz_max[ci, cj] = max(lz_max[ci, cj], lp)
-            la_max[ci, cj] = max(la_max[ci, cj], la)
-            sum_lp += lp
-            sum_la += la
-            if keep_series:
-                ser_cell[nnz] = c
-                ser_lp[nnz] = lp
-                ser_la[nnz] = la
-                nnz += 1
-        avg_lp[f] = sum_lp / m
-        avg_la[f] = sum_la / m
+            if near[q]:  # every rotor from its hub; absorption at the centre distance
+                band[:] = 0.0
+                for r in range(n_rot):
+                    x = cz[q, r] / U_STEP - node_lo[r]
+                    k = int(math.floor(x))
+                    w = x - k
+                    g = inv_4pi / (dist[q, r] * dist[q, r])
+                    a0 = g * (1.0 - w)
+                    a1 = g * w
+                    for bb in range(nb):
+                        band[bb] += a0 * node_tab[r, k, bb] + a1 * node_tab[r, k + 1, bb]
+                ez_near = 0.0
+                ea_near = 0.0
+                for bb in range(nb):
+                    e = band[bb] * _absorption(abs_tab, abs_step, dcen[q], bb)
+                    ez_near += e
+                    ea_near += e * aw_lin[bb]
+            for fi in range(nf):
+                if not on[fi, q]:
+                    continue
+                f = f0 + fi
+                if near[q]:
+                    ez, ea = ez_near, ea_near
+                else:  # the vehicle's spectrum toward the cell in this frame, its spreading and power
+                    x = ub[fi, q] / U_STEP_FAR - far_lo
+                    k = int(math.floor(x))
+                    w = x - k
+                    xd = (db[fi, q] - dmin) * inv_span
+                    l0 = 2.0 * (xd - 0.5) * (xd - 1.0)
+                    l1 = -4.0 * xd * (xd - 1.0)
+                    l2 = 2.0 * xd * (xd - 0.5)
+                    g = inv_4pi / (db[fi, q] * db[fi, q]) * s_f[f]
+                    ez = g * ((1.0 - w) * (l0 * far_tab[k, 0] + l1 * far_tab[k, 1] + l2 * far_tab[k, 2])
+                              + w * (l0 * far_tab[k + 1, 0] + l1 * far_tab[k + 1, 1] + l2 * far_tab[k + 1, 2]))
+                    ea = g * ((1.0 - w) * (l0 * far_tab[k, 3] + l1 * far_tab[k, 4] + l2 * far_tab[k, 5])
+                              + w * (l0 * far_tab[k + 1, 3] + l1 * far_tab[k + 1, 4] + l2 * far_tab[k + 1, 5]))
+                e_z[ci, cj] += ez * dur[f]
+                e_a[ci, cj] += ea * dur[f]
+                lz_max[ci, cj] = max(lz_max[ci, cj], ez)
+                la_max[ci, cj] = max(la_max[ci, cj], ea)
+                # F time weighting of the frame's constant level (exact at the frame's end,
+                # where the maximum of a rising response lies); decay over frames out of range.
+                y = laf_y[ci, cj]
+                gap = t_start[f] - laf_t[ci, cj]
+                if gap > 1e-9:
+                    y *= math.exp(-gap / TAU_FAST_S)
+                a = a_f[fi]
+                y = y * a + ea * (1.0 - a)
+                laf_y[ci, cj] = y
+                laf_t[ci, cj] = t_start[f] + dur[f]
+                laf_max[ci, cj] = max(laf_max[ci, cj], y)
+                ezc, eac = max(ez, 1.0), max(ea, 1.0)
+                n_active[f] += 1
+                if keep_series:
+                    ser_lp_tmp[fi, q] = _DB_PER_LN * log_fast(ezc)
+                    ser_la_tmp[fi, q] = _DB_PER_LN * log_fast(eac)
+                pz, pa = prod[fi, 0] * ezc, prod[fi, 1] * eac
+                if pz > 1e200 or pa > 1e200:
+                    sum_lp[f] += _DB_PER_LN * log_fast(pz)
+                    sum_la[f] += _DB_PER_LN * log_fast(pa)
+                    pz, pa = 1.0, 1.0
+                prod[fi, 0], prod[fi, 1] = pz, pa
+        for fi in range(nf):
+            sum_lp[f0 + fi] += _DB_PER_LN * log_fast(prod[fi, 0])
+            sum_la[f0 + fi] += _DB_PER_LN * log_fast(prod[fi, 1])
         if keep_series:
-            ser_ptr[f + 1] = nnz
+            for fi in range(nf):
+                for q in range(m):
+                    if on[fi, q]:
+                        ser_cell[nnz] = cells[q]
+                        ser_lp[nnz] = ser_lp_tmp[fi, q]
+                        ser_la[nnz] = ser_la_tmp[fi, q]
+                        nnz += 1
+                ser_ptr[f0 + fi + 1] = nnz
     return nnz
 
 
