@@ -6,6 +6,8 @@ flight, bench_simulation.py, measured in the same run); the ground map of a 150-
 Issue 10: `sitl.simulate` of the composite mission with ground maps <= 2x the same call with
 source spectra only, both next to the bare kernel (acoustics=None), all measured in this run
 (CPU time of this process, median of --repeat, so that other load on the machine counts less).
+Issue 15: the receiver objectives (sitl.acoustics.receivers, from the maps) add at most 25 % to
+an evaluation; printed without and with the loudness (mosqito), against the same calls.
 
 The flight is synthesised (the composite training mission flown at 5 m/s along straight
 legs with 2-s smoothed corners, attitude from the acceleration, rotor speeds from the
@@ -142,6 +144,7 @@ def main() -> None:
 
 def simulate_ratios(repeat: int) -> dict:
     """sitl.simulate of the composite mission: bare kernel, source spectra only, with maps (CPU ms)."""
+    import dataclasses
     import statistics
 
     import sitl
@@ -155,11 +158,29 @@ def simulate_ratios(repeat: int) -> dict:
             t0 = time.process_time()
             rec = sitl.simulate(mission, acoustics=label)
             out.setdefault(label, []).append(time.process_time() - t0)
+    from sitl.acoustics.config import load_config
+    from sitl.acoustics.receivers import receiver_objectives
+    from sitl.sim.api import add_acoustics
+
+    cfg = load_config()
+    quiet = dataclasses.replace(cfg, receivers=dataclasses.replace(cfg.receivers, loudness=False))
+    rec = sitl.simulate(mission, acoustics=None)
+    res = add_acoustics(rec, maps=True, config=quiet)
+    for name, c in (("objectives", quiet), ("objectives+loudness", cfg)):
+        receiver_objectives(rec, c, result=res)
+        for _ in range(repeat):
+            t0 = time.process_time()
+            objectives = receiver_objectives(rec, c, result=res)
+            out.setdefault(name, []).append(time.process_time() - t0)
     ms = {k: 1e3 * statistics.median(v) for k, v in out.items()}
     print(f"sitl.simulate composite mission ({rec.t_s[-1]:.1f} s flown, CPU ms, median of {repeat}): "
           f"bare kernel {ms[None]:.1f}, source only {ms['source']:.1f}, with maps {ms['maps']:.1f} "
           f"-> maps / source = {ms['maps'] / ms['source']:.2f} (target <= 2); maps add "
           f"{ms['maps'] - ms['source']:.1f} ms")
+    print(f"receiver objectives from the maps: {ms['objectives']:.2f} ms without loudness "
+          f"(+{100 * ms['objectives'] / ms['maps']:.1f} % of simulate with maps), {ms['objectives+loudness']:.1f} ms "
+          f"with N5 and sharpness (+{100 * ms['objectives+loudness'] / ms['maps']:.0f} %); target <= +25 %")
+    print("objectives:", {k: round(v, 2) for k, v in objectives.items()})
     return ms
 
 

@@ -33,4 +33,10 @@ frame_dt_s: 0.1           # acoustic frame for maps, LAmax and max(SWL): indepen
 noise_cost:
   p: 12                   # exponent of the paper's ||s||_p^p + max(s)
 
+receivers:                # receiver noise objectives (sitl.acoustics.receivers; `sitl simulate --json`)
+  lamax_limit_dBA: 65.0   # exposed_area_m2: ground area whose LAFmax (F, 125 ms) exceeds this
+  exclude_radius_m: 20.0  # leave out receivers this close (horizontally) to take-off and landing
+  loudness: true          # ISO 532-1 Zwicker N5 and DIN 45692 sharpness at the most exposed receiver
+  field_type: free        # free | diffuse (ISO 532-1)
+
 keep_series: false        # keep the per-frame receiver levels (sparse) in the result (costs a log each)

@@ -47,6 +47,16 @@ class NoiseCostConfig:
 
 
 @dataclass(frozen=True)
+class ReceiversConfig:
+    """Receiver noise objectives (sitl.acoustics.receivers)."""
+
+    lamax_limit_dBA: float = 65.0  # exposed area: receivers whose LAFmax exceeds this
+    exclude_radius_m: float = 20.0  # receivers this close (horizontally) to take-off or landing are left out
+    loudness: bool = True  # Zwicker loudness N5 and sharpness at the most exposed receiver (mosqito)
+    field_type: str = "free"  # free | diffuse (ISO 532-1)
+
+
+@dataclass(frozen=True)
 class AcousticsConfig:
     emission: EmissionConfig = field(default_factory=EmissionConfig)
     bands: str = "third_octave"  # third_octave | measured
@@ -54,6 +64,7 @@ class AcousticsConfig:
     grid: GridConfig = field(default_factory=GridConfig)
     frame_dt_s: float = 0.1
     noise_cost: NoiseCostConfig = field(default_factory=NoiseCostConfig)
+    receivers: ReceiversConfig = field(default_factory=ReceiversConfig)
     keep_series: bool = False  # keep the sparse per-frame receiver levels (a log per receiver and frame)
 
 
@@ -71,8 +82,11 @@ _RANGES = {
     "grid.height_m": (lambda v: 0.0 <= v <= 100.0, "must be within 0..100 m"),
     "frame_dt_s": (lambda v: 0.001 <= v <= 10.0, "must be within 0.001..10 s"),
     "noise_cost.p": (lambda v: 1.0 <= v <= 64.0, "must be within 1..64"),
+    "receivers.lamax_limit_dBA": (lambda v: 0.0 <= v <= 200.0, "must be within 0..200 dBA"),
+    "receivers.exclude_radius_m": (lambda v: 0.0 <= v <= 10000.0, "must be within 0..10000 m"),
 }
-_CHOICES = {"emission.model": ("dnn", "poly"), "bands": ("third_octave", "measured")}
+_CHOICES = {"emission.model": ("dnn", "poly"), "bands": ("third_octave", "measured"),
+            "receivers.field_type": ("free", "diffuse")}
 
 
 def _convert(src: str, name: str, value, target):
@@ -109,7 +123,7 @@ def _build(cls, data, src: str, prefix: str = ""):
             raise ConfigError(f"{src}: unknown field '{name}' (known: {', '.join(fields)})")
         f = fields[key]
         sub = {"emission": EmissionConfig, "atmosphere": AtmosphereConfig, "grid": GridConfig,
-               "noise_cost": NoiseCostConfig}.get(key) if cls is AcousticsConfig else None
+               "noise_cost": NoiseCostConfig, "receivers": ReceiversConfig}.get(key) if cls is AcousticsConfig else None
         v = _build(sub, value, src, f"{name}.") if sub else _convert(src, name, value, f)
         if name in _CHOICES and v not in _CHOICES[name]:
             raise ConfigError(f"{src}: '{name}' must be one of {', '.join(_CHOICES[name])}, got {v!r}")

@@ -429,6 +429,47 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
     return nnz
 
 
+@njit(cache=True)
+def receiver_bands(pos, rot, rpm, thrust, torque, rotors_body, with_tones, table, zstep, shift_min, rpm_ref, kexp,
+                   share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi, alpha_dB_per_m,
+                   cx, cy, height, radius, out, active):
+    """Band energies (re (20 uPa)^2) at one receiver in every frame (out (F, n_bands)), summed
+    over the rotors exactly (each from its hub, its own angle and distance, no tables); active
+    (F,): the receiver is within the culling radius (else out is 0)."""
+    n_rot = rotors_body.shape[0]
+    nb = band_lo.shape[0]
+    zr = -height
+    row = np.empty(nb)
+    inv_4pi = 1.0 / (4.0 * math.pi)
+    for f in range(pos.shape[0]):
+        out[f, :] = 0.0
+        vx, vy, vz = cx - pos[f, 0], cy - pos[f, 1], zr - pos[f, 2]
+        active[f] = vx * vx + vy * vy <= radius * radius
+        if not active[f]:
+            continue
+        for r in range(n_rot):
+            wx, wy, wz = vx, vy, vz
+            for i in range(3):
+                off = rot[f, i, 0] * rotors_body[r, 0] + rot[f, i, 1] * rotors_body[r, 1] + rot[f, i, 2] * rotors_body[r, 2]
+                if i == 0:
+                    wx -= off
+                elif i == 1:
+                    wy -= off
+                else:
+                    wz -= off
+            d = max(math.sqrt(wx * wx + wy * wy + wz * wz), 1e-9)
+            row[:] = 0.0
+            rotor_energy_into(row, (wx * rot[f, 0, 2] + wy * rot[f, 1, 2] + wz * rot[f, 2, 2]) / d, rpm[f, r],
+                              thrust[f, r], torque[f, r], with_tones, table, zstep, shift_min, rpm_ref, kexp, share,
+                              n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
+            g = inv_4pi / max(d, 1.0) ** 2
+            for b in range(nb):
+                out[f, b] += g * row[b]
+        dc = math.sqrt(vx * vx + vy * vy + vz * vz)
+        for b in range(nb):
+            out[f, b] *= 10.0 ** (-0.1 * alpha_dB_per_m[b] * dc)
+
+
 def max_cells_per_frame(radius_m: float, spacing_m: float) -> int:
     half = int(math.ceil(radius_m / spacing_m)) + 1
     return (2 * half + 1) ** 2

@@ -46,21 +46,27 @@ def rotor_geometry(meta: dict):
     return RotorGeometry(pos, n_blades=int(meta.get("rotor_blades", 2)), diameter_m=float(meta.get("rotor_diameter_m", 0.6)))
 
 
-def add_acoustics(rec: FlightRecord, maps: bool = True, config=None):
+def add_acoustics(rec: FlightRecord, maps: bool = True, config=None, loudness: bool = False):
     """Per-step source spectra (and ground maps) of a flight, added to the record in place.
 
     Adds arrays source_swl_bands_dB (N, bands), source_swl_dB and source_swl_dBA (N,),
-    meta["source_band_centres_Hz"] and meta["acoustics"] (the summary fields). Returns the
+    meta["source_band_centres_Hz"] and meta["acoustics"] (the summary fields, with maps also the
+    receiver objectives of sitl.acoustics.receivers; N5 and sharpness, ~50 ms of mosqito, only with
+    loudness=True and the config's receivers.loudness). Returns the
     AcousticResult.
     """
     from sitl.acoustics import analyse_flight, load_config, record_arrays, summary_fields
 
+    res_config = config if config is not None else load_config()
     res = analyse_flight(rec.t_s, rec.position_ned_m, rec.quaternion_wxyz, rec.rotor_rpm, rec.rotor_thrust_N,
-                         rec.rotor_torque_Nm, geometry=rotor_geometry(rec.meta),
-                         config=config if config is not None else load_config(), maps=maps)
+                         rec.rotor_torque_Nm, geometry=rotor_geometry(rec.meta), config=res_config, maps=maps)
     rec.arrays.update(record_arrays(res))
     rec.meta["source_band_centres_Hz"] = [float(f) for f in res.bands.centres_Hz]
     rec.meta["acoustics"] = {k: float(v) for k, v in summary_fields(res).items()}
+    if maps:
+        from sitl.acoustics.receivers import receiver_objectives
+
+        rec.meta["acoustics"].update(receiver_objectives(rec, res_config, result=res, loudness=loudness))
     return res
 
 

@@ -22,12 +22,13 @@ def register(sub) -> None:
 
 def _simulate(args: argparse.Namespace) -> int:
     from sitl.errors import SitlError
-    from sitl.sim.api import simulate, summary
+    from sitl.sim.api import add_acoustics, simulate, summary
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise SitlError(f"--duration must be a positive number of seconds, got {args.duration}")
     rec = simulate(args.mission, params=args.params, seed=args.seed, duration=args.duration,
-                   wind=not args.no_wind, vehicle=args.vehicle)
+                   wind=not args.no_wind, vehicle=args.vehicle, acoustics=None)
+    add_acoustics(rec, maps=True, loudness=True)  # the maps, and every receiver objective
     out = summary(rec)
     if args.save:
         out["record"] = str(rec.save(args.save))
