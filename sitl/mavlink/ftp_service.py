@@ -80,7 +80,8 @@ class VirtualFiles:
     def exists(self, path: str) -> bool:
         path = normalize(path)
         if path.startswith("records/") and path != "records/index.json":
-            return self.records.by_name(path[len("records/"):]) is not None
+            name = path[len("records/"):].partition("?fields=")[0]  # a subset lives as long as its record
+            return self.records.by_name(name) is not None
         return path in self.metadata.files() or path == "records/index.json"
 
     def crc32(self, path: str) -> int | None:

@@ -126,6 +126,7 @@ class ParamService:
             value = decode_param_bytes(raw4, msg.param_type)
             if not d.is_int:
                 value = float32(value)
+            self.vehicle.sim.check_params({name: value})  # the physical ones as a set, before storing
             self.params.set(name, value)  # the vehicle rebinds in poll(), once for the batch
         except (SitlError, ValueError) as exc:
             self.send(self.value_message(name), peer)

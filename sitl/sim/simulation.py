@@ -70,13 +70,17 @@ class Simulation:
         self.set_params({name: value})
         return self.params[name]
 
-    def set_params(self, values) -> None:
-        """Validate and set several parameters, all or none (the physical ones as a set)."""
+    def check_params(self, values) -> dict:
+        """``values`` validated against the current set (the physical ones as a set); ParamError if not."""
         values = load_params(values)
         trial = ParamStore(self.params.as_dict())
         trial.update(values)
         check_physical(trial)
-        self.params.update(values)
+        return values
+
+    def set_params(self, values) -> None:
+        """Validate and set several parameters, all or none (the physical ones as a set)."""
+        self.params.update(self.check_params(values))
         self._bind()
 
     @property
