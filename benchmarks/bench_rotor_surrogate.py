@@ -20,7 +20,8 @@ import numpy as np
 
 from sitl.aero.bemt import bemt_solve, bemt_sweep, load_rotor
 from sitl.aero.metrics import smape_pct
-from sitl.aero.surrogate import OUTPUTS, load_surrogate, surrogate_predict
+from sitl.aero.surrogate import load_surrogate
+from sitl.aero.surrogate_network import OUTPUTS, surrogate_predict
 from sitl.aero.surrogate_table import affine_table_coverage
 from sitl.aero.surrogate_training import time_surrogate
 

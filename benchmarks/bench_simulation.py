@@ -16,7 +16,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from sitl.sim.simulation import Simulation  # noqa: E402
-from sitl.sim.state import MODE_MISSION  # noqa: E402
+from sitl.control.nav_state import MODE_MISSION  # noqa: E402
 
 MISSION = REPO / "configs" / "missions" / "composite_train.yaml"
 

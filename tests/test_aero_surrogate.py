@@ -13,18 +13,13 @@ from numba import njit  # noqa: E402
 from sitl.aero.bemt import bemt_sweep, load_rotor
 from sitl.aero.metrics import smape_pct
 from sitl.aero.surrogate import (
-    BATCH_BLOCK,
-    LAYER_SIZES,
-    OUTPUTS,
-    WORK_SIZE,
     load_surrogate,
-    surrogate_batch_work,
     surrogate_loads_batch_into,
-    surrogate_predict,
     surrogate_thrust_torque_power,
     surrogate_thrust_torque_power_into,
     without_affine_table,
 )
+from sitl.aero.surrogate_network import BATCH_BLOCK, LAYER_SIZES, OUTPUTS, WORK_SIZE, surrogate_batch_work, surrogate_predict
 from sitl.aero.surrogate_table import affine_table_coverage
 from sitl.vector_math import expm1_fast, fast_sinh
 from sitl.errors import ConfigError

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from sitl.control.allocation import allocate, allocation_matrix, effectiveness_matrix, layout_plus, layout_x
+from sitl.control.allocation import allocate, allocation_matrix, effectiveness_matrix
+from sitl.vehicle.rotor_layout import layout_plus, layout_x
 
 
 @pytest.mark.parametrize("layout", [layout_plus, layout_x])

@@ -10,7 +10,7 @@ import sitl
 from sitl.sim.api import summary
 from sitl.sim.record import FlightRecord
 from sitl.sim.simulation import Simulation
-from sitl.sim.state import MODE_MISSION
+from sitl.control.nav_state import MODE_MISSION
 
 from conftest import MISSIONS, sitl_cmd
 

@@ -34,7 +34,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     ``end_reason`` says ``aborted: <criterion>`` or ``time_limit`` where the core says ``running``.
     """
     from sitl.sim.simulation import Simulation
-    from sitl.sim.state import MODE_MISSION
+    from sitl.control.nav_state import MODE_MISSION
 
     m = _mission(mission)
     sim = Simulation(vehicle=vehicle, params=params, seed=seed, wind=wind)

@@ -142,7 +142,7 @@ def _test_mission(step_enu_m) -> dict:
 def _respond(loop: Loop, params: dict, gain: float, vehicle) -> tuple[float, float | None]:
     """Fly the loop's step test with ``params`` and the loop gain at ``gain``; (rho, T) after the step."""
     from sitl.sim.simulation import Simulation
-    from sitl.sim.state import MODE_MISSION
+    from sitl.control.nav_state import MODE_MISSION
 
     sim = Simulation(vehicle=vehicle, params=params, wind=False)
     sim.set_mission(_test_mission(loop.step_enu_m))

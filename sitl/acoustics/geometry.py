@@ -45,7 +45,7 @@ class RotorGeometry:
     @classmethod
     def quad(cls, layout: str = "plus", arm_m: float = 0.32, **rotor) -> "RotorGeometry":
         """The simulation core's quadrotor layouts ('plus' = the paper's, or 'x'), same rotor order."""
-        from sitl.control.allocation import layout_plus, layout_x
+        from sitl.vehicle.rotor_layout import layout_plus, layout_x
 
         if layout not in ("plus", "x"):
             raise ValueError(f"layout must be 'plus' or 'x', got {layout!r}")

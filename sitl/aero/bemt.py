@@ -41,6 +41,7 @@ from numba import njit
 from sitl.aero.geometry import Rotor, load_rotor
 from sitl.aero.polars import polar_cl_cd
 from sitl.errors import ParamError
+from sitl.units import rpm_to_rad_s
 
 __all__ = ["BemtResult", "Rotor", "bemt_solve", "bemt_sweep", "bemt_annuli", "load_rotor", "RHO_SEA_LEVEL"]
 
@@ -253,7 +254,7 @@ def _annuli_kernel(rotor, rpm, v_axial, rho, mu_air, d_thrust, d_torque, phi_out
             twist_out[k] = 0.0
             status[k] = STATUS_IDLE
         return
-    omega = rpm * (2.0 * math.pi / 60.0)
+    omega = rpm_to_rad_s(rpm)
     t0 = 0.0
     f0 = _blade_pass(rotor, omega, v_axial, rho, mu_air, t0, d_thrust, d_torque, phi_out, w_out, twist_out, status)
     if rotor.elastic_twist_rad_per_N == 0.0:
@@ -296,7 +297,7 @@ def bemt_loads(rotor, rpm, v_axial, rho):
         return math.nan, math.nan, math.nan
     thrust = d_thrust.sum()
     torque = d_torque.sum()
-    omega = max(rpm, 0.0) * (2.0 * math.pi / 60.0)
+    omega = rpm_to_rad_s(max(rpm, 0.0))
     return thrust, torque, torque * omega
 
 

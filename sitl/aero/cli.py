@@ -65,7 +65,8 @@ def _bemt_handler(args: argparse.Namespace) -> int:
             raise ConfigError(f"--surrogate answers for the default rotor only; drop {', '.join(custom)}")
         import numpy as np
 
-        from sitl.aero.surrogate import load_surrogate, surrogate_predict
+        from sitl.aero.surrogate import load_surrogate
+        from sitl.aero.surrogate_network import surrogate_predict
 
         s = load_surrogate(args.surrogate_file)
         if abs(rho - float(s.rotor[1])) > 1e-9:

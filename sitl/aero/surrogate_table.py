@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from sitl.aero.surrogate import (
+from sitl.aero.surrogate_network import (
     _N1,
     _N2,
     _N3,

@@ -27,16 +27,8 @@ import numpy as np
 
 from sitl.aero.bemt import RHO_SEA_LEVEL, bemt_sweep, load_rotor
 from sitl.aero.metrics import surrogate_metrics
-from sitl.aero.surrogate import (
-    DEFAULT_SURROGATE,
-    LAYER_SIZES,
-    OUTPUTS,
-    WORK_SIZE,
-    RotorSurrogate,
-    outputs_to_heads,
-    save_surrogate,
-    surrogate_predict,
-)
+from sitl.aero.surrogate import DEFAULT_SURROGATE, save_surrogate
+from sitl.aero.surrogate_network import LAYER_SIZES, OUTPUTS, WORK_SIZE, RotorSurrogate, outputs_to_heads, surrogate_predict
 
 RPM_RANGE = (1.0, 4000.0)
 V_RANGE_M_S = (0.0, 20.0)
@@ -154,12 +146,12 @@ def time_surrogate(s: RotorSurrogate, n_calls: int = 200_000, repeats: int = 5) 
     from numba import njit
 
     from sitl.aero.surrogate import (
-        surrogate_batch_work,
         surrogate_loads_batch_into,
         surrogate_thrust_torque_power,
         surrogate_thrust_torque_power_into,
         without_affine_table,
     )
+    from sitl.aero.surrogate_network import surrogate_batch_work
     from sitl.aero.surrogate_table import with_affine_table
 
     if s.cell_region.size == 0:  # fresh from training: build the table load_surrogate builds

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.control.allocation import allocation_matrix, effectiveness_matrix
+from sitl.units import rpm_to_rad_s
 from sitl.vehicle.dynamics import BodyParams, make_body_params
 
 
@@ -124,7 +125,7 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         mix=np.ascontiguousarray(mix),
         rotor_pos_m=np.array(airframe.rotor_positions_m, dtype=float),
         rotor_spin=np.array(airframe.rotor_spin, dtype=float),
-        omega_max_rad_s=p["SIM_RPM_MAX"] * 2.0 * math.pi / 60.0,
+        omega_max_rad_s=float(rpm_to_rad_s(p["SIM_RPM_MAX"])),
         motor_tau_s=p["SIH_T_TAU"], rotor_inertia_kg_m2=p["SIM_JR"],
         rotor_root_m=float(rotor.hub_radius_m), rotor_tip_m=float(rotor.tip_radius_m),
         rotor_blades=float(rotor.blades), rotor_mean_chord_m=float(rotor.mean_chord_m),

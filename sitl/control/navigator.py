@@ -13,37 +13,35 @@ from numba import njit
 
 from sitl.mission.mission import (ITEM_ACC_RAD, ITEM_CMD, ITEM_D, ITEM_E, ITEM_HOLD, ITEM_N, ITEM_SPEED,
                                   ITEM_YAW, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF, MAV_CMD_NAV_WAYPOINT)
-from sitl.sim.state import (MODE_LAND, MODE_LOITER, MODE_MISSION, MODE_RTL, MODE_TAKEOFF, NAV_ANCHOR_E,
-                            NAV_ANCHOR_N, NAV_CONTACT, NAV_DONE, NAV_HOLD_D, NAV_HOLD_E, NAV_HOLD_N, NAV_HOLD_T,
-                            NAV_ITEM, NAV_ITEM_CHANGED, NAV_ANCHORED, NAV_MODE, NAV_REACHED, NAV_RTL_PHASE,
-                            NAV_YAW_SP)
+from sitl.control.nav_state import MODE_LAND, MODE_LOITER, MODE_MISSION, MODE_RTL, MODE_TAKEOFF
 
 _LAND_SLOW_ALT_M = 10.0  # below this height a landing descends at MPC_LAND_SPEED
 
 
 @njit(cache=True)
-def set_hold_here(nav, x):
-    nav[NAV_HOLD_N] = x[0]
-    nav[NAV_HOLD_E] = x[1]
-    nav[NAV_HOLD_D] = x[2]
+def set_hold_here(nav, pos):
+    """Loiter where the vehicle is (pos: NED, m)."""
+    nav.hold_n = pos[0]
+    nav.hold_e = pos[1]
+    nav.hold_d = pos[2]
 
 
 @njit(cache=True)
-def _land(nav, x, fp, n, e, pos_sp, vel_ff):
+def _land(nav, pos, vel, fp, n, e, pos_sp, vel_ff):
     """Descend over (n, e) (NaN: where the landing started); True once on the ground."""
-    if nav[NAV_ANCHORED] == 0.0:
-        nav[NAV_ANCHORED] = 1.0
-        nav[NAV_ANCHOR_N] = x[0] if math.isnan(n) else n
-        nav[NAV_ANCHOR_E] = x[1] if math.isnan(e) else e
-    pos_sp[0] = nav[NAV_ANCHOR_N]
-    pos_sp[1] = nav[NAV_ANCHOR_E]
+    if not nav.anchored:
+        nav.anchored = True
+        nav.anchor_n = pos[0] if math.isnan(n) else n
+        nav.anchor_e = pos[1] if math.isnan(e) else e
+    pos_sp[0] = nav.anchor_n
+    pos_sp[1] = nav.anchor_e
     pos_sp[2] = math.nan
-    vel_ff[2] = fp.land_speed if -x[2] < _LAND_SLOW_ALT_M else fp.vel_max_dn
-    return nav[NAV_CONTACT] != 0.0 and x[5] > -0.1
+    vel_ff[2] = fp.land_speed if -pos[2] < _LAND_SLOW_ALT_M else fp.vel_max_dn
+    return nav.contact and vel[2] > -0.1
 
 
 @njit(cache=True)
-def navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
+def navigate(nav, pos, vel, mission, fp, dt, pos_sp, vel_ff, limits):
     """Update mission/mode state and write pos_sp, vel_ff (3,) and limits (xy, up, dn).
 
     Returns True when the vehicle should disarm (a landing has touched down).
@@ -53,33 +51,33 @@ def navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
     limits[0] = fp.vel_max_xy
     limits[1] = fp.vel_max_up
     limits[2] = fp.vel_max_dn
-    nav[NAV_ITEM_CHANGED] = 0.0
-    mode = int(nav[NAV_MODE])
+    nav.item_changed = False
+    mode = nav.mode
     disarm = False
 
     if mode == MODE_MISSION:
-        idx = int(nav[NAV_ITEM])
+        idx = nav.item
         n_items = mission.shape[0]
         if idx >= n_items or mission[0, ITEM_CMD] < 0.0:
-            nav[NAV_DONE] = 1.0
-            nav[NAV_MODE] = MODE_LOITER
+            nav.done = True
+            nav.mode = MODE_LOITER
             mode = MODE_LOITER
         else:
             it = mission[idx]
             cmd = int(it[ITEM_CMD])
             reached = False
             if cmd == MAV_CMD_NAV_TAKEOFF:
-                if nav[NAV_ANCHORED] == 0.0:
-                    nav[NAV_ANCHOR_N] = x[0] if math.isnan(it[ITEM_N]) else it[ITEM_N]
-                    nav[NAV_ANCHOR_E] = x[1] if math.isnan(it[ITEM_E]) else it[ITEM_E]
-                    nav[NAV_ANCHORED] = 1.0
-                pos_sp[0] = nav[NAV_ANCHOR_N]
-                pos_sp[1] = nav[NAV_ANCHOR_E]
+                if not nav.anchored:
+                    nav.anchor_n = pos[0] if math.isnan(it[ITEM_N]) else it[ITEM_N]
+                    nav.anchor_e = pos[1] if math.isnan(it[ITEM_E]) else it[ITEM_E]
+                    nav.anchored = True
+                pos_sp[0] = nav.anchor_n
+                pos_sp[1] = nav.anchor_e
                 pos_sp[2] = it[ITEM_D]
                 limits[1] = min(fp.tko_speed, fp.vel_max_up)
-                reached = abs(x[2] - it[ITEM_D]) < it[ITEM_ACC_RAD]
+                reached = abs(pos[2] - it[ITEM_D]) < it[ITEM_ACC_RAD]
             elif cmd == MAV_CMD_NAV_LAND:
-                reached = _land(nav, x, fp, it[ITEM_N], it[ITEM_E], pos_sp, vel_ff)
+                reached = _land(nav, pos, vel, fp, it[ITEM_N], it[ITEM_E], pos_sp, vel_ff)
                 if reached:
                     disarm = True
             else:  # MAV_CMD_NAV_WAYPOINT
@@ -87,87 +85,87 @@ def navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits):
                 pos_sp[1] = it[ITEM_E]
                 pos_sp[2] = it[ITEM_D]
                 limits[0] = min(it[ITEM_SPEED], fp.vel_max_xy)
-                dn = x[0] - it[ITEM_N]
-                de = x[1] - it[ITEM_E]
-                dd = x[2] - it[ITEM_D]
+                dn = pos[0] - it[ITEM_N]
+                de = pos[1] - it[ITEM_E]
+                dd = pos[2] - it[ITEM_D]
                 reached = dn * dn + de * de + dd * dd < it[ITEM_ACC_RAD] * it[ITEM_ACC_RAD]
             if not math.isnan(it[ITEM_YAW]):
-                nav[NAV_YAW_SP] = it[ITEM_YAW]
-            if reached or nav[NAV_HOLD_T] > 0.0:
+                nav.yaw_sp_rad = it[ITEM_YAW]
+            if reached or nav.hold_t_s > 0.0:
                 # Once accepted, an item's hold time runs even if the vehicle drifts out.
-                nav[NAV_HOLD_T] += dt
-                if nav[NAV_HOLD_T] >= it[ITEM_HOLD] + 1e-12 or it[ITEM_HOLD] <= 0.0:
-                    nav[NAV_REACHED] += 1.0
-                    nav[NAV_ITEM] = idx + 1
-                    nav[NAV_HOLD_T] = 0.0
-                    nav[NAV_ANCHORED] = 0.0
-                    nav[NAV_ITEM_CHANGED] = 1.0
+                nav.hold_t_s += dt
+                if nav.hold_t_s >= it[ITEM_HOLD] + 1e-12 or it[ITEM_HOLD] <= 0.0:
+                    nav.reached += 1
+                    nav.item = idx + 1
+                    nav.hold_t_s = 0.0
+                    nav.anchored = False
+                    nav.item_changed = True
                     if cmd == MAV_CMD_NAV_WAYPOINT or cmd == MAV_CMD_NAV_TAKEOFF:
-                        nav[NAV_HOLD_N] = pos_sp[0]
-                        nav[NAV_HOLD_E] = pos_sp[1]
-                        nav[NAV_HOLD_D] = pos_sp[2]
+                        nav.hold_n = pos_sp[0]
+                        nav.hold_e = pos_sp[1]
+                        nav.hold_d = pos_sp[2]
                     else:
-                        set_hold_here(nav, x)
+                        set_hold_here(nav, pos)
                     if idx + 1 >= n_items:
-                        nav[NAV_DONE] = 1.0
-                        nav[NAV_MODE] = MODE_LOITER
+                        nav.done = True
+                        nav.mode = MODE_LOITER
             return disarm
 
     if mode == MODE_TAKEOFF:
-        if nav[NAV_ANCHORED] == 0.0:
-            nav[NAV_ANCHOR_N] = x[0]
-            nav[NAV_ANCHOR_E] = x[1]
-            nav[NAV_HOLD_D] = x[2] - fp.takeoff_alt_m
-            nav[NAV_ANCHORED] = 1.0
-        pos_sp[0] = nav[NAV_ANCHOR_N]
-        pos_sp[1] = nav[NAV_ANCHOR_E]
-        pos_sp[2] = nav[NAV_HOLD_D]
+        if not nav.anchored:
+            nav.anchor_n = pos[0]
+            nav.anchor_e = pos[1]
+            nav.hold_d = pos[2] - fp.takeoff_alt_m
+            nav.anchored = True
+        pos_sp[0] = nav.anchor_n
+        pos_sp[1] = nav.anchor_e
+        pos_sp[2] = nav.hold_d
         limits[1] = min(fp.tko_speed, fp.vel_max_up)
-        if abs(x[2] - nav[NAV_HOLD_D]) < 0.5:
-            nav[NAV_HOLD_N] = nav[NAV_ANCHOR_N]
-            nav[NAV_HOLD_E] = nav[NAV_ANCHOR_E]
-            nav[NAV_ANCHORED] = 0.0
-            nav[NAV_MODE] = MODE_LOITER
+        if abs(pos[2] - nav.hold_d) < 0.5:
+            nav.hold_n = nav.anchor_n
+            nav.hold_e = nav.anchor_e
+            nav.anchored = False
+            nav.mode = MODE_LOITER
         return False
 
     if mode == MODE_LOITER:
-        pos_sp[0] = nav[NAV_HOLD_N]
-        pos_sp[1] = nav[NAV_HOLD_E]
-        pos_sp[2] = nav[NAV_HOLD_D]
+        pos_sp[0] = nav.hold_n
+        pos_sp[1] = nav.hold_e
+        pos_sp[2] = nav.hold_d
         return False
 
     if mode == MODE_LAND:
-        return _land(nav, x, fp, math.nan, math.nan, pos_sp, vel_ff)
+        return _land(nav, pos, vel, fp, math.nan, math.nan, pos_sp, vel_ff)
 
     if mode == MODE_RTL:
-        alt = max(fp.rtl_alt_m, -x[2])
-        phase = int(nav[NAV_RTL_PHASE])
+        alt = max(fp.rtl_alt_m, -pos[2])
+        phase = nav.rtl_phase
         if phase == 0:  # climb to the return altitude over the current position
-            if nav[NAV_ANCHORED] == 0.0:
-                nav[NAV_ANCHOR_N] = x[0]
-                nav[NAV_ANCHOR_E] = x[1]
-                nav[NAV_HOLD_D] = -alt
-                nav[NAV_ANCHORED] = 1.0
-            pos_sp[0] = nav[NAV_ANCHOR_N]
-            pos_sp[1] = nav[NAV_ANCHOR_E]
-            pos_sp[2] = nav[NAV_HOLD_D]
-            if abs(x[2] - nav[NAV_HOLD_D]) < 1.0:
-                nav[NAV_RTL_PHASE] = 1.0
+            if not nav.anchored:
+                nav.anchor_n = pos[0]
+                nav.anchor_e = pos[1]
+                nav.hold_d = -alt
+                nav.anchored = True
+            pos_sp[0] = nav.anchor_n
+            pos_sp[1] = nav.anchor_e
+            pos_sp[2] = nav.hold_d
+            if abs(pos[2] - nav.hold_d) < 1.0:
+                nav.rtl_phase = 1
         elif phase == 1:  # return over home
             pos_sp[0] = 0.0
             pos_sp[1] = 0.0
-            pos_sp[2] = nav[NAV_HOLD_D]
+            pos_sp[2] = nav.hold_d
             limits[0] = min(fp.cruise_m_s, fp.vel_max_xy)
-            if x[0] * x[0] + x[1] * x[1] < 1.0:
-                nav[NAV_RTL_PHASE] = 2.0
-                nav[NAV_ANCHORED] = 0.0  # let the landing latch home as its anchor
+            if pos[0] * pos[0] + pos[1] * pos[1] < 1.0:
+                nav.rtl_phase = 2
+                nav.anchored = False  # let the landing latch home as its anchor
         else:
-            if _land(nav, x, fp, 0.0, 0.0, pos_sp, vel_ff):
+            if _land(nav, pos, vel, fp, 0.0, 0.0, pos_sp, vel_ff):
                 return True
         return False
 
     # MODE_IDLE: hold where we are
-    pos_sp[0] = x[0]
-    pos_sp[1] = x[1]
-    pos_sp[2] = x[2]
+    pos_sp[0] = pos[0]
+    pos_sp[1] = pos[1]
+    pos_sp[2] = pos[2]
     return False

@@ -7,8 +7,8 @@ carries the same main/sub mode in param2/param3. The simulation flies the AUTO m
 """
 from __future__ import annotations
 
+from sitl.control import nav_state as S
 from sitl.mavlink.dialect import mavlink
-from sitl.sim import state as S
 
 # PX4 main modes (px4_custom_mode.h)
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD, MAIN_STABILIZED = 1, 2, 3, 4, 5, 6, 7

@@ -31,12 +31,13 @@ from typing import Callable
 
 import numpy as np
 
+from sitl.control import nav_state as S
 from sitl.frames import ned_to_latlon
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.vehicle import Sample, sample_from_view
 from sitl.mavlink.wire import clamp_int, finite_or
-from sitl.sim import state as S
+from sitl.units import rpm_to_rad_s
 
 M = mavlink
 BATTERY_VOLTAGE_V = 22.2  # 6S LiPo, nominal
@@ -346,7 +347,7 @@ class TelemetryService:
 
     def esc_status(self, s):
         rpm = [clamp_int(r, -2**31, 2**31 - 1) for r in s.rpm]
-        omega = [finite_or(float(r)) * 2.0 * math.pi / 60.0 for r in s.rpm]
+        omega = [rpm_to_rad_s(finite_or(float(r))) for r in s.rpm]
         current = [abs(finite_or(float(q)) * w) / BATTERY_VOLTAGE_V for q, w in zip(s.torque_Nm, omega)]
         return M.MAVLink_esc_status_message(0, self._us(s), rpm, [BATTERY_VOLTAGE_V] * 4, current)
 

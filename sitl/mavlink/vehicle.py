@@ -28,12 +28,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sitl.control import nav_state as S
+from sitl.frames import quat_to_euler
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.mission_items import MissionPlan, empty_plan
 from sitl.mavlink.records import RecordEntry, RecordStore
 from sitl.mission.mission import DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF
-from sitl.sim import state as S
+from sitl.units import rad_s_to_rpm
 
 ACCEPTED = mavlink.MAV_RESULT_ACCEPTED
 TEMPORARILY_REJECTED = mavlink.MAV_RESULT_TEMPORARILY_REJECTED
@@ -42,7 +44,6 @@ UNSUPPORTED = mavlink.MAV_RESULT_UNSUPPORTED
 FAILED = mavlink.MAV_RESULT_FAILED
 
 _BUSY_MODES = (S.MODE_MISSION, S.MODE_TAKEOFF, S.MODE_LAND, S.MODE_RTL)
-_RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
 @dataclass
@@ -100,14 +101,6 @@ def sample_from_view(view: dict, i: int) -> Sample:
     return s
 
 
-def _euler(q) -> np.ndarray:
-    w, x, y, z = (float(v) for v in q)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
-
-
 class VehicleModel:
     """One simulated PX4-like quadrotor; see the module docstring for the clock."""
 
@@ -148,15 +141,15 @@ class VehicleModel:
 
     @property
     def armed(self) -> bool:
-        return self.nav[S.NAV_ARMED] != 0.0
+        return bool(self.nav.armed)
 
     @property
     def landed(self) -> bool:
-        return self.nav[S.NAV_CONTACT] != 0.0
+        return bool(self.nav.contact)
 
     @property
     def sim_mode(self) -> int:
-        return int(self.nav[S.NAV_MODE])
+        return int(self.nav.mode)
 
     @property
     def crashed(self) -> bool:
@@ -180,7 +173,7 @@ class VehicleModel:
 
     @property
     def mission_done(self) -> bool:
-        return self.nav[S.NAV_DONE] != 0.0
+        return bool(self.nav.done)
 
     def px4_mode(self) -> tuple[int, int]:
         return PX4.SIM_TO_PX4.get(self.sim_mode, (PX4.MAIN_AUTO, PX4.AUTO_LOITER))
@@ -190,7 +183,7 @@ class VehicleModel:
             return 0
         if self.mission_done:
             return self.plan.count - 1
-        return self.plan.seq_of_nav(int(self.nav[S.NAV_ITEM]))
+        return self.plan.seq_of_nav(int(self.nav.item))
 
     def mission_state(self) -> int:
         if self.plan.count == 0:
@@ -199,10 +192,10 @@ class VehicleModel:
             return mavlink.MISSION_STATE_COMPLETE
         if self.sim_mode == S.MODE_MISSION:
             return mavlink.MISSION_STATE_ACTIVE
-        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav[S.NAV_ITEM]) == 0 else mavlink.MISSION_STATE_PAUSED
+        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav.item) == 0 else mavlink.MISSION_STATE_PAUSED
 
     def _current_nav_command(self) -> int:
-        k = int(self.nav[S.NAV_ITEM])
+        k = int(self.nav.item)
         items = self.plan.mission.items
         return items[k].command if 0 <= k < len(items) else -1
 
@@ -215,7 +208,7 @@ class VehicleModel:
         cmd = self._current_nav_command() if mode == S.MODE_MISSION else -1
         if mode == S.MODE_TAKEOFF or cmd == MAV_CMD_NAV_TAKEOFF:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
-        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav[S.NAV_RTL_PHASE] >= 2):
+        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav.rtl_phase >= 2):
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
@@ -241,18 +234,18 @@ class VehicleModel:
         st = self.sim.state
         s = Sample()
         s.t_s = self.sim.time_s
-        s.pos = st.x[0:3].copy()
-        s.vel = st.x[3:6].copy()
-        s.q = st.x[6:10].copy()
-        s.euler = _euler(s.q)
-        s.rates = st.x[10:13].copy()
-        s.rpm = st.omega_rotor * _RPM_PER_RAD_S
+        s.pos = st.pos.copy()
+        s.vel = st.vel.copy()
+        s.q = st.quat.copy()
+        s.euler = np.array(quat_to_euler(s.q))
+        s.rates = st.rate.copy()
+        s.rpm = rad_s_to_rpm(st.omega_rotor)
         last = self._last_row
         s.torque_Nm = last.torque_Nm if last is not None else np.zeros(4)
         s.power_W = last.power_W if last is not None else 0.0
         s.throttle = last.throttle if last is not None else 0.0
         s.landed = self.landed
-        s.item = int(self.nav[S.NAV_ITEM])
+        s.item = int(self.nav.item)
         if s.finite():
             self._last_good = s
         elif self._last_good is not None:
@@ -342,9 +335,9 @@ class VehicleModel:
             self.sim.set_current_item(self.plan.nav_of_seq(first_seq))
         elif self.mission_done or first_seq == 0:
             self.sim.set_current_item(0)
-        if int(self.nav[S.NAV_ITEM]) == 0 and self.sim_mode != S.MODE_MISSION:
+        if int(self.nav.item) == 0 and self.sim_mode != S.MODE_MISSION:
             events.append(Event("leading_reached"))
-        self._last_item = int(self.nav[S.NAV_ITEM])
+        self._last_item = int(self.nav.item)
         self.sim.set_mode(S.MODE_MISSION)
         self.pending_events.extend(events)
         return ACCEPTED, ""
@@ -353,7 +346,7 @@ class VehicleModel:
         if not 0 <= seq < max(self.plan.count, 1) or self.plan.count == 0:
             return DENIED, f"Mission current: no item {seq}"
         self.sim.set_current_item(self.plan.nav_of_seq(seq))
-        self._last_item = int(self.nav[S.NAV_ITEM])
+        self._last_item = int(self.nav.item)
         self.pending_events.append(Event("mission_current"))
         return ACCEPTED, ""
 
@@ -473,7 +466,7 @@ class VehicleModel:
         if not self.flight_open:
             return n
         if self.time_limit_s is not None:
-            left = int(round(self.time_limit_s / self.sim.dt_s)) - int(self.nav[S.NAV_STEPS])
+            left = int(round(self.time_limit_s / self.sim.dt_s)) - int(self.nav.steps)
             if left <= 0:
                 self._close_flight("time_limit", events)
                 self._hold_if_airborne()
@@ -539,7 +532,7 @@ class VehicleModel:
                     if self.landed:
                         sim.set_mode(S.MODE_IDLE)
             elif self.time_limit_s is not None and \
-                    int(nav[S.NAV_STEPS]) >= int(round(self.time_limit_s / sim.dt_s)):
+                    int(nav.steps) >= int(round(self.time_limit_s / sim.dt_s)):
                 self._close_flight("time_limit", events)
                 self._hold_if_airborne()
         return Chunk(view, events)

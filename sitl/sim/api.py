@@ -22,7 +22,7 @@ def simulate(mission, params=None, seed: int = 0, duration: float | None = None,
     spectra only: cheap) or None.
     """
     from sitl.sim.simulation import Simulation
-    from sitl.sim.state import MODE_MISSION
+    from sitl.control.nav_state import MODE_MISSION
 
     m = load_mission(mission)
     sim = Simulation(vehicle=vehicle, params=params, seed=seed, wind=wind)

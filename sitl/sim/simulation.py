@@ -11,18 +11,20 @@ import numpy as np
 
 from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
+from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
+                                    END_STALLED, MODE_LOITER, MODE_MISSION, MODE_TAKEOFF)
 from sitl.control.navigator import set_hold_here
 from sitl.mission.mission import Mission, load_mission
 from sitl.params.store import ParamStore, load_params
-from sitl.sim import state as S
+from sitl.sim.state import new_state
 from sitl.sim.record import FIELDS, FlightRecord, allocate_buffers, grow_buffers
 from sitl.vehicle.airframe import load_airframe
 from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
 
-END_NAMES = {S.END_NONE: "running", S.END_COMPLETE: "complete", S.END_CRASH: "crashed",
-             S.END_STALLED: "stalled"}
-CRASH_NAMES = {S.CRASH_NONE: "", S.CRASH_NAN: "diverged (non-finite state)", S.CRASH_TILT: "tilt beyond SIM_CRASH_TILT",
-               S.CRASH_IMPACT: "ground impact faster than SIM_CRASH_VZ"}
+END_NAMES = {END_NONE: "running", END_COMPLETE: "complete", END_CRASH: "crashed",
+             END_STALLED: "stalled"}
+CRASH_NAMES = {CRASH_NONE: "", CRASH_NAN: "diverged (non-finite state)", CRASH_TILT: "tilt beyond SIM_CRASH_TILT",
+               CRASH_IMPACT: "ground impact faster than SIM_CRASH_VZ"}
 
 
 def _kernel():
@@ -78,7 +80,7 @@ class Simulation:
         """Back to the initial state: landed and disarmed at home, mission at item 0, record empty."""
         if seed is not None:
             self.params.set("SIM_SEED", int(seed))
-        self.state = S.new_state(DRYDEN_STATE_SIZE)
+        self.state = new_state(DRYDEN_STATE_SIZE)
         self._rng = wind_noise_generator(int(self.params["SIM_SEED"]))
         self.state.wind_filter[:] = new_dryden_state(self._rng)
         self._pending_noise = np.zeros((0, 3))
@@ -90,55 +92,55 @@ class Simulation:
         self._stall_timeout_s = self.mission.stall_timeout_s
         self._bind()
         nav = self.state.nav
-        nav[S.NAV_ITEM] = 0.0
-        nav[S.NAV_REACHED] = 0.0
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
+        nav.item = 0
+        nav.reached = 0
+        nav.done = False
+        nav.hold_t_s = 0.0
+        nav.anchored = False
 
     def arm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 1.0
+        self.state.nav.armed = True
 
     def disarm(self) -> None:
-        self.state.nav[S.NAV_ARMED] = 0.0
+        self.state.nav.armed = False
 
     def set_mode(self, mode: int) -> None:
         nav = self.state.nav
-        if int(mode) == S.MODE_LOITER and int(nav[S.NAV_MODE]) != S.MODE_LOITER:
-            set_hold_here(nav, self.state.x)
-        nav[S.NAV_MODE] = float(mode)
-        nav[S.NAV_ANCHORED] = 0.0
-        nav[S.NAV_RTL_PHASE] = 0.0
-        if int(mode) == S.MODE_MISSION:
-            nav[S.NAV_DONE] = 0.0
-            nav[S.NAV_HOLD_T] = 0.0
+        if int(mode) == MODE_LOITER and nav.mode != MODE_LOITER:
+            set_hold_here(nav, self.state.pos)
+        nav.mode = int(mode)
+        nav.anchored = False
+        nav.rtl_phase = 0
+        if int(mode) == MODE_MISSION:
+            nav.done = False
+            nav.hold_t_s = 0.0
 
     def set_stop_on_end(self, stop: bool) -> None:
-        self.state.nav[S.NAV_STOP_ON_END] = 1.0 if stop else 0.0
+        self.state.nav.stop_on_end = bool(stop)
 
     # --- used by the MAVLink vehicle process (sitl.mavlink) -------------------
     def set_current_item(self, index: int) -> None:
         """Fly the mission on from item ``index`` (MAVLink DO_SET_MISSION_CURRENT / MISSION_START)."""
         nav = self.state.nav
-        nav[S.NAV_ITEM] = float(max(0, int(index)))
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
-        nav[S.NAV_ANCHORED] = 0.0
+        nav.item = max(0, int(index))
+        nav.done = False
+        nav.hold_t_s = 0.0
+        nav.anchored = False
 
     def takeoff(self, altitude_m: float | None = None) -> None:
         """Take off over the current position to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT)."""
-        self.set_mode(S.MODE_TAKEOFF)
+        self.set_mode(MODE_TAKEOFF)
         if altitude_m is not None:
-            nav, x = self.state.nav, self.state.x
-            nav[S.NAV_ANCHORED] = 1.0
-            nav[S.NAV_ANCHOR_N] = x[0]
-            nav[S.NAV_ANCHOR_E] = x[1]
-            nav[S.NAV_HOLD_D] = -float(altitude_m)
+            nav, pos = self.state.nav, self.state.pos
+            nav.anchored = True
+            nav.anchor_n = pos[0]
+            nav.anchor_e = pos[1]
+            nav.hold_d = -float(altitude_m)
 
     def clear_end(self) -> None:
         """Let a new flight start after one ended complete or stalled (a crash needs reset())."""
-        self.state.nav[S.NAV_END] = 0.0
-        self.state.nav[S.NAV_STILL_T] = 0.0
+        self.state.nav.end = END_NONE
+        self.state.nav.still_t_s = 0.0
 
     def clear_record(self) -> None:
         """Drop the record rows so far (the buffer is kept): a server between flights."""
@@ -175,31 +177,31 @@ class Simulation:
     # --- state views ----------------------------------------------------------
     @property
     def time_s(self) -> float:
-        return float(self.state.nav[S.NAV_TIME])
+        return float(self.state.nav.time_s)
 
     @property
     def ended(self) -> bool:
-        return bool(self.state.nav[S.NAV_END] != 0.0)
+        return bool(self.state.nav.end != END_NONE)
 
     @property
     def end_reason(self) -> str:
-        return END_NAMES[int(self.state.nav[S.NAV_END])]
+        return END_NAMES[int(self.state.nav.end)]
 
     @property
     def crashed(self) -> bool:
-        return bool(self.state.nav[S.NAV_CRASH] != 0.0)
+        return bool(self.state.nav.crash != CRASH_NONE)
 
     @property
     def crash_reason(self) -> str:
-        return CRASH_NAMES[int(self.state.nav[S.NAV_CRASH])]
+        return CRASH_NAMES[int(self.state.nav.crash)]
 
     @property
     def waypoints_reached(self) -> int:
-        return int(self.state.nav[S.NAV_REACHED])
+        return int(self.state.nav.reached)
 
     @property
     def mission_complete(self) -> bool:
-        return bool(self.state.nav[S.NAV_DONE] != 0.0)
+        return bool(self.state.nav.done)
 
     @property
     def rows(self) -> int:

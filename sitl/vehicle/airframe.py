@@ -18,9 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from sitl.control.allocation import layout_plus, layout_x
 from sitl.errors import ConfigError
 from sitl.params.store import validate
+from sitl.vehicle.rotor_layout import layout_plus, layout_x
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs"
 DEFAULT_VEHICLE = CONFIG_DIR / "vehicles" / "paper_quad.yaml"

@@ -5,8 +5,6 @@ import math
 
 from numba import njit
 
-RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
-
 
 @njit(cache=True)
 def rotor_speed_command(u, omega_max_rad_s):

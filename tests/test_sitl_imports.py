@@ -1,0 +1,113 @@
+"""Imports in sitl run one way: no circle, no package importing one above it, and the simulation core
+free of the MAVLink side, the tuner, rerun and torch (issue 9, item 4).
+
+The graph is read from the source (every ``import`` statement, at module level or inside a function),
+so a lazy import that closes a circle counts as one.
+"""
+import ast
+from pathlib import Path
+
+import pytest
+
+SITL = Path(__file__).resolve().parents[1] / "sitl"
+
+# Layers, lowest first: a module imports only from its own layer or below. Acoustics sits beside
+# control (it reads vehicle geometry); the simulation wires control, vehicle, aero and wind together.
+LAYERS = (
+    ("sitl.errors", "sitl.frames", "sitl.units", "sitl.vector_math", "sitl.yaml_io", "sitl._numba_cache"),
+    ("sitl.params", "sitl.aero", "sitl.wind", "sitl.mission"),
+    ("sitl.vehicle",),
+    ("sitl.control", "sitl.acoustics"),
+    ("sitl.sim",),
+    ("sitl.mavlink",),
+    ("sitl", "sitl.cli", "sitl.__main__"),
+)
+CORE = ("sitl.sim", "sitl.control", "sitl.vehicle", "sitl.aero", "sitl.wind", "sitl.acoustics")
+FORBIDDEN_IN_CORE = ("sitl.mavlink", "tuner", "rerun", "torch")
+# Training code may use torch, imported only inside the functions the training CLI calls.
+TORCH_LAZY_OK = ("sitl.aero.surrogate_training", "sitl.acoustics.train_dnn")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in SITL.rglob("*.py"):
+        parts = list(p.relative_to(SITL.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _owner(name: str) -> str:
+    """The sitl module that ``import name`` loads (a function or class name resolves to its module)."""
+    while name and name not in MODULES:
+        name = name.rpartition(".")[0]
+    return name
+
+
+def _imports(module: str) -> list[tuple[str, bool]]:
+    """(imported name, at module level) for every absolute import in ``module``."""
+    tree = ast.parse(MODULES[module].read_text())
+    out = []
+    for node in ast.walk(tree):
+        top = node in tree.body
+        if isinstance(node, ast.Import):
+            out += [(a.name, top) for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            out += [(f"{node.module}.{a.name}", top) for a in node.names]
+    return out
+
+
+def _layer(module: str) -> int:
+    best, rank = -1, None
+    for i, names in enumerate(LAYERS):
+        for n in names:
+            if (module == n or module.startswith(n + ".")) and len(n) > best:
+                best, rank = len(n), i
+    assert rank is not None, f"{module}: not in any layer of tests/test_sitl_imports.py"
+    return rank
+
+
+GRAPH = {m: sorted({_owner(n) for n, _ in _imports(m) if n.startswith("sitl.")} - {m, ""}) for m in MODULES}
+
+
+def test_the_sitl_import_graph_has_no_circle():
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+
+    def visit(m, path):
+        state[m] = 1
+        for d in GRAPH[m]:
+            if state.get(d) == 1:
+                pytest.fail("import circle: " + " -> ".join(path[path.index(d):] + [d]))
+            if d not in state:
+                visit(d, path + [d])
+        state[m] = 2
+
+    for m in sorted(GRAPH):
+        if m not in state:
+            visit(m, [m])
+
+
+def test_no_sitl_module_imports_a_layer_above_its_own():
+    upward = [f"{m} -> {d}" for m, deps in GRAPH.items() for d in deps if _layer(d) > _layer(m)]
+    assert upward == []
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith(CORE)))
+def test_the_simulation_core_never_imports_mavlink_tuner_rerun_or_torch(module):
+    bad = []
+    for name, top in _imports(module):
+        hit = next((f for f in FORBIDDEN_IN_CORE if name == f or name.startswith(f + ".")), None)
+        if hit is None or (hit == "torch" and not top and module in TORCH_LAZY_OK):
+            continue
+        bad.append(name)
+    assert bad == []
+
+
+def test_the_graph_reader_sees_known_edges():
+    # Guards the test itself: an AST walk that found nothing would pass every check above.
+    assert "sitl.control.allocation" in GRAPH["sitl.sim.kernel"]
+    assert "sitl.sim.simulation" in GRAPH["sitl.mavlink.server"]
