@@ -2,8 +2,8 @@
 
 The rigid-body state ``x`` (13,) is what the integrator advances; ``pos``, ``vel``, ``quat`` and
 ``rate`` are views of its parts, so every other reader names what it reads. The flight stack's
-scalars are the ``nav`` record (sitl.control.nav_state), the setpoints of the last step the
-``setpoint`` record (``SETPOINT_DTYPE``).
+scalars are the ``nav`` record (sitl.control.nav_state). The setpoints of a step are in the flight
+record's rows (sitl.sim.record).
 """
 from __future__ import annotations
 
@@ -34,32 +34,17 @@ class SimState(NamedTuple):
     wind_filter: np.ndarray  # Dryden filter states
     wind_ned: np.ndarray  # (3,) air velocity (mean + turbulence), NED m/s
     nav: np.record  # sitl.control.nav_state.NAV_DTYPE
-    setpoint: np.record  # SETPOINT_DTYPE, written by the flight stack each step
     work: np.ndarray  # (5, 13) integrator scratch
-
-
-SETPOINT_DTYPE = np.dtype([
-    ("pos_ned_m", np.float64, (3,)),  # NaN: that axis is velocity-controlled
-    ("vel_ned_m_s", np.float64, (3,)),
-    ("acc_ned_m_s2", np.float64, (3,)),
-    ("thrust_ned", np.float64, (3,)),  # normalised thrust vector
-    ("q_wxyz", np.float64, (4,)),  # attitude
-    ("rate_body_rad_s", np.float64, (3,)),
-    ("torque_norm", np.float64, (3,)),
-    ("collective", np.float64),  # normalised thrust
-    ("yaw_rad", np.float64),
-], align=True)
 
 
 def new_state(wind_filter_size: int) -> SimState:
     x = np.zeros(STATE_SIZE)
     x[QUAT][0] = 1.0
-    setpoint = np.full(1, np.nan, dtype=SETPOINT_DTYPE).view(np.recarray)[0]
     return SimState(
         x=x, pos=x[POS], vel=x[VEL], quat=x[QUAT], rate=x[RATE],
         omega_rotor=np.zeros(4), u=np.zeros(4), vel_int=np.zeros(3), rate_int=np.zeros(3),
         vel_prev=np.zeros(3), vel_dot=np.zeros(3), rate_prev=np.zeros(3), ang_acc=np.zeros(3),
         sat_pos=np.zeros(3, dtype=np.bool_), sat_neg=np.zeros(3, dtype=np.bool_),
         wind_filter=np.zeros(wind_filter_size), wind_ned=np.zeros(3), nav=new_nav(),
-        setpoint=setpoint, work=np.zeros((5, STATE_SIZE)),
+        work=np.zeros((5, STATE_SIZE)),
     )
