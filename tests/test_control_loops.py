@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from sitl.control.attitude_control import attitude_control
-from sitl.control.position_control import position_control, thrust_to_attitude, velocity_control
-from sitl.control.rate_control import rate_control
+from sitl.control.attitude_control import AttitudeGains, attitude_control
+from sitl.control.position_control import ThrustLimits, VelocityGains, position_control, thrust_to_attitude, velocity_control
+from sitl.control.rate_control import RateGains, RateState, rate_control
 from sitl.frames import quat_from_euler, quat_to_euler
 
 G = 9.81
@@ -17,9 +17,9 @@ def _rate(rate, rate_sp, acc=(0, 0, 0), p=(0.1, 0.1, 0.1), i=(0.2, 0.2, 0.2), d=
           dt=0.01, landed=False):
     integ = np.zeros(3) if integ is None else integ
     out = np.zeros(3)
-    rate_control(np.array(rate, float), np.array(rate_sp, float), np.array(acc, float), np.array(p, float),
-                 np.array(i, float), np.array(d, float), np.array(ff, float), np.array(lim, float), integ,
-                 np.array(sat_pos, bool), np.array(sat_neg, bool), dt, landed, out)
+    gains = RateGains(*(np.array(v, float) for v in (p, i, d, ff, lim)))
+    state = RateState(integ, np.array(sat_pos, bool), np.array(sat_neg, bool))
+    rate_control(np.array(rate, float), np.array(rate_sp, float), np.array(acc, float), gains, state, dt, landed, out)
     return out, integ
 
 
@@ -44,7 +44,7 @@ def test_rate_integrator_anti_windup():
 
 def _att(q, q_sp, p=(6.5, 6.5, 2.8), yaw_weight=0.4, rmax=(3.8, 3.8, 3.5)):
     out = np.zeros(3)
-    attitude_control(q, q_sp, np.array(p, float), yaw_weight, np.array(rmax, float), out)
+    attitude_control(q, q_sp, AttitudeGains(np.array(p, float), yaw_weight, np.array(rmax, float)), out)
     return out
 
 
@@ -79,9 +79,10 @@ def test_position_control_gain_and_limits():
 def _vel(vel_sp, vel=(0, 0, 0), integ=None, tilt=math.radians(30)):
     integ = np.zeros(3) if integ is None else integ
     acc, thr = np.zeros(3), np.zeros(3)
-    velocity_control(np.array(vel_sp, float), np.array(vel, float), np.zeros(3), integ, np.array([1.8, 1.8, 4.0]),
-                     np.array([0.4, 0.4, 2.0]), np.array([0.2, 0.2, 0.0]), 0.31, 0.12, 1.0, 0.3, tilt, G,
-                     0.4 * G * math.tan(tilt), 0.008, acc, thr)
+    gains = VelocityGains(np.array([1.8, 1.8, 4.0]), np.array([0.4, 0.4, 2.0]), np.array([0.2, 0.2, 0.0]),
+                          0.4 * G * math.tan(tilt))
+    thrust = ThrustLimits(hover=0.31, min_norm=0.12, max_norm=1.0, xy_margin=0.3, tilt_max_rad=tilt)
+    velocity_control(np.array(vel_sp, float), np.array(vel, float), np.zeros(3), integ, gains, thrust, G, 0.008, acc, thr)
     return thr, integ
 
 

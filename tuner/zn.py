@@ -54,7 +54,7 @@ class Loop:
     gain: str  # parameter raised to find K_u
     ties: tuple[str, ...]  # parameters that follow ``gain`` (pitch = roll)
     rule: str  # "pid", "p" or "ideal_pid" (module docstring)
-    fp_field: str  # FlightParams field the gain lands in (sitl.control.flight_params.bind)
+    fp_field: str  # FlightParams field the gain lands in, "group.field" for a gain bundle (flight_params.bind)
     fp_axes: tuple[int, ...]  # its components set by this loop
     p: str = ""  # PID parameter names in PX4
     i: str = ""
@@ -66,13 +66,13 @@ class Loop:
 
 
 LOOPS: tuple[Loop, ...] = (
-    Loop("rate", "MC_ROLLRATE_K", ("MC_PITCHRATE_K",), "ideal_pid", "rate_p", (0, 1), "MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D",
+    Loop("rate", "MC_ROLLRATE_K", ("MC_PITCHRATE_K",), "ideal_pid", "rate.p", (0, 1), "MC_ROLLRATE_P", "MC_ROLLRATE_I", "MC_ROLLRATE_D",
          (("MC_PITCHRATE_P", "MC_PITCHRATE_I", "MC_PITCHRATE_D"),), "rates_body_rad_s:0", (2.0, 0.0, 0.0), 0.02),
-    Loop("attitude", "MC_ROLL_P", ("MC_PITCH_P",), "p", "att_p", (0, 1), "MC_ROLL_P", signal="euler_rad:0", step_enu_m=(2.0, 0.0, 0.0),
+    Loop("attitude", "MC_ROLL_P", ("MC_PITCH_P",), "p", "att.p", (0, 1), "MC_ROLL_P", signal="euler_rad:0", step_enu_m=(2.0, 0.0, 0.0),
          amp_floor=0.005),
-    Loop("velocity_xy", "MPC_XY_VEL_P_ACC", (), "pid", "vel_p", (0, 1), "MPC_XY_VEL_P_ACC", "MPC_XY_VEL_I_ACC", "MPC_XY_VEL_D_ACC",
+    Loop("velocity_xy", "MPC_XY_VEL_P_ACC", (), "pid", "vel.p", (0, 1), "MPC_XY_VEL_P_ACC", "MPC_XY_VEL_I_ACC", "MPC_XY_VEL_D_ACC",
          signal="velocity_ned_m_s:0", step_enu_m=(0.0, 2.0, 0.0), amp_floor=0.01),
-    Loop("velocity_z", "MPC_Z_VEL_P_ACC", (), "pid", "vel_p", (2,), "MPC_Z_VEL_P_ACC", "MPC_Z_VEL_I_ACC", "MPC_Z_VEL_D_ACC",
+    Loop("velocity_z", "MPC_Z_VEL_P_ACC", (), "pid", "vel.p", (2,), "MPC_Z_VEL_P_ACC", "MPC_Z_VEL_I_ACC", "MPC_Z_VEL_D_ACC",
          signal="velocity_ned_m_s:2", step_enu_m=(0.0, 0.0, 2.0), amp_floor=0.01),
     Loop("position_xy", "MPC_XY_P", (), "p", "pos_p", (0, 1), "MPC_XY_P", signal="position_ned_m:0", step_enu_m=(0.0, 2.0, 0.0),
          amp_floor=0.01),
@@ -149,10 +149,13 @@ def _respond(loop: Loop, params: dict, gain: float, vehicle) -> tuple[float, flo
     # Bench: the gain goes straight into the bound constants (it may exceed the PX4 limit).
     # For the ideal-form rate loop the constant is K * P.
     scale = float(params[loop.p]) if loop.rule == "ideal_pid" else 1.0
-    values = getattr(sim.fp, loop.fp_field).copy()
+    group, _, field = loop.fp_field.rpartition(".")
+    bundle = getattr(sim.fp, group) if group else sim.fp
+    values = getattr(bundle, field).copy()
     for axis in loop.fp_axes:
         values[axis] = gain * scale
-    sim.fp = sim.fp._replace(**{loop.fp_field: values})
+    bundle = bundle._replace(**{field: values})
+    sim.fp = sim.fp._replace(**{group: bundle}) if group else bundle
     sim.arm()
     sim.set_mode(MODE_MISSION)
     sim.run(SETTLE_S + OBSERVE_S + 4.0)

@@ -6,6 +6,7 @@ reduced-attitude construction, weighted by ``MC_YAW_WEIGHT``. Rates in rad/s, bo
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -13,8 +14,14 @@ from numba import njit
 from sitl.frames import quat_body_z, quat_conj, quat_from_two_vectors, quat_mul
 
 
+class AttitudeGains(NamedTuple):
+    p: np.ndarray  # (3,) roll, pitch, yaw, 1/s
+    yaw_weight: float  # MC_YAW_WEIGHT
+    rate_max: np.ndarray  # (3,) rate setpoint limits, rad/s
+
+
 @njit(cache=True)
-def attitude_control(q, q_sp, gain_p, yaw_weight, rate_max, rate_sp):
+def attitude_control(q, q_sp, gains, rate_sp):
     """Write the body-rate setpoint (3,) for attitude q toward q_sp (both [w,x,y,z], body->NED)."""
     e_z = quat_body_z(q)
     e_z_d = quat_body_z(q_sp)
@@ -30,7 +37,7 @@ def attitude_control(q, q_sp, gain_p, yaw_weight, rate_max, rate_sp):
             q_mix[i] = -q_mix[i]
     w = min(max(q_mix[0], -1.0), 1.0)
     z = min(max(q_mix[3], -1.0), 1.0)
-    yw = yaw_weight
+    yw = gains.yaw_weight
     qy = np.empty(4)
     qy[0] = math.cos(yw * math.acos(w))
     qy[1] = 0.0
@@ -40,8 +47,10 @@ def attitude_control(q, q_sp, gain_p, yaw_weight, rate_max, rate_sp):
     qe = quat_mul(quat_conj(q), qd)
     sgn = 1.0 if qe[0] >= 0.0 else -1.0
     # Yaw gain is divided by the yaw weight so that the weight only sets priority (PX4).
+    gain_p = gains.p
     gy = gain_p[2] / yw if yw > 1e-4 else gain_p[2]
     g = (gain_p[0], gain_p[1], gy)
+    rate_max = gains.rate_max
     for i in range(3):
         r = 2.0 * sgn * qe[i + 1] * g[i]
         rate_sp[i] = min(max(r, -rate_max[i]), rate_max[i])

@@ -13,6 +13,9 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.control.allocation import allocation_matrix, effectiveness_matrix
+from sitl.control.attitude_control import AttitudeGains
+from sitl.control.position_control import ThrustLimits, VelocityGains
+from sitl.control.rate_control import RateGains
 from sitl.units import rpm_to_rad_s
 from sitl.vehicle.dynamics import BodyParams, make_body_params
 
@@ -22,33 +25,20 @@ class FlightParams(NamedTuple):
     g_m_s2: float
     # position / velocity (mc_pos_control)
     pos_p: np.ndarray  # (3,) 1/s
-    vel_p: np.ndarray  # (3,)
-    vel_i: np.ndarray
-    vel_d: np.ndarray
+    vel: VelocityGains
+    thrust: ThrustLimits
     vel_max_xy: float
     vel_max_up: float
     vel_max_dn: float
     cruise_m_s: float
-    hover_thrust: float
-    thr_min: float
-    thr_max: float
-    thr_xy_margin: float
-    tilt_max_rad: float
-    vel_int_lim_xy: float  # m/s^2
     veld_alpha: float  # low-pass coefficient of the velocity derivative
     land_speed: float
     tko_speed: float
     takeoff_alt_m: float
     rtl_alt_m: float
     # attitude / rate
-    att_p: np.ndarray  # (3,) 1/s
-    yaw_weight: float
-    rate_max: np.ndarray  # (3,) rad/s
-    rate_p: np.ndarray  # (3,) K*P
-    rate_i: np.ndarray
-    rate_d: np.ndarray
-    rate_ff: np.ndarray
-    rate_int_lim: np.ndarray
+    att: AttitudeGains
+    rate: RateGains  # P, I, D as K*P, K*I, K*D
     dgyro_alpha: float
     # allocation and motors
     mix: np.ndarray  # (4, 4)
@@ -103,24 +93,26 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
     fp = FlightParams(
         dt_s=dt, g_m_s2=g,
         pos_p=v3("MPC_XY_P", "MPC_XY_P", "MPC_Z_P"),
-        vel_p=v3("MPC_XY_VEL_P_ACC", "MPC_XY_VEL_P_ACC", "MPC_Z_VEL_P_ACC"),
-        vel_i=v3("MPC_XY_VEL_I_ACC", "MPC_XY_VEL_I_ACC", "MPC_Z_VEL_I_ACC"),
-        vel_d=v3("MPC_XY_VEL_D_ACC", "MPC_XY_VEL_D_ACC", "MPC_Z_VEL_D_ACC"),
+        vel=VelocityGains(
+            p=v3("MPC_XY_VEL_P_ACC", "MPC_XY_VEL_P_ACC", "MPC_Z_VEL_P_ACC"),
+            i=v3("MPC_XY_VEL_I_ACC", "MPC_XY_VEL_I_ACC", "MPC_Z_VEL_I_ACC"),
+            d=v3("MPC_XY_VEL_D_ACC", "MPC_XY_VEL_D_ACC", "MPC_Z_VEL_D_ACC"),
+            # Paper: integrators clamped at 0.4x the command limit (here the horizontal acceleration at max tilt).
+            int_lim_xy=0.4 * g * math.tan(min(tilt, math.radians(85.0)))),
+        thrust=ThrustLimits(hover=p["MPC_THR_HOVER"], min_norm=p["MPC_THR_MIN"], max_norm=p["MPC_THR_MAX"],
+                            xy_margin=p["MPC_THR_XY_MARG"], tilt_max_rad=tilt),
         vel_max_xy=p["MPC_XY_VEL_MAX"], vel_max_up=p["MPC_Z_VEL_MAX_UP"], vel_max_dn=p["MPC_Z_VEL_MAX_DN"],
-        cruise_m_s=p["MPC_XY_CRUISE"], hover_thrust=p["MPC_THR_HOVER"], thr_min=p["MPC_THR_MIN"],
-        thr_max=p["MPC_THR_MAX"], thr_xy_margin=p["MPC_THR_XY_MARG"], tilt_max_rad=tilt,
-        # Paper: integrators clamped at 0.4x the command limit (here the horizontal acceleration at max tilt).
-        vel_int_lim_xy=0.4 * g * math.tan(min(tilt, math.radians(85.0))),
+        cruise_m_s=p["MPC_XY_CRUISE"],
         veld_alpha=_lp_alpha(p["MPC_VELD_LP"], dt),
         land_speed=p["MPC_LAND_SPEED"], tko_speed=p["MPC_TKO_SPEED"], takeoff_alt_m=p["MIS_TAKEOFF_ALT"],
         rtl_alt_m=p["RTL_RETURN_ALT"],
-        att_p=v3("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P"), yaw_weight=p["MC_YAW_WEIGHT"],
-        rate_max=np.radians(v3("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX")),
-        rate_p=rate_k * v3("MC_ROLLRATE_P", "MC_PITCHRATE_P", "MC_YAWRATE_P"),
-        rate_i=rate_k * v3("MC_ROLLRATE_I", "MC_PITCHRATE_I", "MC_YAWRATE_I"),
-        rate_d=rate_k * v3("MC_ROLLRATE_D", "MC_PITCHRATE_D", "MC_YAWRATE_D"),
-        rate_ff=v3("MC_ROLLRATE_FF", "MC_PITCHRATE_FF", "MC_YAWRATE_FF"),
-        rate_int_lim=v3("MC_RR_INT_LIM", "MC_PR_INT_LIM", "MC_YR_INT_LIM"),
+        att=AttitudeGains(p=v3("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P"), yaw_weight=p["MC_YAW_WEIGHT"],
+                          rate_max=np.radians(v3("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX"))),
+        rate=RateGains(p=rate_k * v3("MC_ROLLRATE_P", "MC_PITCHRATE_P", "MC_YAWRATE_P"),
+                       i=rate_k * v3("MC_ROLLRATE_I", "MC_PITCHRATE_I", "MC_YAWRATE_I"),
+                       d=rate_k * v3("MC_ROLLRATE_D", "MC_PITCHRATE_D", "MC_YAWRATE_D"),
+                       ff=v3("MC_ROLLRATE_FF", "MC_PITCHRATE_FF", "MC_YAWRATE_FF"),
+                       int_lim=v3("MC_RR_INT_LIM", "MC_PR_INT_LIM", "MC_YR_INT_LIM")),
         dgyro_alpha=_lp_alpha(p["IMU_DGYRO_CUTOFF"], dt),
         mix=np.ascontiguousarray(mix),
         rotor_pos_m=np.array(airframe.rotor_positions_m, dtype=float),

@@ -8,9 +8,29 @@ No I/O, no parameter look-up: the flight stack binds the gains.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+
+class VelocityGains(NamedTuple):
+    """Velocity PID (MPC_*_VEL_*_ACC), per axis N, E, D, shape (3,); horizontal integrator limit."""
+
+    p: np.ndarray  # 1/s
+    i: np.ndarray  # 1/s^2
+    d: np.ndarray  # 1
+    int_lim_xy: float  # m/s^2
+
+
+class ThrustLimits(NamedTuple):
+    """Normalised collective thrust: hover, range, horizontal margin (MPC_THR_*); tilt limit."""
+
+    hover: float
+    min_norm: float
+    max_norm: float
+    xy_margin: float
+    tilt_max_rad: float
 
 
 @njit(cache=True)
@@ -67,13 +87,15 @@ def _limit_tilt(bz, tilt_max_rad):
 
 
 @njit(cache=True)
-def velocity_control(vel_sp, vel, vel_dot, vel_int, gain_p, gain_i, gain_d, hover_thrust, thr_min, thr_max,
-                     xy_margin, tilt_max_rad, g, int_lim_xy, dt, acc_sp, thr_sp):
+def velocity_control(vel_sp, vel, vel_dot, vel_int, gains, thrust, g, dt, acc_sp, thr_sp):
     """PID velocity control to a normalised NED thrust vector (PX4 _velocityControl).
 
-    vel_int (3,) is updated in place. Outputs acc_sp (m/s^2) and thr_sp (normalised,
-    NED; thr_sp[2] < 0 is upward thrust).
+    gains: VelocityGains; thrust: ThrustLimits; g: m/s^2. vel_int (3,) is updated in place.
+    Outputs acc_sp (m/s^2) and thr_sp (normalised, NED; thr_sp[2] < 0 is upward thrust).
     """
+    gain_p, gain_i, gain_d, int_lim_xy = gains.p, gains.i, gains.d, gains.int_lim_xy
+    hover_thrust, thr_min, thr_max = thrust.hover, thrust.min_norm, thrust.max_norm
+    xy_margin, tilt_max_rad = thrust.xy_margin, thrust.tilt_max_rad
     # PX4: constrain the vertical integral to +-g; the paper clamps integrators at 0.4x the command limit.
     vel_int[2] = min(max(vel_int[2], -g), g)
     ex = vel_sp[0] - vel[0]

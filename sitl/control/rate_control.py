@@ -8,26 +8,47 @@ errors, and is limited by ``MC_*R_INT_LIM`` (anti-windup).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 _I_FADE_RAD_S = math.radians(400.0)
 
 
+class RateGains(NamedTuple):
+    """Per axis (roll, pitch, yaw), shape (3,): P, I, D already times MC_*RATE_K; FF; integrator limit."""
+
+    p: np.ndarray
+    i: np.ndarray
+    d: np.ndarray
+    ff: np.ndarray
+    int_lim: np.ndarray  # normalised torque
+
+
+class RateState(NamedTuple):
+    """What the loop keeps between steps: its integrator, and the allocator's saturation flags it reads."""
+
+    integral: np.ndarray  # (3,) normalised torque
+    sat_pos: np.ndarray  # (3,) bool: the allocator could not raise that torque
+    sat_neg: np.ndarray  # (3,) bool: ... nor lower it
+
+
 @njit(cache=True)
-def rate_control(rate, rate_sp, ang_accel, gain_p, gain_i, gain_d, gain_ff, int_lim, rate_int,
-                 sat_pos, sat_neg, dt, landed, torque_sp):
+def rate_control(rate, rate_sp, ang_accel, gains, state, dt, landed, torque_sp):
+    """Normalised torque (3,) into torque_sp from body rates and their setpoint (rad/s) and angular acceleration."""
+    integral = state.integral
     for i in range(3):
         e = rate_sp[i] - rate[i]
-        torque_sp[i] = gain_p[i] * e + rate_int[i] - gain_d[i] * ang_accel[i] + gain_ff[i] * rate_sp[i]
+        torque_sp[i] = gains.p[i] * e + integral[i] - gains.d[i] * ang_accel[i] + gains.ff[i] * rate_sp[i]
         if landed:
             continue
-        if sat_pos[i]:
+        if state.sat_pos[i]:
             e = min(e, 0.0)
-        if sat_neg[i]:
+        if state.sat_neg[i]:
             e = max(e, 0.0)
         f = e / _I_FADE_RAD_S
         f = max(0.0, 1.0 - f * f)
-        v = rate_int[i] + f * gain_i[i] * e * dt
+        v = integral[i] + f * gains.i[i] * e * dt
         if math.isfinite(v):
-            rate_int[i] = min(max(v, -int_lim[i]), int_lim[i])
+            integral[i] = min(max(v, -gains.int_lim[i]), gains.int_lim[i])

@@ -41,7 +41,7 @@ _STILL_RADIUS_M = 0.1  # "has not moved": stays within this radius
 def _reset_controllers(st):
     for i in range(3):
         st.vel_int[i] = 0.0
-        st.rate_int[i] = 0.0
+        st.rate_ctl.integral[i] = 0.0
 
 
 @njit(cache=True)
@@ -120,14 +120,11 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
             if contact:
                 _reset_controllers(st)
             position_control(pos_sp, vel_ff, pos, fp.pos_p, limits[0], limits[1], limits[2], vel_sp)
-            velocity_control(vel_sp, vel, st.vel_dot, st.vel_int, fp.vel_p, fp.vel_i, fp.vel_d,
-                             fp.hover_thrust, fp.thr_min, fp.thr_max, fp.thr_xy_margin, fp.tilt_max_rad,
-                             fp.g_m_s2, fp.vel_int_lim_xy, dt, acc_sp, thr_sp)
+            velocity_control(vel_sp, vel, st.vel_dot, st.vel_int, fp.vel, fp.thrust, fp.g_m_s2, dt, acc_sp, thr_sp)
             collective = thrust_to_attitude(thr_sp, yaw_sp, q_sp)
-            attitude_control(quat, q_sp, fp.att_p, fp.yaw_weight, fp.rate_max, rate_sp)
-            rate_control(rate, rate_sp, st.ang_acc, fp.rate_p, fp.rate_i, fp.rate_d, fp.rate_ff,
-                         fp.rate_int_lim, st.rate_int, st.sat_pos, st.sat_neg, dt, contact, torque_sp)
-            allocate(torque_sp, collective, fp.mix, st.u, st.sat_pos, st.sat_neg)
+            attitude_control(quat, q_sp, fp.att, rate_sp)
+            rate_control(rate, rate_sp, st.ang_acc, fp.rate, st.rate_ctl, dt, contact, torque_sp)
+            allocate(torque_sp, collective, fp.mix, st.u, st.rate_ctl.sat_pos, st.rate_ctl.sat_neg)
         else:
             collective = 0.0
             _reset_controllers(st)

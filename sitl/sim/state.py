@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from sitl.control.nav_state import new_nav
+from sitl.control.rate_control import RateState
 from sitl.vehicle.dynamics import POS, QUAT, RATE, STATE_SIZE, VEL
 
 
@@ -24,13 +25,11 @@ class SimState(NamedTuple):
     omega_rotor: np.ndarray  # (4,) rotor speeds, rad/s
     u: np.ndarray  # (4,) motor commands, normalised
     vel_int: np.ndarray  # (3,) velocity-loop integrator, m/s^2
-    rate_int: np.ndarray  # (3,) rate-loop integrator, normalised torque
     vel_prev: np.ndarray  # (3,) previous velocity, m/s (numerical derivative)
     vel_dot: np.ndarray  # (3,) filtered acceleration, m/s^2
     rate_prev: np.ndarray  # (3,) previous body rates, rad/s
     ang_acc: np.ndarray  # (3,) filtered angular acceleration, rad/s^2
-    sat_pos: np.ndarray  # (3,) bool, allocator saturation flags
-    sat_neg: np.ndarray  # (3,) bool
+    rate_ctl: RateState  # rate-loop integrator and the allocator's saturation flags
     wind_filter: np.ndarray  # Dryden filter states
     wind_ned: np.ndarray  # (3,) air velocity (mean + turbulence), NED m/s
     nav: np.record  # sitl.control.nav_state.NAV_DTYPE
@@ -42,9 +41,9 @@ def new_state(wind_filter_size: int) -> SimState:
     x[QUAT][0] = 1.0
     return SimState(
         x=x, pos=x[POS], vel=x[VEL], quat=x[QUAT], rate=x[RATE],
-        omega_rotor=np.zeros(4), u=np.zeros(4), vel_int=np.zeros(3), rate_int=np.zeros(3),
+        omega_rotor=np.zeros(4), u=np.zeros(4), vel_int=np.zeros(3),
         vel_prev=np.zeros(3), vel_dot=np.zeros(3), rate_prev=np.zeros(3), ang_acc=np.zeros(3),
-        sat_pos=np.zeros(3, dtype=np.bool_), sat_neg=np.zeros(3, dtype=np.bool_),
+        rate_ctl=RateState(np.zeros(3), np.zeros(3, dtype=np.bool_), np.zeros(3, dtype=np.bool_)),
         wind_filter=np.zeros(wind_filter_size), wind_ned=np.zeros(3), nav=new_nav(),
         work=np.zeros((5, STATE_SIZE)),
     )
