@@ -21,7 +21,7 @@ NAV_DTYPE = np.dtype([
     ("steps", np.int64),  # control steps flown
     ("mode", np.int64),  # MODE_*
     ("armed", np.bool_),
-    ("item", np.int64),  # mission item being flown
+    ("mission_item", np.int64),  # mission item being flown (not "item": np.record has an item() method)
     ("hold_t_s", np.float64),  # time spent at the accepted item
     ("reached", np.int64),  # mission items reached
     ("contact", np.bool_),  # on the ground

@@ -56,7 +56,7 @@ def navigate(nav, pos, vel, mission, fp, dt, pos_sp, vel_ff, limits):
     disarm = False
 
     if mode == MODE_MISSION:
-        idx = nav.item
+        idx = nav.mission_item
         n_items = mission.shape[0]
         if idx >= n_items or mission[0, ITEM_CMD] < 0.0:
             nav.done = True
@@ -96,7 +96,7 @@ def navigate(nav, pos, vel, mission, fp, dt, pos_sp, vel_ff, limits):
                 nav.hold_t_s += dt
                 if nav.hold_t_s >= it[ITEM_HOLD] + 1e-12 or it[ITEM_HOLD] <= 0.0:
                     nav.reached += 1
-                    nav.item = idx + 1
+                    nav.mission_item = idx + 1
                     nav.hold_t_s = 0.0
                     nav.anchored = False
                     nav.item_changed = True

@@ -183,7 +183,7 @@ class VehicleModel:
             return 0
         if self.mission_done:
             return self.plan.count - 1
-        return self.plan.seq_of_nav(int(self.nav.item))
+        return self.plan.seq_of_nav(int(self.nav.mission_item))
 
     def mission_state(self) -> int:
         if self.plan.count == 0:
@@ -192,10 +192,10 @@ class VehicleModel:
             return mavlink.MISSION_STATE_COMPLETE
         if self.sim_mode == S.MODE_MISSION:
             return mavlink.MISSION_STATE_ACTIVE
-        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav.item) == 0 else mavlink.MISSION_STATE_PAUSED
+        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav.mission_item) == 0 else mavlink.MISSION_STATE_PAUSED
 
     def _current_nav_command(self) -> int:
-        k = int(self.nav.item)
+        k = int(self.nav.mission_item)
         items = self.plan.mission.items
         return items[k].command if 0 <= k < len(items) else -1
 
@@ -245,7 +245,7 @@ class VehicleModel:
         s.power_W = last.power_W if last is not None else 0.0
         s.throttle = last.throttle if last is not None else 0.0
         s.landed = self.landed
-        s.item = int(self.nav.item)
+        s.item = int(self.nav.mission_item)
         if s.finite():
             self._last_good = s
         elif self._last_good is not None:
@@ -335,9 +335,9 @@ class VehicleModel:
             self.sim.set_current_item(self.plan.nav_of_seq(first_seq))
         elif self.mission_done or first_seq == 0:
             self.sim.set_current_item(0)
-        if int(self.nav.item) == 0 and self.sim_mode != S.MODE_MISSION:
+        if int(self.nav.mission_item) == 0 and self.sim_mode != S.MODE_MISSION:
             events.append(Event("leading_reached"))
-        self._last_item = int(self.nav.item)
+        self._last_item = int(self.nav.mission_item)
         self.sim.set_mode(S.MODE_MISSION)
         self.pending_events.extend(events)
         return ACCEPTED, ""
@@ -346,7 +346,7 @@ class VehicleModel:
         if not 0 <= seq < max(self.plan.count, 1) or self.plan.count == 0:
             return DENIED, f"Mission current: no item {seq}"
         self.sim.set_current_item(self.plan.nav_of_seq(seq))
-        self._last_item = int(self.nav.item)
+        self._last_item = int(self.nav.mission_item)
         self.pending_events.append(Event("mission_current"))
         return ACCEPTED, ""
 

@@ -274,7 +274,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         rec.thrust_sp_norm[r] = collective
         rec.thrust_total_N[r] = thrust_total
         rec.power_W[r] = power
-        rec.mission_item[r] = nav.item
+        rec.mission_item[r] = nav.mission_item
         rec.landed[r] = nav.contact
         steps += 1
     return steps

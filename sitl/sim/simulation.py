@@ -92,7 +92,7 @@ class Simulation:
         self._stall_timeout_s = self.mission.stall_timeout_s
         self._bind()
         nav = self.state.nav
-        nav.item = 0
+        nav.mission_item = 0
         nav.reached = 0
         nav.done = False
         nav.hold_t_s = 0.0
@@ -122,7 +122,7 @@ class Simulation:
     def set_current_item(self, index: int) -> None:
         """Fly the mission on from item ``index`` (MAVLink DO_SET_MISSION_CURRENT / MISSION_START)."""
         nav = self.state.nav
-        nav.item = max(0, int(index))
+        nav.mission_item = max(0, int(index))
         nav.done = False
         nav.hold_t_s = 0.0
         nav.anchored = False
