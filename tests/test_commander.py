@@ -10,7 +10,7 @@ import sitl
 from sitl.mavlink.dialect import mavlink as M
 from sitl.mavlink.mission_items import MavItem, MissionItemError, items_from_mission, plan_from_items
 from sitl.mission.mission import MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF, load_mission
-from sitl.sim import state as S
+from sitl.control import nav_state as S
 from sitl.sim.record import FIELDS
 
 from conftest import MISSIONS
@@ -64,9 +64,9 @@ def test_back_on_the_ground_after_a_flight_disarms_after_com_disarm_land(sim):
     c = Commander(sim)
     nav = sim.state.nav
     assert c.arm(clock_s=0.0)[0] == 0
-    nav[S.NAV_CONTACT] = 0.0  # airborne
+    nav.contact = False  # airborne
     assert c.auto_disarm(30.0) == "" and c.armed  # in the air: never (past COM_DISARM_PRFLT too)
-    nav[S.NAV_CONTACT] = 1.0  # touched down (in LOITER, say: no landing that disarms)
+    nav.contact = True  # touched down (in LOITER, say: no landing that disarms)
     assert c.auto_disarm(40.0) == "" and c.armed
     assert c.auto_disarm(41.9) == "" and c.armed
     assert "landed" in c.auto_disarm(42.0) and not c.armed

@@ -41,7 +41,7 @@ def _read(data: bytes):
 
 
 def test_a_record_as_ulog_reads_back_with_px4s_topics(flight):
-    from sitl.ulog import ulog_bytes
+    from sitl.sim.ulog import ulog_bytes
 
     u = _read(ulog_bytes(flight))
     names = {d.name for d in u.data_list}
@@ -66,7 +66,7 @@ def test_a_record_as_ulog_reads_back_with_px4s_topics(flight):
 def test_the_numpy_packed_data_is_what_pyulog_itself_writes(flight):
     from pyulog import ULog
 
-    from sitl.ulog import ulog_bytes
+    from sitl.sim.ulog import ulog_bytes
 
     short = flight.slice(0, 40)
     ours = ulog_bytes(short, acoustics=False)

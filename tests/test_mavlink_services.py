@@ -390,7 +390,7 @@ def test_a_batch_of_param_sets_is_stored_and_echoed_at_once_and_rebinds_the_gain
 
     class Vehicle:  # records how often the gains would be rebound
         def __init__(self):
-            self.sim = SimpleNamespace(params=ParamStore())
+            self.sim = SimpleNamespace(params=ParamStore(), check_params=lambda values: values)
             self.batches = []
 
         def set_params(self, values):

@@ -8,7 +8,7 @@ import pytest
 import sitl
 from sitl.errors import SitlError
 from sitl.mission.mission import load_mission
-from sitl.sim import state as S
+from sitl.control import nav_state as S
 from sitl.sim.record import ROW_BYTES, FlightRecord, max_rows
 
 from conftest import MISSIONS, one_line_error, sitl_cmd

@@ -26,7 +26,7 @@ def _model(rec):
         if exc.name and exc.name.startswith("sitl.acoustics"):
             return None
         raise
-    from sitl.sim.api import rotor_geometry
+    from sitl.acoustics.geometry import rotor_geometry
 
     geometry = rotor_geometry(rec.meta)
     key = np.asarray(geometry.positions_body_m).tobytes()

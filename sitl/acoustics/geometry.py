@@ -45,7 +45,7 @@ class RotorGeometry:
     @classmethod
     def quad(cls, layout: str = "plus", arm_m: float = 0.32, **rotor) -> "RotorGeometry":
         """The simulation core's quadrotor layouts ('plus' = the paper's, or 'x'), same rotor order."""
-        from sitl.control.allocation import layout_plus, layout_x
+        from sitl.vehicle.rotor_layout import layout_plus, layout_x
 
         if layout not in ("plus", "x"):
             raise ValueError(f"layout must be 'plus' or 'x', got {layout!r}")
@@ -91,3 +91,9 @@ def radiation_angle(hub_ned_m: np.ndarray, axis_ned: np.ndarray, receiver_ned_m:
     v = receiver_ned_m - hub_ned_m
     c = np.sum(v * axis_ned, axis=-1) / np.linalg.norm(v, axis=-1)
     return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def rotor_geometry(meta: dict) -> RotorGeometry:
+    """The acoustic model's rotor geometry from a flight record's meta (body FRD, m)."""
+    pos = np.array(meta["rotor_positions_m"], dtype=float)
+    return RotorGeometry(pos, n_blades=int(meta.get("rotor_blades", 2)), diameter_m=float(meta.get("rotor_diameter_m", 0.6)))

@@ -74,7 +74,7 @@ def receiver_objectives(record, config: AcousticsConfig | None = None, *, geomet
     arr = _record_arrays(record)
     if model is None:
         if geometry is None:
-            from sitl.sim.api import rotor_geometry
+            from sitl.acoustics.geometry import rotor_geometry
 
             geometry = rotor_geometry(record.meta)
         model = emission_model_for(cfg, geometry)

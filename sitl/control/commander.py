@@ -5,8 +5,8 @@ flight mode of a simulation (``Simulation`` and the MAVLink vehicle both come th
 here); inside it, the land detector disarms at touchdown and the navigator switches to
 LOITER when a mission or take-off ends.
 
-The state writes (``write_*``) take the kernel's ``nav`` array (and ``x`` where the
-position matters). :class:`Commander` adds PX4's rules on top of one ``Simulation``:
+The state writes (``write_*``) take the kernel's ``nav`` array (and the position ``pos``, NED m, where it
+matters). :class:`Commander` adds PX4's rules on top of one ``Simulation``:
 prearm checks, mode switches that depend on where the vehicle is, and the auto-disarm
 timers ``COM_DISARM_PRFLT`` (armed on the ground and never taken off) and
 ``COM_DISARM_LAND`` (on the ground again after a flight without a landing that disarmed).
@@ -19,7 +19,7 @@ import math
 from enum import IntEnum
 
 from sitl.control.navigator import set_hold_here
-from sitl.sim import state as S
+from sitl.control import nav_state as S
 
 
 class Result(IntEnum):
@@ -34,53 +34,53 @@ class Result(IntEnum):
 
 # --- state writes ------------------------------------------------------------------------
 def write_armed(nav, armed: bool) -> None:
-    nav[S.NAV_ARMED] = 1.0 if armed else 0.0
+    nav.armed = bool(armed)
 
 
-def write_mode(nav, x, mode: int) -> None:
+def write_mode(nav, pos, mode: int) -> None:
     """Switch the flight mode; a new LOITER holds where the vehicle is."""
-    if int(mode) == S.MODE_LOITER and int(nav[S.NAV_MODE]) != S.MODE_LOITER:
-        set_hold_here(nav, x)
-    nav[S.NAV_MODE] = float(mode)
-    nav[S.NAV_ANCHORED] = 0.0
-    nav[S.NAV_RTL_PHASE] = 0.0
+    if int(mode) == S.MODE_LOITER and nav.mode != S.MODE_LOITER:
+        set_hold_here(nav, pos)
+    nav.mode = int(mode)
+    nav.anchored = False
+    nav.rtl_phase = 0
     if int(mode) == S.MODE_MISSION:
-        nav[S.NAV_DONE] = 0.0
-        nav[S.NAV_HOLD_T] = 0.0
+        nav.done = False
+        nav.hold_t_s = 0.0
 
 
 def write_current_item(nav, index: int) -> None:
     """Fly the mission on from item ``index``."""
-    nav[S.NAV_ITEM] = float(max(0, int(index)))
-    nav[S.NAV_DONE] = 0.0
-    nav[S.NAV_HOLD_T] = 0.0
-    nav[S.NAV_ANCHORED] = 0.0
+    nav.mission_item = max(0, int(index))
+    nav.done = False
+    nav.hold_t_s = 0.0
+    nav.anchored = False
 
 
 def write_new_mission(nav) -> None:
     """A new mission: progress back to its first item."""
     write_current_item(nav, 0)
-    nav[S.NAV_REACHED] = 0.0
+    nav.reached = 0
 
 
-def write_takeoff(nav, x, altitude_m: float | None) -> None:
+def write_takeoff(nav, pos, altitude_m: float | None) -> None:
     """TAKEOFF over the current position to ``altitude_m`` above home (None: MIS_TAKEOFF_ALT)."""
-    write_mode(nav, x, S.MODE_TAKEOFF)
+    write_mode(nav, pos, S.MODE_TAKEOFF)
     if altitude_m is not None:
-        nav[S.NAV_ANCHORED] = 1.0
-        nav[S.NAV_ANCHOR_N] = x[0]
-        nav[S.NAV_ANCHOR_E] = x[1]
-        nav[S.NAV_HOLD_D] = -float(altitude_m)
+        nav.anchored = True
+        nav.anchor_n = pos[0]
+        nav.anchor_e = pos[1]
+        nav.hold_d = -float(altitude_m)
 
 
 def write_clear_end(nav) -> None:
     """Let a new flight start after one ended complete or stalled (a crash needs a reset)."""
-    nav[S.NAV_END] = 0.0
-    nav[S.NAV_STILL_T] = 0.0
+    nav.end = 0
+    nav.still_t_s = 0.0
 
 
 def write_stop_on_end(nav, stop: bool) -> None:
-    nav[S.NAV_STOP_ON_END] = 1.0 if stop else 0.0
+    nav.stop_on_end = bool(stop)
 
 
 class Commander:
@@ -105,15 +105,15 @@ class Commander:
 
     @property
     def armed(self) -> bool:
-        return self.nav[S.NAV_ARMED] != 0.0
+        return self.nav.armed
 
     @property
     def landed(self) -> bool:
-        return self.nav[S.NAV_CONTACT] != 0.0
+        return self.nav.contact
 
     @property
     def mode(self) -> int:
-        return int(self.nav[S.NAV_MODE])
+        return self.nav.mode
 
     @property
     def crashed(self) -> bool:
@@ -125,10 +125,10 @@ class Commander:
 
     @property
     def mission_done(self) -> bool:
-        return self.nav[S.NAV_DONE] != 0.0
+        return self.nav.done
 
     def _set_mode(self, mode: int) -> None:
-        write_mode(self.nav, self.sim.state.x, mode)
+        write_mode(self.nav, self.sim.state.pos, mode)
 
     def prearm_failures(self) -> list[str]:
         out = []
@@ -195,7 +195,7 @@ class Commander:
             return Result.TEMPORARILY_REJECTED, "Takeoff denied: arm first"
         if altitude_m is not None and not (math.isfinite(altitude_m) and 0.0 < altitude_m < 10000.0):
             return Result.DENIED, f"Takeoff denied: altitude {altitude_m} m"
-        write_takeoff(self.nav, self.sim.state.x, altitude_m)
+        write_takeoff(self.nav, self.sim.state.pos, altitude_m)
         return Result.ACCEPTED, ""
 
     def land(self) -> tuple[Result, str]:

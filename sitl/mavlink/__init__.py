@@ -29,7 +29,7 @@ Flight record transfer (what the tuner scores from)
    re-requests, then CalcFileCRC32 against the bytes received (PX4's CRC-32), and
    ``FlightRecord.load`` (the zip members carry their own CRC-32 too). A 150-s composite
    flight is ~7.5 MB, ~31 000 packets, fetched in about 0.25 s on loopback. The same
-   records, as ULog (:mod:`sitl.ulog`), are the logs of the log protocol (``log_service``),
+   records, as ULog (:mod:`sitl.sim.ulog`), are the logs of the log protocol (``log_service``),
    for ground stations.
 
 The SITL reset: MAV_CMD_USER_1 (31010), p1 seed (< 0 or NaN: keep SIM_SEED), p2 = 1:

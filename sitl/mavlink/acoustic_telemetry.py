@@ -16,7 +16,7 @@ def make_acoustic_fn(sim):
     """The SWL function for ``sim``'s rotors, or None when the acoustic model is not available."""
     try:
         from sitl.acoustics import emission_model_for, load_config, source_spectra
-        from sitl.sim.api import rotor_geometry
+        from sitl.acoustics.geometry import rotor_geometry
 
         config = load_config()
     except Exception:  # noqa: BLE001 - no acoustics: the SWL messages are simply not sent

@@ -1,7 +1,7 @@
 """Log protocol (LOG_REQUEST_LIST / LOG_REQUEST_DATA), the way QGroundControl downloads PX4 logs.
 
 The logs are the stored flight records (their number is the log id) served as ULog files
-(:mod:`sitl.ulog`: PX4's topics, readable by Flight Review, PlotJuggler and pyulog; the
+(:mod:`sitl.sim.ulog`: PX4's topics, readable by Flight Review, PlotJuggler and pyulog; the
 ``.npz`` record stays on MAVLink FTP, the fast path). LOG_REQUEST_LIST is answered with one
 LOG_ENTRY per record in the asked id range; when the range holds none (no records, start >
 end, unknown ids) with one empty LOG_ENTRY (id 0, size 0, num_logs and last_log_num as they

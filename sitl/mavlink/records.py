@@ -12,7 +12,7 @@ with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compre
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
 The newest ``keep`` records stay in memory (and are written to ``directory`` if given), as
 many of them as fit in ``max_total_bytes`` together (the newest always stays). The log
-protocol serves each as ULog (:mod:`sitl.ulog`), built on its first request and kept with
+protocol serves each as ULog (:mod:`sitl.sim.ulog`), built on its first request and kept with
 the record.
 
 A client that needs only some arrays reads ``flight_NNNN.npz?fields=a,b,...``: the same
@@ -116,7 +116,7 @@ class RecordStore:
         if entry is None:
             return None
         if number not in self._ulogs:
-            from sitl.ulog import ulog_bytes
+            from sitl.sim.ulog import ulog_bytes
 
             self._ulogs[number] = ulog_bytes(FlightRecord.load(io.BytesIO(entry.data)))
         return self._ulogs[number]

@@ -29,17 +29,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sitl.control import nav_state as S
 from sitl.control.commander import Commander, Result
+from sitl.frames import quat_to_euler
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.mission_items import MissionPlan, empty_plan
 from sitl.mavlink.records import RecordEntry, RecordStore
 from sitl.mission.mission import DEFAULT_HOME, MAV_CMD_NAV_LAND, MAV_CMD_NAV_TAKEOFF
-from sitl.sim import state as S
 from sitl.sim.record import max_rows
+from sitl.units import rad_s_to_rpm
 
 _BUSY_MODES = (S.MODE_MISSION, S.MODE_TAKEOFF, S.MODE_LAND, S.MODE_RTL)
-_RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
 @dataclass
@@ -99,14 +100,6 @@ def sample_from_view(view: dict, i: int) -> Sample:
 
 def _commander_state(name: str) -> property:
     return property(lambda self: getattr(self.commander, name), doc=f"the commander's {name}")
-
-
-def _euler(q) -> np.ndarray:
-    w, x, y, z = (float(v) for v in q)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
 
 
 class SimRunner:
@@ -176,7 +169,7 @@ class SimRunner:
             return 0
         if self.mission_done:
             return self.plan.count - 1
-        return self.plan.seq_of_nav(int(self.nav[S.NAV_ITEM]))
+        return self.plan.seq_of_nav(int(self.nav.mission_item))
 
     def mission_state(self) -> int:
         if self.plan.count == 0:
@@ -185,10 +178,10 @@ class SimRunner:
             return mavlink.MISSION_STATE_COMPLETE
         if self.sim_mode == S.MODE_MISSION:
             return mavlink.MISSION_STATE_ACTIVE
-        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav[S.NAV_ITEM]) == 0 else mavlink.MISSION_STATE_PAUSED
+        return mavlink.MISSION_STATE_NOT_STARTED if int(self.nav.mission_item) == 0 else mavlink.MISSION_STATE_PAUSED
 
     def _current_nav_command(self) -> int:
-        k = int(self.nav[S.NAV_ITEM])
+        k = int(self.nav.mission_item)
         items = self.plan.mission.items
         return items[k].command if 0 <= k < len(items) else -1
 
@@ -201,7 +194,7 @@ class SimRunner:
         cmd = self._current_nav_command() if mode == S.MODE_MISSION else -1
         if mode == S.MODE_TAKEOFF or cmd == MAV_CMD_NAV_TAKEOFF:
             return mavlink.MAV_LANDED_STATE_TAKEOFF
-        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav[S.NAV_RTL_PHASE] >= 4):
+        if mode == S.MODE_LAND or cmd == MAV_CMD_NAV_LAND or (mode == S.MODE_RTL and self.nav.rtl_phase >= 4):
             return mavlink.MAV_LANDED_STATE_LANDING
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
@@ -217,18 +210,18 @@ class SimRunner:
         st = self.sim.state
         s = Sample()
         s.t_s = self.sim.time_s
-        s.pos = st.x[0:3].copy()
-        s.vel = st.x[3:6].copy()
-        s.q = st.x[6:10].copy()
-        s.euler = _euler(s.q)
-        s.rates = st.x[10:13].copy()
-        s.rpm = st.omega_rotor * _RPM_PER_RAD_S
+        s.pos = st.pos.copy()
+        s.vel = st.vel.copy()
+        s.q = st.quat.copy()
+        s.euler = np.array(quat_to_euler(s.q))
+        s.rates = st.rate.copy()
+        s.rpm = rad_s_to_rpm(st.omega_rotor)
         last = self._last_row
         s.torque_Nm = last.torque_Nm if last is not None else np.zeros(4)
         s.power_W = last.power_W if last is not None else 0.0
         s.throttle = last.throttle if last is not None else 0.0
         s.landed = self.landed
-        s.item = int(self.nav[S.NAV_ITEM])
+        s.item = int(self.nav.mission_item)
         if s.finite():
             self._last_good = s
         elif self._last_good is not None:
@@ -240,7 +233,7 @@ class SimRunner:
         was_armed = self.armed
         result = self.commander.arm(force, clock_s=self.telemetry_clock_s)
         if result[0] == Result.ACCEPTED and not was_armed:
-            self._last_item = int(self.nav[S.NAV_ITEM])
+            self._last_item = int(self.nav.mission_item)
             self.sim.clear_record()
             self.flight_open = True
         return result
@@ -280,16 +273,16 @@ class SimRunner:
         was_mission = self.sim_mode == S.MODE_MISSION
         result = self.commander.start_mission(first)
         if result[0] == Result.ACCEPTED:
-            if int(self.nav[S.NAV_ITEM]) == 0 and not was_mission:
+            if int(self.nav.mission_item) == 0 and not was_mission:
                 self.pending_events.append(Event("leading_reached"))
-            self._last_item = int(self.nav[S.NAV_ITEM])
+            self._last_item = int(self.nav.mission_item)
         return result
 
     def set_current_seq(self, seq: int) -> tuple[int, str]:
         if not 0 <= seq < max(self.plan.count, 1) or self.plan.count == 0:
             return Result.DENIED, f"Mission current: no item {seq}"
         self.commander.set_current_item(self.plan.nav_of_seq(seq))
-        self._last_item = int(self.nav[S.NAV_ITEM])
+        self._last_item = int(self.nav.mission_item)
         self.pending_events.append(Event("mission_current"))
         return Result.ACCEPTED, ""
 
@@ -413,7 +406,7 @@ class SimRunner:
         if not self.flight_open:
             return n
         if self.time_limit_s is not None:
-            left = int(round(self.time_limit_s / self.sim.dt_s)) - int(self.nav[S.NAV_STEPS])
+            left = int(round(self.time_limit_s / self.sim.dt_s)) - self.nav.steps
             if left <= 0:
                 self._close_flight("time_limit", events)
                 self.commander.hold_if_airborne()
@@ -476,7 +469,7 @@ class SimRunner:
                     if self.landed:
                         self.commander.set_mode(S.MODE_IDLE)
             elif self.time_limit_s is not None and \
-                    int(nav[S.NAV_STEPS]) >= int(round(self.time_limit_s / sim.dt_s)):
+                    nav.steps >= int(round(self.time_limit_s / sim.dt_s)):
                 self._close_flight("time_limit", events)
                 self.commander.hold_if_airborne()
         return Chunk(view, events)

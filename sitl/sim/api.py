@@ -23,7 +23,7 @@ def simulate(mission, params=None, seed: int = 0, duration: float | None = None,
     spectra only: cheap) or None.
     """
     from sitl.sim.simulation import Simulation
-    from sitl.sim.state import MODE_MISSION
+    from sitl.control.nav_state import MODE_MISSION
 
     m = load_mission(mission)
     sim = Simulation(vehicle=vehicle, params=params, seed=seed, wind=wind)
@@ -43,14 +43,6 @@ def simulate(mission, params=None, seed: int = 0, duration: float | None = None,
     return rec
 
 
-def rotor_geometry(meta: dict):
-    """The acoustic model's rotor geometry from a record's parameters (body FRD, m)."""
-    from sitl.acoustics import RotorGeometry
-
-    pos = np.array(meta["rotor_positions_m"], dtype=float)
-    return RotorGeometry(pos, n_blades=int(meta.get("rotor_blades", 2)), diameter_m=float(meta.get("rotor_diameter_m", 0.6)))
-
-
 def add_acoustics(rec: FlightRecord, maps: bool = True, config=None, loudness: bool = False):
     """Per-step source spectra (and ground maps) of a flight, added to the record in place.
 
@@ -61,6 +53,7 @@ def add_acoustics(rec: FlightRecord, maps: bool = True, config=None, loudness: b
     AcousticResult.
     """
     from sitl.acoustics import analyse_flight, load_config, record_arrays, summary_fields
+    from sitl.acoustics.geometry import rotor_geometry
 
     res_config = config if config is not None else load_config()
     res = analyse_flight(rec.t_s, rec.position_ned_m, rec.quaternion_wxyz, rec.rotor_rpm, rec.rotor_thrust_N,

@@ -5,6 +5,10 @@ navigator -> position/velocity control -> attitude control -> rate control ->
 allocation -> motors -> wind -> rotor aerodynamics -> rigid-body RK4 -> ground
 contact and crash checks -> record row. ``sitl.simulate``, the MAVLink SITL and
 the tuner's in-process backend all call :func:`run_steps`; there is no other copy.
+
+The steps stay in one loop body, marked by section comments: moved into functions of their own
+(inlined or not) each costs numba array hand-over work per step, measured
++8 % per flight for ground/crash and stall alone (issue 9 report), so the loop keeps them inline.
 """
 from __future__ import annotations
 
@@ -13,19 +17,19 @@ import math
 import numpy as np
 from numba import njit
 
-from sitl.aero.surrogate import surrogate_batch_work, surrogate_loads_batch_into
+from sitl.aero.surrogate import surrogate_loads_batch_into
+from sitl.aero.surrogate_network import surrogate_batch_work
 from sitl.control.allocation import allocate
 from sitl.control.attitude_control import attitude_control
-from sitl.control.navigator import navigate, set_hold_here
+from sitl.control.navigator import navigate
 from sitl.control.position_control import position_control, thrust_to_attitude, velocity_control
 from sitl.control.rate_control import rate_control
+from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
+                                    END_STALLED, MODE_IDLE, MODE_MISSION)
 from sitl.frames import quat_to_dcm, quat_to_euler
-from sitl.sim.state import (CRASH_IMPACT, CRASH_NAN, CRASH_TILT, END_COMPLETE, END_CRASH, END_STALLED,
-                            MODE_IDLE, MODE_MISSION, NAV_ARMED, NAV_CONTACT, NAV_CRASH, NAV_DONE, NAV_END, NAV_HOLD_T, NAV_ITEM,
-                            NAV_ITEM_CHANGED, NAV_MODE, NAV_STEPS, NAV_STILL_D, NAV_STILL_E, NAV_STILL_N,
-                            NAV_STILL_T, NAV_STOP_ON_END, NAV_TIME, NAV_YAW_SP, SP_COLLECTIVE, SP_YAW)
-from sitl.vehicle.dynamics import rk4_step
-from sitl.vehicle.motors import RPM_PER_RAD_S, motor_lag, rotor_speed_command
+from sitl.units import rad_s_to_rpm
+from sitl.vehicle.dynamics import STATE_SIZE, rk4_step
+from sitl.vehicle.motors import motor_lag, rotor_speed_command
 from sitl.wind.dryden_filter import dryden_step
 from sitl.wind.dryden_parameters import mean_wind_m_s
 from sitl.wind.rotor_gust import rotor_turbulence_thrust_N
@@ -37,23 +41,23 @@ _STILL_RADIUS_M = 0.1  # "has not moved": stays within this radius
 def _reset_controllers(st):
     for i in range(3):
         st.vel_int[i] = 0.0
-        st.rate_int[i] = 0.0
+        st.rate_ctl.integral[i] = 0.0
 
 
 @njit(cache=True)
-def _level_on_ground(x):
+def _level_on_ground(pos, vel, quat, rate):
     """Ground contact: stop, keep only the heading (landing gear holds the vehicle level)."""
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
+    qw, qx, qy, qz = quat[0], quat[1], quat[2], quat[3]
     yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    x[2] = 0.0
-    for i in range(3, 6):
-        x[i] = 0.0
-    x[6] = math.cos(0.5 * yaw)
-    x[7] = 0.0
-    x[8] = 0.0
-    x[9] = math.sin(0.5 * yaw)
-    for i in range(10, 13):
-        x[i] = 0.0
+    pos[2] = 0.0
+    for i in range(3):
+        vel[i] = 0.0
+    quat[0] = math.cos(0.5 * yaw)
+    quat[1] = 0.0
+    quat[2] = 0.0
+    quat[3] = math.sin(0.5 * yaw)
+    for i in range(3):
+        rate[i] = 0.0
 
 
 @njit(cache=True)
@@ -62,11 +66,10 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
 
     noise: (n_steps, 3) standard normals for the turbulence of these steps.
     Returns the number of steps taken (fewer when the flight ends and
-    nav[NAV_STOP_ON_END] is set: mission complete, crash or stall).
+    nav.stop_on_end is set: mission complete, crash or stall).
     """
-    x = st.x
+    x, pos, vel, quat, rate = st.x, st.pos, st.vel, st.quat, st.rate
     nav = st.nav
-    sp = st.sp
     dt = fp.dt_s
     pos_sp = np.empty(3)
     vel_ff = np.empty(3)
@@ -93,39 +96,35 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
 
     steps = 0
     for k in range(n_steps):
-        if nav[NAV_STOP_ON_END] != 0.0 and nav[NAV_END] != 0.0:
+        if nav.stop_on_end and nav.end != END_NONE:
             break
-        armed = nav[NAV_ARMED] != 0.0
-        contact = nav[NAV_CONTACT] != 0.0
-        q = x[6:10]
+        armed = nav.armed
+        contact = nav.contact
 
         # --- navigator -> setpoints
-        disarm = navigate(nav, x, mission, fp, dt, pos_sp, vel_ff, limits)
-        if nav[NAV_ITEM_CHANGED] != 0.0:
-            nav[NAV_STILL_T] = 0.0
-        yaw_sp = nav[NAV_YAW_SP]
+        disarm = navigate(nav, pos, vel, mission, fp, dt, pos_sp, vel_ff, limits)
+        if nav.item_changed:
+            nav.still_t_s = 0.0
+        yaw_sp = nav.yaw_sp_rad
 
         # --- numerical derivatives for the D terms (PX4 filters them too)
         for i in range(3):
-            a = (x[3 + i] - st.vel_prev[i]) / dt
+            a = (vel[i] - st.vel_prev[i]) / dt
             st.vel_dot[i] += fp.veld_alpha * (a - st.vel_dot[i])
-            st.vel_prev[i] = x[3 + i]
-            w = (x[10 + i] - st.rate_prev[i]) / dt
+            st.vel_prev[i] = vel[i]
+            w = (rate[i] - st.rate_prev[i]) / dt
             st.ang_acc[i] += fp.dgyro_alpha * (w - st.ang_acc[i])
-            st.rate_prev[i] = x[10 + i]
+            st.rate_prev[i] = rate[i]
 
-        if armed and int(nav[NAV_MODE]) != MODE_IDLE:
+        if armed and nav.mode != MODE_IDLE:
             if contact:
                 _reset_controllers(st)
-            position_control(pos_sp, vel_ff, x[0:3], fp.pos_p, limits[0], limits[1], limits[2], vel_sp)
-            velocity_control(vel_sp, x[3:6], st.vel_dot, st.vel_int, fp.vel_p, fp.vel_i, fp.vel_d,
-                             fp.hover_thrust, fp.thr_min, fp.thr_max, fp.thr_xy_margin, fp.tilt_max_rad,
-                             fp.g_m_s2, fp.vel_int_lim_xy, dt, acc_sp, thr_sp)
+            position_control(pos_sp, vel_ff, pos, fp.pos_p, limits[0], limits[1], limits[2], vel_sp)
+            velocity_control(vel_sp, vel, st.vel_dot, st.vel_int, fp.vel, fp.thrust, fp.g_m_s2, dt, acc_sp, thr_sp)
             collective = thrust_to_attitude(thr_sp, yaw_sp, q_sp)
-            attitude_control(q, q_sp, fp.att_p, fp.yaw_weight, fp.rate_max, rate_sp)
-            rate_control(x[10:13], rate_sp, st.ang_acc, fp.rate_p, fp.rate_i, fp.rate_d, fp.rate_ff,
-                         fp.rate_int_lim, st.rate_int, st.sat_pos, st.sat_neg, dt, contact, torque_sp)
-            allocate(torque_sp, collective, fp.mix, st.u, st.sat_pos, st.sat_neg)
+            attitude_control(quat, q_sp, fp.att, rate_sp)
+            rate_control(rate, rate_sp, st.ang_acc, fp.rate, st.rate_ctl, dt, contact, torque_sp)
+            allocate(torque_sp, collective, fp.mix, st.u, st.rate_ctl.sat_pos, st.rate_ctl.sat_neg)
         else:
             collective = 0.0
             _reset_controllers(st)
@@ -135,19 +134,19 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
                 thr_sp[i] = 0.0
                 rate_sp[i] = 0.0
                 torque_sp[i] = 0.0
-            q_sp[:] = q
+            q_sp[:] = quat
             for i in range(4):
                 st.u[i] = 0.0
         if disarm:
-            nav[NAV_ARMED] = 0.0
+            nav.armed = False
 
         # --- wind (NED): mean wind from the log profile plus Dryden turbulence
-        alt = max(-x[2], 0.0)
+        alt = max(-pos[2], 0.0)
         if fp.wind_on:
             wm = mean_wind_m_s(alt, fp.turb_w20_m_s)
             wind_mean[0] = wm * wind_dir_n
             wind_mean[1] = wm * wind_dir_e
-            airspeed = math.sqrt((x[3] - wind_mean[0]) ** 2 + (x[4] - wind_mean[1]) ** 2 + x[5] ** 2)
+            airspeed = math.sqrt((vel[0] - wind_mean[0]) ** 2 + (vel[1] - wind_mean[1]) ** 2 + vel[2] ** 2)
             tu, tv, tw_up = dryden_step(st.wind_filter, noise[k], alt, fp.turb_w20_m_s, airspeed, dt, fp.turb_hdbk)
             turb[0] = tu
             turb[1] = tv
@@ -156,16 +155,16 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
             st.wind_ned[i] = wind_mean[i] + turb[i]
 
         # --- rotor aerodynamics (surrogate) with the current rotor speeds
-        quat_to_dcm(x[6:10], rbody)
+        quat_to_dcm(quat, rbody)
         # Vehicle velocity relative to the mean wind, and the turbulence, in body axes (R^T v).
-        vr0, vr1, vr2 = x[3] - wind_mean[0], x[4] - wind_mean[1], x[5] - wind_mean[2]
+        vr0, vr1, vr2 = vel[0] - wind_mean[0], vel[1] - wind_mean[1], vel[2] - wind_mean[2]
         vb0 = rbody[0, 0] * vr0 + rbody[1, 0] * vr1 + rbody[2, 0] * vr2
         vb1 = rbody[0, 1] * vr0 + rbody[1, 1] * vr1 + rbody[2, 1] * vr2
         vb2 = rbody[0, 2] * vr0 + rbody[1, 2] * vr1 + rbody[2, 2] * vr2
         gb0 = rbody[0, 0] * turb[0] + rbody[1, 0] * turb[1] + rbody[2, 0] * turb[2]
         gb1 = rbody[0, 1] * turb[0] + rbody[1, 1] * turb[1] + rbody[2, 1] * turb[2]
         gb2 = rbody[0, 2] * turb[0] + rbody[1, 2] * turb[1] + rbody[2, 2] * turb[2]
-        p_, q_, r_ = x[10], x[11], x[12]
+        p_, q_, r_ = rate[0], rate[1], rate[2]
         thrust_total = 0.0
         power = 0.0
         moment[0] = 0.0
@@ -176,7 +175,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
             rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
             # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
             v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
-            rpm_i[i] = st.omega_rotor[i] * RPM_PER_RAD_S
+            rpm_i[i] = rad_s_to_rpm(st.omega_rotor[i])
         # The four rotors in one call (one pass of the batch evaluation, not four calls).
         surrogate_loads_batch_into(surrogate, rpm_i, v_axial_i, thrust_i, torque_i, power_i, aero_work)
         for i in range(4):
@@ -204,52 +203,52 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         for i in range(4):
             st.omega_rotor[i] = motor_lag(st.omega_rotor[i], rotor_speed_command(st.u[i], fp.omega_max_rad_s),
                                           dt, fp.motor_tau_s)
-        nav[NAV_TIME] += dt
-        nav[NAV_STEPS] += 1.0
+        nav.time_s += dt
+        nav.steps += 1
 
         # --- ground contact and crash detection
         finite = True
-        for i in range(13):
+        for i in range(STATE_SIZE):
             if not math.isfinite(x[i]):
                 finite = False
         if not finite:
-            nav[NAV_CRASH] = CRASH_NAN
-        elif x[2] >= 0.0:
-            if x[5] > fp.crash_vz_m_s:
-                nav[NAV_CRASH] = CRASH_IMPACT
-            _level_on_ground(x)
-            nav[NAV_CONTACT] = 1.0
+            nav.crash = CRASH_NAN
+        elif pos[2] >= 0.0:
+            if vel[2] > fp.crash_vz_m_s:
+                nav.crash = CRASH_IMPACT
+            _level_on_ground(pos, vel, quat, rate)
+            nav.contact = True
         else:
-            nav[NAV_CONTACT] = 0.0
-            if 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8]) < fp.crash_cos_tilt:
-                nav[NAV_CRASH] = CRASH_TILT
-        if nav[NAV_CRASH] != 0.0:
-            nav[NAV_END] = END_CRASH
-            nav[NAV_ARMED] = 0.0
-        elif nav[NAV_DONE] != 0.0 and nav[NAV_END] == 0.0:
-            nav[NAV_END] = END_COMPLETE
+            nav.contact = False
+            if 1.0 - 2.0 * (quat[1] * quat[1] + quat[2] * quat[2]) < fp.crash_cos_tilt:
+                nav.crash = CRASH_TILT
+        if nav.crash != CRASH_NONE:
+            nav.end = END_CRASH
+            nav.armed = False
+        elif nav.done and nav.end == END_NONE:
+            nav.end = END_COMPLETE
 
         # --- stall: the vehicle has not moved for stall_timeout_s while it still has somewhere to go
-        dn = x[0] - nav[NAV_STILL_N]
-        de = x[1] - nav[NAV_STILL_E]
-        dd = x[2] - nav[NAV_STILL_D]
+        dn = pos[0] - nav.still_n
+        de = pos[1] - nav.still_e
+        dd = pos[2] - nav.still_d
         if dn * dn + de * de + dd * dd > _STILL_RADIUS_M * _STILL_RADIUS_M:
-            nav[NAV_STILL_N] = x[0]
-            nav[NAV_STILL_E] = x[1]
-            nav[NAV_STILL_D] = x[2]
-            nav[NAV_STILL_T] = 0.0
-        elif armed and int(nav[NAV_MODE]) == MODE_MISSION and nav[NAV_DONE] == 0.0 and nav[NAV_HOLD_T] == 0.0:
-            nav[NAV_STILL_T] += dt
-            if nav[NAV_STILL_T] >= fp.stall_timeout_s and nav[NAV_END] == 0.0:
-                nav[NAV_END] = END_STALLED
+            nav.still_n = pos[0]
+            nav.still_e = pos[1]
+            nav.still_d = pos[2]
+            nav.still_t_s = 0.0
+        elif armed and nav.mode == MODE_MISSION and not nav.done and nav.hold_t_s == 0.0:
+            nav.still_t_s += dt
+            if nav.still_t_s >= fp.stall_timeout_s and nav.end == END_NONE:
+                nav.end = END_STALLED
 
         # --- record row
         r = row0 + k
-        rec.t_s[r] = nav[NAV_TIME]
+        rec.t_s[r] = nav.time_s
         for i in range(3):
-            rec.position_ned_m[r, i] = x[i]
-            rec.velocity_ned_m_s[r, i] = x[3 + i]
-            rec.rates_body_rad_s[r, i] = x[10 + i]
+            rec.position_ned_m[r, i] = pos[i]
+            rec.velocity_ned_m_s[r, i] = vel[i]
+            rec.rates_body_rad_s[r, i] = rate[i]
             rec.position_sp_ned_m[r, i] = pos_sp[i]
             rec.velocity_sp_ned_m_s[r, i] = vel_sp[i]
             rec.acceleration_sp_ned_m_s2[r, i] = acc_sp[i]
@@ -258,13 +257,13 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
             rec.torque_sp_norm[r, i] = torque_sp[i]
             rec.wind_ned_m_s[r, i] = st.wind_ned[i]
         for i in range(4):
-            rec.quaternion_wxyz[r, i] = x[6 + i]
+            rec.quaternion_wxyz[r, i] = quat[i]
             rec.attitude_sp_wxyz[r, i] = q_sp[i]
             rec.motor_cmd_norm[r, i] = st.u[i]
             rec.rotor_rpm[r, i] = rpm_i[i]
             rec.rotor_thrust_N[r, i] = thrust_i[i]
             rec.rotor_torque_Nm[r, i] = torque_i[i]
-        ro, pi_, ya = quat_to_euler(x[6:10])
+        ro, pi_, ya = quat_to_euler(quat)
         rec.euler_rad[r, 0] = ro
         rec.euler_rad[r, 1] = pi_
         rec.euler_rad[r, 2] = ya
@@ -275,16 +274,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         rec.thrust_sp_norm[r] = collective
         rec.thrust_total_N[r] = thrust_total
         rec.power_W[r] = power
-        rec.mission_item[r] = nav[NAV_ITEM]
-        rec.landed[r] = nav[NAV_CONTACT]
-        sp[0:3] = pos_sp
-        sp[3:6] = vel_sp
-        sp[6:9] = acc_sp
-        sp[9:12] = thr_sp
-        sp[12:16] = q_sp
-        sp[16:19] = rate_sp
-        sp[19:22] = torque_sp
-        sp[SP_COLLECTIVE] = collective
-        sp[SP_YAW] = yaw_sp
+        rec.mission_item[r] = nav.mission_item
+        rec.landed[r] = nav.contact
         steps += 1
     return steps

@@ -12,20 +12,22 @@ import numpy as np
 from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
 from sitl.control import commander
+from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
+                                    END_STALLED)
 from sitl.mission.mission import Mission, load_mission
 from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
-from sitl.sim import state as S
+from sitl.sim.state import new_state
 from sitl.errors import SitlError
 from sitl.sim.record import (FIELDS, GROW_ROWS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers, grow_buffers,
                              max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
 
-END_NAMES = {S.END_NONE: "running", S.END_COMPLETE: "complete", S.END_CRASH: "crashed",
-             S.END_STALLED: "stalled"}
-CRASH_NAMES = {S.CRASH_NONE: "", S.CRASH_NAN: "diverged (non-finite state)", S.CRASH_TILT: "tilt beyond SIM_CRASH_TILT",
-               S.CRASH_IMPACT: "ground impact faster than SIM_CRASH_VZ"}
+END_NAMES = {END_NONE: "running", END_COMPLETE: "complete", END_CRASH: "crashed",
+             END_STALLED: "stalled"}
+CRASH_NAMES = {CRASH_NONE: "", CRASH_NAN: "diverged (non-finite state)", CRASH_TILT: "tilt beyond SIM_CRASH_TILT",
+               CRASH_IMPACT: "ground impact faster than SIM_CRASH_VZ"}
 
 
 def _kernel():
@@ -92,7 +94,7 @@ class Simulation:
         """Back to the initial state: landed and disarmed at home, mission at item 0, record empty."""
         if seed is not None:
             self.params.set("SIM_SEED", int(seed))
-        self.state = S.new_state(DRYDEN_STATE_SIZE)
+        self.state = new_state(DRYDEN_STATE_SIZE)
         self._rng = wind_noise_generator(int(self.params["SIM_SEED"]))
         self.state.wind_filter[:] = new_dryden_state(self._rng)
         self._pending_noise = np.zeros((0, 3))
@@ -113,7 +115,7 @@ class Simulation:
         commander.write_armed(self.state.nav, False)
 
     def set_mode(self, mode: int) -> None:
-        commander.write_mode(self.state.nav, self.state.x, mode)
+        commander.write_mode(self.state.nav, self.state.pos, mode)
 
     def set_stop_on_end(self, stop: bool) -> None:
         commander.write_stop_on_end(self.state.nav, stop)
@@ -176,31 +178,31 @@ class Simulation:
     # --- state views ----------------------------------------------------------
     @property
     def time_s(self) -> float:
-        return float(self.state.nav[S.NAV_TIME])
+        return float(self.state.nav.time_s)
 
     @property
     def ended(self) -> bool:
-        return bool(self.state.nav[S.NAV_END] != 0.0)
+        return bool(self.state.nav.end != END_NONE)
 
     @property
     def end_reason(self) -> str:
-        return END_NAMES[int(self.state.nav[S.NAV_END])]
+        return END_NAMES[int(self.state.nav.end)]
 
     @property
     def crashed(self) -> bool:
-        return bool(self.state.nav[S.NAV_CRASH] != 0.0)
+        return bool(self.state.nav.crash != CRASH_NONE)
 
     @property
     def crash_reason(self) -> str:
-        return CRASH_NAMES[int(self.state.nav[S.NAV_CRASH])]
+        return CRASH_NAMES[int(self.state.nav.crash)]
 
     @property
     def waypoints_reached(self) -> int:
-        return int(self.state.nav[S.NAV_REACHED])
+        return int(self.state.nav.reached)
 
     @property
     def mission_complete(self) -> bool:
-        return bool(self.state.nav[S.NAV_DONE] != 0.0)
+        return bool(self.state.nav.done)
 
     @property
     def rows(self) -> int:
