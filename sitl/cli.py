@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-from sitl.errors import SitlError
+from sitl.errors import SitlError, stdout_closed
 
 # Areas that contribute subcommands; each module exposes register(subparsers).
 _AREAS = (
@@ -57,25 +57,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sitl: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError as exc:
-        if _stdout_closed():  # output piped into `head` and the like: nothing more to say
+        if stdout_closed():  # output piped into `head` and the like: nothing more to say
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 0
         print(f"sitl: error: broken pipe: {exc}", file=sys.stderr)  # a socket or child, not our output
         return 2
     except KeyboardInterrupt:
         return 130
-
-
-def _stdout_closed() -> bool:
-    """True when nobody reads our stdout any more (a pipe whose reader has exited)."""
-    import select
-
-    try:
-        poller = select.poll()
-        poller.register(sys.stdout.fileno(), select.POLLOUT)
-        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
-    except (OSError, ValueError, AttributeError):
-        return False
 
 
 if __name__ == "__main__":

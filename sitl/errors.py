@@ -1,4 +1,5 @@
 """Exceptions that carry a user-facing, one-line message."""
+import sys
 
 
 class SitlError(Exception):
@@ -32,3 +33,16 @@ def finite_float(value, where: str, error: type[SitlError] = ConfigError) -> flo
     if not math.isfinite(v):
         raise error(f"{where}: value must be finite, got {value!r}")
     return v
+
+
+def stdout_closed() -> bool:
+    """True when nobody reads our stdout any more (a pipe whose reader has exited): a CLI's
+    BrokenPipeError is then `| head` and the like, not an error (sitl and tuner both ask)."""
+    import select
+
+    try:
+        poller = select.poll()
+        poller.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
+    except (OSError, ValueError, AttributeError):
+        return False

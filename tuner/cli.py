@@ -161,7 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError as exc:
-        if _stdout_gone():  # output piped into `head` and the like: nothing more to say
+        from sitl.errors import stdout_closed
+
+        if stdout_closed():  # output piped into `head` and the like: nothing more to say
             import os
 
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
@@ -173,18 +175,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"tuner: error: {exc}", file=sys.stderr)
             return 2
         raise
-
-
-def _stdout_gone() -> bool:
-    """Whether the reader of stdout has closed it (a pipe's write end then polls as an error)."""
-    import select
-
-    try:
-        poller = select.poll()
-        poller.register(sys.stdout.fileno(), select.POLLOUT)
-        return any(ev & (select.POLLERR | select.POLLHUP) for _, ev in poller.poll(0))
-    except (OSError, ValueError, AttributeError):
-        return False
 
 
 def _is_user_error(exc: BaseException) -> bool:

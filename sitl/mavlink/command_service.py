@@ -52,6 +52,8 @@ def _int(v: float, default: int = -1) -> int:
 
 
 class CommandService:
+    # Every service takes its collaborators and ids by constructor (MAVSDK's layering): the look-alike
+    # assignment lists in command/mission/telemetry/transport are deliberate.
     def __init__(self, vehicle, telemetry, params, metadata, send, statustext, on_reset,
                  system_id: int = 1, component_id: int = 1):
         self.vehicle = vehicle

@@ -39,6 +39,8 @@ class _Upload:
 
 
 class MissionService:
+    # Every service takes its collaborators and ids by constructor (MAVSDK's layering): the look-alike
+    # assignment lists in command/mission/telemetry/transport are deliberate.
     def __init__(self, vehicle, send, statustext, system_id: int = 1, component_id: int = 1,
                  item_timeout_s: float = 0.25, retries: int = 5, wall=time.monotonic):
         self.vehicle = vehicle

@@ -63,6 +63,8 @@ MAX_PER_POLL = 512  # messages one stream may emit per poll (bounds the work of 
 class TelemetryService:
     """Builds and schedules the streams for every peer."""
 
+    # Every service takes its collaborators and ids by constructor (MAVSDK's layering): the look-alike
+    # assignment lists in command/mission/telemetry/transport are deliberate.
     def __init__(self, vehicle, send, acoustic_fn: AcousticFn | None = None, acoustic_window_s: float = 1.0,
                  system_id: int = 1, component_id: int = 1, epoch_unix_s: float | None = None):
         self.vehicle = vehicle

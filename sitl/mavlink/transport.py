@@ -75,6 +75,8 @@ def _reset_parser(mav) -> None:
 class UdpTransport:
     """Bind ``bind:port``; receive from and send to any number of peers."""
 
+    # Every service takes its collaborators and ids by constructor (MAVSDK's layering): the look-alike
+    # assignment lists in command/mission/telemetry/transport are deliberate.
     def __init__(self, port: int, bind: str = "127.0.0.1", system_id: int = 1, component_id: int = 1,
                  signing_key: bytes | None = None, fixed_peers=(), peer_timeout_s: float = 10.0,
                  max_batch: int = 256, wall=time.monotonic):

@@ -94,6 +94,7 @@ class Mission:
         return replace(self, items=tuple(items))
 
 
+# Like sitl.errors.finite_float, but the message names the mission key (deliberately its own).
 def _num(src: str, where: str, key: str, value, *, positive=False, nonneg=False) -> float:
     try:
         v = float(value)

@@ -40,6 +40,7 @@ def float32(value: float) -> float:
     return float(str(np.float32(value)))
 
 
+# Like sitl.errors.finite_float, but the messages name the parameter and its limits (deliberately its own).
 def validate(name: str, value, source: str = "", *, as_float32: bool = False) -> float:
     """Return ``value`` as stored for ``name`` (``as_float32``: a REAL32 as float32), or raise ParamError."""
     where = f"{source}: " if source else ""

@@ -180,6 +180,7 @@ class Simulation:
     def time_s(self) -> float:
         return float(self.state.nav.time_s)
 
+    # The nav record's fields as Python values, one read-only property each (deliberately alike).
     @property
     def ended(self) -> bool:
         return bool(self.state.nav.end != END_NONE)

@@ -64,6 +64,8 @@ class BayesianOptimizer(Optimizer):
         seed: int,
         warm_start=None,
         *,
+        # Options as keyword arguments, as in every optimizer (make_optimizer reads them by inspection;
+        # mobo's list looks alike on purpose).
         n_init: int | None = None,
         max_train: int = 200,
         num_restarts: int = 4,

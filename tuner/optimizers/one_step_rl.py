@@ -104,6 +104,7 @@ class OneStepRLOptimizer(Optimizer):
         seed: int,
         warm_start=None,
         *,
+        # Keyword options, the shape every optimizer's constructor has (deliberate, see nsga2/mobo).
         learning_starts: int = 20,
         batch_size: int = 256,
         gradient_steps: int = 1,
