@@ -12,7 +12,7 @@ import json
 import math
 import sys
 
-BACKENDS = ("local", "mavlink")
+BACKENDS = ("local", "mavlink", "ray", "ray-mavlink")
 
 
 def _optimizer_names():
@@ -63,6 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonneg_int, help="optimizer seed")
     p.add_argument("--connect", metavar="URL", help="mavlink backend: attach to a running vehicle at URL "
                    "(udpout:HOST:PORT or udpin:HOST:PORT) instead of starting SITL processes")
+    p.add_argument("--ray-address", metavar="auto|HOST:PORT", help="ray backends: join this Ray cluster "
+                   "(default: start a local Ray instance on loopback)")
     p.add_argument("--out", metavar="DIR", help="run directory (default logs/<campaign>-<optimizer>-s<seed>-<time>)")
     p.add_argument("--resume", metavar="DIR", help="continue the campaign in run directory DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -189,8 +191,10 @@ def _run(args) -> int:
     from tuner.errors import TunerError
 
     backend = args.backend or ("mavlink" if args.connect else None)  # --connect alone means the mavlink backend
+    if args.ray_address and (args.connect or not (backend or "").startswith("ray")):
+        raise TunerError("--ray-address is for --backend ray or ray-mavlink (and replaces --connect there)")
     overrides = dict(optimizer=args.optimizer, budget_evaluations=args.budget, budget_time_s=args.time,
-                     backend=backend, workers=args.workers, seed=args.seed, connect=args.connect)
+                     backend=backend, workers=args.workers, seed=args.seed, connect=args.connect or args.ray_address)
     from tuner.campaign import Campaign, default_run_dir
 
     if args.resume:

@@ -127,8 +127,10 @@ class CampaignConfig:
             raise TunerError(f"{src}: budget.time_s: must be a positive number of seconds, got {self.budget_time_s!r}")
         if not isinstance(self.workers, int) or self.workers < 1:
             raise TunerError(f"{src}: workers: must be a positive integer, got {self.workers!r}")
-        if self.backend not in ("local", "mavlink"):
-            raise TunerError(f"{src}: backend: unknown {self.backend!r} (expected local or mavlink)")
+        from tuner.backends import BACKENDS
+
+        if self.backend not in BACKENDS:
+            raise TunerError(f"{src}: backend: unknown {self.backend!r} (expected one of {', '.join(BACKENDS)})")
         for key in ("seed", "flight_seed"):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:

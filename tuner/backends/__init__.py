@@ -2,12 +2,14 @@
 
 ``local``: the simulation core in-process (worker processes in parallel).
 ``mavlink``: SITL vehicles over MAVLink (see :mod:`tuner.backends.base` for the contract).
+``ray``/``ray-mavlink``: the same flights as Ray tasks/actors on a cluster (``connect`` is the
+Ray address: None starts a local instance, ``auto`` or ``HOST:PORT`` joins one).
 """
 from __future__ import annotations
 
 from tuner.errors import TunerError
 
-BACKENDS = ("local", "mavlink")
+BACKENDS = ("local", "mavlink", "ray", "ray-mavlink")
 
 
 def make_backend(name: str, setup, *, workers: int = 1, connect: str | None = None):
@@ -26,4 +28,8 @@ def make_backend(name: str, setup, *, workers: int = 1, connect: str | None = No
                 raise TunerError("the mavlink backend is not available in this build yet; use --backend local") from None
             raise
         return MavlinkBackend(setup, workers=workers, connect=connect)
+    if name in ("ray", "ray-mavlink"):
+        from tuner.backends.ray_backend import RayBackend
+
+        return RayBackend(setup, workers=workers, address=connect, flights="mavlink" if name == "ray-mavlink" else "local")
     raise TunerError(f"unknown backend {name!r} (expected one of {', '.join(BACKENDS)})")
