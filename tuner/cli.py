@@ -191,7 +191,7 @@ def _run(args) -> int:
     from tuner.errors import TunerError
 
     backend = args.backend or ("mavlink" if args.connect else None)  # --connect alone means the mavlink backend
-    if args.ray_address and (args.connect or not (backend or "").startswith("ray")):
+    if args.ray_address and (args.connect or (backend and not backend.startswith("ray"))):
         raise TunerError("--ray-address is for --backend ray or ray-mavlink (and replaces --connect there)")
     overrides = dict(optimizer=args.optimizer, budget_evaluations=args.budget, budget_time_s=args.time,
                      backend=backend, workers=args.workers, seed=args.seed, connect=args.connect or args.ray_address)
@@ -213,6 +213,9 @@ def _run(args) -> int:
         cfg = load_campaign(args.config).with_overrides(**overrides)
         run_dir = Path(args.out) if args.out else default_run_dir(cfg)
         campaign = Campaign(cfg, run_dir, progress=not args.quiet, write_rrd=not args.no_rrd)
+    if args.ray_address and not campaign.cfg.backend.startswith("ray"):
+        raise TunerError(f"--ray-address is for the ray backends; the campaign flies on {campaign.cfg.backend} "
+                         f"(add --backend ray)")
     from tuner.backends import make_backend
 
     # the backend's configuration errors (URL, mission) before the run directory is made; nothing starts yet

@@ -72,26 +72,35 @@ def _is_loopback(host: str) -> bool:
     return host == "localhost" or host.startswith("127.")
 
 
+def _keep_to_loopback(ray) -> None:
+    # Ray swaps a loopback address (ours or the head's) for the host's outward IP on Linux
+    # (services.resolve_ip_for_localhost) unless it believes multi-node clusters are off; a
+    # driver on loopback must not, or it talks to the host's external interface.
+    ray._private.ray_constants.ENABLE_RAY_CLUSTER = False
+
+
 def connect(address: str | None, workers: int):
-    """Start (``address`` None) or join a Ray instance; returns (ray, started_here)."""
+    """Start (``address`` None) or join a Ray instance; returns (ray, how): ``started``, ``joined`` or
+    ``existing`` (this process was connected already: whoever connected it disconnects it)."""
     ray = import_ray()
     if ray.is_initialized():
-        return ray, False
+        return ray, "existing"
     quiet = dict(include_dashboard=False, log_to_driver=False, logging_level="ERROR")
     if address is None:
+        _keep_to_loopback(ray)
         ray.init(num_cpus=max(1, workers), _node_ip_address="127.0.0.1", **quiet)
-        return ray, True
+        return ray, "started"
     kw = {}
     if address != "auto":
-        _gcs_reachable(address)
         if _is_loopback(address.rpartition(":")[0]):
+            _keep_to_loopback(ray)
             kw["_node_ip_address"] = "127.0.0.1"
     try:
         ray.init(address=address, log_to_driver=False, logging_level="ERROR", **kw)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         raise TunerError(f"--ray-address {address}: cannot join the Ray cluster ({str(exc).splitlines()[0]}); "
                          f"start one with 'ray start --head --node-ip-address IP'") from None
-    return ray, False
+    return ray, "joined"
 
 
 def probe(ray, address: str | None) -> None:
@@ -107,6 +116,16 @@ def probe(ray, address: str | None) -> None:
                          f"install the project on every node ({INSTALL_HINT})") from None
 
 
+def cluster_address(address: str | None, workers: int) -> str:
+    """The address processes of this machine join: ``address`` checked, or a Ray instance started here."""
+    if address is None:
+        ray, _ = connect(None, workers)
+        return ray.get_runtime_context().gcs_address
+    if address != "auto":
+        _gcs_reachable(address)
+    return address
+
+
 class RayBackend(Backend):
     name = "ray"
 
@@ -115,9 +134,7 @@ class RayBackend(Backend):
         if flights not in ("local", "mavlink"):
             raise TunerError(f"ray backend: flights must be local or mavlink, got {flights!r}")
         if address is not None and address != "auto":
-            host, _, port = address.rpartition(":")
-            if not host or not port.isdigit():
-                raise TunerError(f"--ray-address {address!r}: expected auto or HOST:PORT (the head's GCS port)")
+            _gcs_reachable(address)  # before the run directory is made, and bounded: never a hang
         import importlib.util
 
         if importlib.util.find_spec("ray") is None:  # found before the run directory is made; imported at start
@@ -127,7 +144,7 @@ class RayBackend(Backend):
         self.flights = flights
         self.max_retries = int(max_retries)
         self._ray = None
-        self._started_ray = False
+        self._how = ""
         self._setup_ref = None
         self._task = None
         self._actors = None
@@ -135,10 +152,10 @@ class RayBackend(Backend):
     def start(self) -> None:
         if self._ray is not None:
             return
-        ray, started = connect(self.address, self.workers)
-        self._ray, self._started_ray = ray, started
+        ray, self._how = connect(self.address, self.workers)
+        self._ray = ray
         try:
-            if not started:
+            if self._how == "joined":
                 probe(ray, self.address)
             if self.flights == "mavlink":
                 from tuner.backends.ray_actors import SitlActorPool
@@ -182,6 +199,5 @@ class RayBackend(Backend):
             self._actors.close()
             self._actors = None
         self._setup_ref = self._task = None
-        if ray.is_initialized():
+        if self._how != "existing" and ray.is_initialized():
             ray.shutdown()
-        self._started_ray = False

@@ -18,7 +18,8 @@ def add_parser(sub) -> None:
     for flag, metavar, text in (
             ("--seeds", "N", "optimizer seeds per cell (default: the study's)"),
             ("--scale", "F", "every budget x F (e.g. 0.1 for a quick look)"),
-            ("--backend", "local|mavlink", "where flights run (default: the study's)"),
+            ("--backend", "local|mavlink|ray|ray-mavlink", "where flights run (default: the study's)"),
+            ("--ray-address", "auto|HOST:PORT", "ray backends: the cluster (default: a local Ray instance)"),
             ("--workers", "N", "campaigns side by side (default: the study's)"),
             ("--out", "DIR", "study directory (default logs/<study>-<time>)"),
             ("--resume", "DIR", "continue the study in DIR")):
@@ -58,6 +59,14 @@ def run(args) -> int:
             raise TunerError("give --config FILE (or --resume DIR)")
         study = load_study(args.config, seeds=seeds, scale=scale, backend=args.backend, workers=workers)
         root = new_study_dir(study, args.out)
+    if study.backend.startswith("ray"):
+        from tuner.backends.ray_backend import cluster_address
+
+        address = cluster_address(args.ray_address, study.workers)  # every campaign's flights go there
+        for spec in study.campaigns:
+            spec.cfg.connect = address
+    elif args.ray_address:
+        raise TunerError("--ray-address is for --backend ray or ray-mavlink")
     try:
         run_study(study, root, resume=bool(args.resume), progress=not args.quiet)
     except KeyboardInterrupt:

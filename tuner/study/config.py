@@ -36,7 +36,7 @@ from tuner.errors import TunerError
 _KEYS = {"name", "description", "base", "test_cases", "optimizers", "seeds", "first_seed", "scale", "backend",
          "workers", "optimizer_options", "generalisation", "references"}
 _GEN_KEYS = {"test_case", "mission", "baseline", "compare", "unseen_seeds"}
-BACKENDS = ("local", "mavlink")
+BACKENDS = ("local", "mavlink", "ray", "ray-mavlink")
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ class StudyConfig:
 
     def fingerprint(self) -> str:
         """What makes two study directories the same study (workers and backend may change on resume)."""
-        snap = {"campaigns": [(c.rel_dir, c.cfg.to_snapshot() | {"backend": None, "workers": None})
+        snap = {"campaigns": [(c.rel_dir, c.cfg.to_snapshot() | {"backend": None, "workers": None, "connect": None})
                               for c in self.campaigns],
                 "generalisation": self.generalisation.__dict__}
         return hashlib.sha256(json.dumps(snap, sort_keys=True, default=str).encode()).hexdigest()[:16]

@@ -68,7 +68,7 @@ def run_campaign(cfg, run_dir: str) -> dict:
     if state == "finished":
         return json.loads((root / "summary.json").read_text())
     if state == "resumable":
-        return Campaign.resume_from(root, progress=False, backend=cfg.backend).run()
+        return Campaign.resume_from(root, progress=False, backend=cfg.backend, connect=cfg.connect).run()
     if root.exists():  # killed before its first checkpoint: nothing was flown
         shutil.rmtree(root)
     return Campaign(cfg, root, progress=False).run()
