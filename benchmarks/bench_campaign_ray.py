@@ -5,8 +5,9 @@ turbulence, test case 3's space, cost and warm start) flown by the local backend
 worker processes, then as Ray tasks on a local Ray instance on loopback with as many
 CPUs (no dashboard, no usage statistics). Prints both throughputs, their ratio
 (target: ray >= 80 % of local), whether every cost is bit-identical, and the
-scheduling overhead per evaluation: the extra wall time per evaluation the ray
-backend took over the local one with the same workers, and Ray's own start-up.
+scheduling overhead per evaluation: worker time per evaluation not spent in the
+flight itself (loop wall time x workers minus the flights' own wall time), for both
+backends, and each one's start-up.
 
 Run: RAY_USAGE_STATS_ENABLED=0 .venv/bin/python benchmarks/bench_campaign_ray.py [--workers 2] [--budget 600]
 """
@@ -34,8 +35,13 @@ def campaign(backend: str, workers: int, budget: int, run_dir: Path) -> tuple[di
     return summary, time.perf_counter() - t0
 
 
-def costs(run_dir: Path) -> dict:
-    return {e["index"]: e["cost"] for e in map(json.loads, (run_dir / "history.jsonl").read_text().splitlines())}
+def history(run_dir: Path) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+
+
+def overhead_ms(summary: dict, hist: list[dict], workers: int) -> float:
+    """Worker time per evaluation not spent flying: the loop's wall time on all workers minus the flights' own."""
+    return 1e3 * (summary["wall_s"] * workers - sum(e["wall_s"] for e in hist)) / len(hist)
 
 
 def main() -> None:
@@ -49,7 +55,7 @@ def main() -> None:
         runs = {}
         for backend in ("local", "ray"):
             summary, total_s = campaign(backend, args.workers, args.budget, Path(tmp) / backend)
-            runs[backend] = (summary, total_s, costs(Path(tmp) / backend))
+            runs[backend] = (summary, total_s, history(Path(tmp) / backend))
             print(f"{backend:>5} backend, {args.workers} workers: {summary['evaluations']} evaluations, "
                   f"campaign loop {summary['wall_s']:.1f} s ({summary['evaluations_per_s']:.2f} evaluations/s), "
                   f"whole campaign incl. start-up and replay {total_s:.1f} s")
@@ -57,10 +63,12 @@ def main() -> None:
         ratio = rs["evaluations_per_s"] / ls["evaluations_per_s"]
         n = rs["evaluations"]
         print(f"ray throughput / local throughput: {100 * ratio:.1f} %  (target >= 80 %)")
-        print(f"scheduling overhead per evaluation: {1e3 * (rs['wall_s'] - ls['wall_s']) / n:+.2f} ms "
-              f"(campaign loop, ray minus local, over {n} evaluations); start-up and shutdown "
-              f"{(rt - rs['wall_s']) - (lt - ls['wall_s']):+.1f} s beside the local backend's")
-        same = lc == rc
+        lo, ro = overhead_ms(ls, lc, args.workers), overhead_ms(rs, rc, args.workers)
+        print(f"scheduling overhead per evaluation (worker time not flying): ray {ro:.2f} ms, local {lo:.2f} ms, "
+              f"ray minus local {ro - lo:+.2f} ms; loop wall time ray minus local "
+              f"{1e3 * (rs['wall_s'] - ls['wall_s']) / n:+.2f} ms per evaluation over {n}")
+        print(f"start-up and shutdown: ray {rt - rs['wall_s']:.1f} s, local {lt - ls['wall_s']:.1f} s")
+        same = {e["index"]: e["cost"] for e in lc} == {e["index"]: e["cost"] for e in rc}
         print(f"costs bit-identical to the local backend's: {same} ({len(rc)} evaluations)")
 
 

@@ -171,6 +171,8 @@ def test_bad_cluster_input_is_one_line_and_exit_2(tmp_path):
                            "--out", str(tmp_path / "b")), "HOST:PORT")
     one_line_error(run_cli("run", "--config", cfg, "--ray-address", "auto", "--out", str(tmp_path / "c")),
                    "--backend ray")
+    one_line_error(run_cli("study", "--config", str(CONFIGS / "studies" / "quick.yaml"), "--backend", "ray",
+                           "--ray-address", "127.0.0.1:9", "--out", str(tmp_path / "s")), "127.0.0.1:9", "no Ray head")
     # Ray not installed: the import fails as it would without the extra
     code = ("import sys; sys.modules['ray'] = None; from tuner.cli import main; "
             f"sys.exit(main(['run', '--config', {cfg!r}, '--backend', 'ray', '--out', {str(tmp_path / 'd')!r}]))")
@@ -186,3 +188,30 @@ def test_import_tuner_does_not_import_ray():
     r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
                        env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert r.returncode == 0, r.stderr
+
+
+def test_a_cluster_without_the_project_is_one_line_and_exit_2(tmp_path):
+    # GIVEN a one-node cluster whose Python cannot import tuner or sitl (a sitecustomize hides them)
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(
+        "import sys\n\n\nclass NotInstalled:\n    @staticmethod\n    def find_spec(name, path=None, target=None):\n"
+        "        if name.partition('.')[0] in ('tuner', 'sitl'):\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n\n\n"
+        "sys.meta_path.insert(0, NotInstalled)\n")
+    saved = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(site)
+    try:
+        bare = Cluster(initialize_head=True, head_node_args=dict(num_cpus=1, **LOOPBACK))
+    finally:
+        os.environ["PYTHONPATH"] = saved or ""
+    address = bare.address
+    try:
+        run = tmp_path / "run"
+        r = run_cli("run", "--config", str(campaign_yaml(tmp_path, budget=2)), "--backend", "ray", "--ray-address",
+                    address, "--out", str(run))
+    finally:
+        bare.shutdown()
+    # THEN one error line naming what is missing and the fix, before any run directory is made
+    one_line_error(r, address, "No module named 'tuner'", "install the project on every node")
+    assert not run.exists()

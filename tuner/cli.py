@@ -219,7 +219,8 @@ def _run(args) -> int:
     from tuner.backends import make_backend
 
     # the backend's configuration errors (URL, mission) before the run directory is made; nothing starts yet
-    make_backend(campaign.cfg.backend, campaign.cfg.eval_setup(), workers=1, connect=campaign.cfg.connect)
+    backend = make_backend(campaign.cfg.backend, campaign.cfg.eval_setup(), workers=1, connect=campaign.cfg.connect)
+    getattr(backend, "preflight", lambda: None)()  # a ray cluster joined and probed (a bounded wait)
     campaign.check_dir()
     print(f"run directory: {campaign.paths.root}", file=sys.stderr)
     try:

@@ -76,8 +76,9 @@ class SitlActorPool:
         try:
             return self._ray.get(actor.evaluate.remote(req))
         except self._ray.exceptions.RayActorError as exc:
-            why = [ln for ln in str(exc).splitlines() if ln.strip()][:1] or [type(exc).__name__]
-            return EvalResult.failure(req, f"ray actor lost: {why[0].strip()}", time.perf_counter() - t0,
+            from tuner.backends.ray_backend import error_line
+
+            return EvalResult.failure(req, f"ray actor lost: {error_line(exc)}", time.perf_counter() - t0,
                                       self.max_retries + 1)
         finally:
             self._idle.put(actor)

@@ -43,6 +43,12 @@ def import_ray():
     return ray
 
 
+def error_line(exc: BaseException, last: bool = False) -> str:
+    """One line of a Ray error (the first, or the last: the worker's own exception) for a one-line message."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()] or [type(exc).__name__]
+    return lines[-1] if last else lines[0]
+
+
 def _evaluate_task(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     from tuner.backends.evaluation import evaluate_in_process
 
@@ -59,7 +65,8 @@ def _probe_task() -> str:
 def _gcs_reachable(address: str) -> None:
     host, _, port = address.rpartition(":")
     if not host or not port.isdigit():
-        raise TunerError(f"--ray-address {address!r}: expected auto or HOST:PORT (the head's GCS port, 6379 by default)")
+        raise TunerError(f"--ray-address {address!r}: expected auto or HOST:PORT "
+                         f"(the head's GCS port, 6379 by default)")
     try:
         with socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S):
             pass
@@ -98,7 +105,7 @@ def connect(address: str | None, workers: int):
     try:
         ray.init(address=address, log_to_driver=False, logging_level="ERROR", **kw)
     except (ConnectionError, RuntimeError, ValueError) as exc:
-        raise TunerError(f"--ray-address {address}: cannot join the Ray cluster ({str(exc).splitlines()[0]}); "
+        raise TunerError(f"--ray-address {address}: cannot join the Ray cluster ({error_line(exc)}); "
                          f"start one with 'ray start --head --node-ip-address IP'") from None
     return ray, "joined"
 
@@ -111,9 +118,8 @@ def probe(ray, address: str | None) -> None:
         raise TunerError(f"Ray cluster {address or 'local'}: no worker ran a probe task in {PROBE_TIMEOUT_S:g} s "
                          f"(no node with a free CPU?)") from None
     except Exception as exc:  # noqa: BLE001 - a worker that cannot import or unpickle the project
-        last = [ln for ln in str(exc).splitlines() if ln.strip()][-1:] or [type(exc).__name__]
-        raise TunerError(f"Ray cluster {address or 'local'}: the workers cannot load the tuner ({last[0].strip()}); "
-                         f"install the project on every node ({INSTALL_HINT})") from None
+        raise TunerError(f"Ray cluster {address or 'local'}: the workers cannot load the tuner "
+                         f"({error_line(exc, True)}); install the project on every node ({INSTALL_HINT})") from None
 
 
 def cluster_address(address: str | None, workers: int) -> str:
@@ -148,6 +154,17 @@ class RayBackend(Backend):
         self._setup_ref = None
         self._task = None
         self._actors = None
+
+    def preflight(self) -> None:
+        """Join the cluster and probe it once, then leave: its errors before the run directory is made."""
+        if self.address is None:
+            return
+        ray, how = connect(self.address, self.workers)
+        try:
+            probe(ray, self.address)
+        finally:
+            if how != "existing":
+                ray.shutdown()
 
     def start(self) -> None:
         if self._ray is not None:
@@ -184,8 +201,7 @@ class RayBackend(Backend):
             try:
                 outer.set_result(inner.result())
             except Exception as exc:  # noqa: BLE001 - retries spent (node lost each time): the candidate fails
-                why = [ln for ln in str(exc).splitlines() if ln.strip()][:1] or [type(exc).__name__]
-                outer.set_result(EvalResult.failure(req, f"ray task failed: {why[0].strip()}",
+                outer.set_result(EvalResult.failure(req, f"ray task failed: {error_line(exc)}",
                                                     time.perf_counter() - t0, self.max_retries + 1))
 
         ref.future().add_done_callback(done)
