@@ -1,4 +1,4 @@
-"""The ray backends on a real three-node Ray cluster on loopback: bit-identical costs, a lost node, a killed driver.
+"""The ray backends on a real three-node Ray cluster on loopback: bit-identical costs, a lost node, a killed driver, a study.
 
 One cluster for the module (``ray.cluster_utils.Cluster``: a head without CPUs and two
 one-CPU worker nodes, every node on 127.0.0.1, no dashboard, no usage statistics), one
@@ -215,3 +215,26 @@ def test_a_cluster_without_the_project_is_one_line_and_exit_2(tmp_path):
     # THEN one error line naming what is missing and the fix, before any run directory is made
     one_line_error(r, address, "No module named 'tuner'", "install the project on every node")
     assert not run.exists()
+
+
+def test_a_study_on_ray_flies_the_local_backends_costs(tmp_path):
+    from test_study import study_yaml
+
+    from tuner.backends.base import EvalRequest
+    from tuner.backends.evaluation import evaluate_in_process
+    from tuner.config import load_campaign
+
+    # GIVEN the study suite's tiny study (2 optimizers x 2 seeds x 4 flights) on a local Ray instance
+    out = tmp_path / "study"
+    r = subprocess.run(TUNER + ["study", "--config", str(study_yaml(tmp_path)), "--out", str(out), "--quiet",
+                                "--workers", "2", "--backend", "ray"], cwd=REPO, capture_output=True, text=True,
+                       timeout=400, env=dict(os.environ, PYTHONPATH=str(REPO)))
+    assert r.returncode == 0, r.stderr
+    # THEN every campaign flew on ray, and each cost is the in-process evaluation's, bit for bit
+    setup = load_campaign(CONFIGS / "campaigns" / "testcase3_warm_turbulence.yaml").eval_setup()
+    runs = sorted((out / "campaigns").glob("*/*"))
+    assert len(runs) == 4 and (out / "report.md").is_file()
+    for run in runs:
+        assert json.loads((run / "summary.json").read_text())["backend"] == "ray"
+        for e in history(run):
+            assert evaluate_in_process(setup, EvalRequest(e["index"], e["params"])).cost == e["cost"]
