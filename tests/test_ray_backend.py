@@ -1,4 +1,4 @@
-"""The ray backends on a real three-node Ray cluster on loopback: bit-identical costs, a lost node, a killed driver, a study.
+"""Ray backends on a real three-node loopback Ray cluster: bit-identical costs, a lost node, a killed driver, a study.
 
 One cluster for the module (``ray.cluster_utils.Cluster``: a head without CPUs and two
 one-CPU worker nodes, every node on 127.0.0.1, no dashboard, no usage statistics), one
