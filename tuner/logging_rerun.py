@@ -28,14 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sitl.frames import ned_to_enu
 from tuner.cost import TERMS
 
 APP_ID = "noise_aware_tuner"
-
-
-def ned_to_enu(p: np.ndarray) -> np.ndarray:
-    p = np.asarray(p, dtype=float)
-    return np.stack([p[..., 1], p[..., 0], -p[..., 2]], axis=-1)
 
 
 def body_quat_enu_xyzw(q_wxyz: np.ndarray) -> np.ndarray:

@@ -202,7 +202,7 @@ def plot_best_cost(res: dict, out: Path) -> None:
 def plot_waypoints(missions: dict[str, dict], out: Path) -> None:
     from sitl.mission.mission import mission_from_dict
 
-    from tuner.logging_rerun import ned_to_enu
+    from sitl.frames import ned_to_enu
     from tuner.report import _plt
 
     plt = _plt()
