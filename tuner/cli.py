@@ -226,7 +226,7 @@ def _run(args) -> int:
         raise TunerError(f"--ray-address is for the ray backends; the campaign flies on {campaign.cfg.backend} "
                          f"(add --backend ray)")
     # the backend's configuration errors (URL, mission) before the run directory is made; nothing starts yet
-    getattr(campaign.backend(), "preflight", lambda: None)()  # a ray cluster joined and probed (a bounded wait)
+    campaign.backend().preflight()  # e.g. a ray cluster joined and probed (a bounded wait)
     campaign.check_dir()
     print(f"run directory: {campaign.paths.root}", file=sys.stderr)
     try:

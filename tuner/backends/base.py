@@ -91,6 +91,9 @@ class Backend(ABC):
         self.setup = setup
         self.workers = int(workers)
 
+    def preflight(self) -> None:
+        """Check what can be checked before a run directory is made (a cluster reachable); TunerError if not."""
+
     def start(self) -> None:
         """Bring up workers / vehicles. Idempotent."""
 
