@@ -19,6 +19,10 @@
 # 11, 0.0027, 1.3e-24. The public implementation's noise weight, 2e-25 per sample logged
 # every 0.24 s, is 8.3e-25 per dB^12 s as a time integral: the same order.
 # Rerun `tuner calibrate` when the vehicle, rotor or acoustic model changes.
+# Receiver terms (issue 15; tuner/cost.py, sitl/acoustics/receivers.py): weight 0 keeps them out
+# of the paper's cost (and the receiver grid out of every flight); `tuner calibrate` reports their
+# baseline values and the rule's weights: LAmax max 79.52 dBA, SEL energy mean 58.97 dBA, area above
+# 65 dBA 363 m^2, N5 17.53 sone, sharpness 0.981 acum -> 1.4, 1.9, 0.31, 6.4, 110.
 weights:
   mission_time: 1.0          # w_t, per s
   final_distance: 1.0        # w_d, per m^gamma_d
@@ -28,6 +32,11 @@ weights:
   overshoot: 18.0            # w_os, per m
   power: 0.0028              # w_p, per J
   noise: 1.3e-24             # w_n, per dB^p s
+  lamax_max_dBA: 0           # per dBA of the loudest receiver's LAFmax (calibrated: 1.4)
+  sel_energy_mean_dBA: 0     # per dBA of the receivers' energy-mean SEL (1.9)
+  exposed_area_m2: 0         # per m^2 of ground above receivers.lamax_limit_dBA (0.31)
+  loudness_n5_sone: 0        # per sone of N5 at the most exposed receiver (6.4)
+  sharpness_acum: 0          # per acum of sharpness there (110)
 gamma_d: 0.9                 # final-distance exponent (public implementation)
 noise_p: 12                  # p of ||s||_p^p (public implementation)
 completion_penalty: 1000     # P_c, scaled by the fraction of waypoints missed

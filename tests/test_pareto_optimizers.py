@@ -18,6 +18,7 @@ from tuner.pareto import first_front, hypervolume
 DIM = 3
 FAST = {
     "nsga2": {"population": 6},
+    "random": {"population": 6},
     # The design covers the first 8 evaluations: only the state case fits GPs (two, on data with a
     # violation: the warm start has f1 = 0.9 > 0.8).
     "mobo": {"n_init": 8, "num_restarts": 1, "raw_samples": 8, "mc_samples": 8, "fit_maxiter": 10},
@@ -64,7 +65,7 @@ def name(request) -> str:
 
 
 def test_registry_keeps_single_and_multi_objective_apart():
-    assert set(MULTI_OBJECTIVE) == {"nsga2", "mobo"} and not set(MULTI_OBJECTIVE) & set(OPTIMIZERS)
+    assert set(MULTI_OBJECTIVE) == {"nsga2", "mobo", "random"} and not set(MULTI_OBJECTIVE) & set(OPTIMIZERS)
     assert objectives_of(make_optimizer("gwo", 2, 0)) == 1
     assert objectives_of(make_optimizer("nsga2", 2, 0, n_objectives=3)) == 3
 

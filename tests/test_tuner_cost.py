@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from tuner.cost import TERMS, WEIGHTED, CostSpec, bin_means, flight_cost, overshoot_per_waypoint, total_variation
+from tuner.cost import RECEIVER_TERMS, TERMS, WEIGHTED, CostSpec, bin_means, flight_cost, overshoot_per_waypoint, total_variation
 from tuner.errors import TunerError
 
 MASS, G, HOVER = 5.0, 9.8, 0.4  # thrust scale m g / hover = 122.5 N per unit
@@ -164,7 +164,8 @@ def test_cost_yaml_loads_and_rejects_unknown_terms(tmp_path):
 
     repo = Path(__file__).resolve().parents[1]
     s = CostSpec.load(repo / "configs" / "cost.yaml")
-    assert set(s.weights) == set(WEIGHTED) and s.abort.enabled
+    assert set(s.weights) == set(WEIGHTED) | set(RECEIVER_TERMS) and s.abort.enabled
+    assert s.receiver_terms() == ()  # weight 0: the receiver grid is not computed
     bad = tmp_path / "cost.yaml"
     bad.write_text("weights: {mission_time: 1, speed: 2}\n")
     with pytest.raises(TunerError, match="weights.speed: unknown term"):

@@ -5,7 +5,10 @@ The run directory and its checkpoints are :mod:`tuner.run_dir`'s, the history
 :mod:`tuner.summary`'s. A history line holds ``index`` (the candidate id),
 ``params``, ``x`` (unit cube), ``cost``, ``terms``, ``raw``, ``metrics``,
 ``wall_s`` (the evaluation), ``t_s`` (campaign clock when it finished, summed
-over sessions), ``ok``, ``error``, ``attempts``.
+over sessions), ``ok``, ``error``, ``attempts``; a multi-objective run's also
+``objectives``, ``violation``, ``generation`` and ``hypervolume`` (of the front of
+every evaluation in the history so far, :mod:`tuner.objectives`), a robust one's
+``per_seed`` (:mod:`tuner.robust`).
 
 No evaluation is lost or repeated across a kill: candidates are checkpointed as
 pending *before* they are flown (after every ask, and when a session ends), and
@@ -51,6 +54,7 @@ class Campaign:
         self.write_rrd = write_rrd
         self.clock, self.now, self.cpu_clock = clock, now, cpu_clock
         self.space = cfg.space()
+        self.objectives = cfg.objective_spec()  # None: single-objective
         self.sessions = 1
         self._backend = None
 
@@ -70,6 +74,10 @@ class Campaign:
 
             self._backend = make_backend(self.cfg.backend, self.cfg.eval_setup(), workers=self.cfg.workers,
                                          connect=self.cfg.connect)
+            if self.cfg.flight_seeds:
+                from tuner.robust import RobustBackend
+
+                self._backend = RobustBackend(self._backend, self.cfg.flight_seeds, self.cfg.aggregate)
         return self._backend
 
     def check_dir(self) -> None:
@@ -121,6 +129,7 @@ class Campaign:
                         loop.close_progress()
                         self.checkpoint(opt, loop.wall_s())
                     summary = finish(self.cfg, self.space, self.paths, loop.history, backend, status=status,
+                                     tracker=loop.tracker,
                                      stop_reason=stop_reason, wall_s=loop.wall_s(), sessions=self.sessions,
                                      write_rrd=self.write_rrd, now=self.now, cpu_s=loop.cpu_s())
             finally:
@@ -137,6 +146,8 @@ class Campaign:
         opts = self.cfg.options_for_optimizer()
         if self.cfg.budget_evaluations is not None:
             opts.setdefault("budget", self.cfg.budget_evaluations)
+        if self.objectives is not None:
+            opts["n_objectives"] = len(self.objectives.objectives)
         return opts
 
     def _open(self):
@@ -213,6 +224,13 @@ class _Loop:
         self.done_ids = {int(e["index"]) for e in history}
         self.best = min((cost_of(e) for e in history), default=math.inf)
         self._progress = None
+        self.tracker = None
+        self.generation: dict[int, int] = {}  # candidate id -> generation (multi-objective runs)
+        if campaign.objectives is not None:
+            from tuner.objectives import Tracker
+
+            self.tracker = Tracker(campaign.objectives, campaign.cfg.source or "campaign")
+            self.tracker.replay(history)
 
     def wall_s(self) -> float:
         return self.wall0 + (self.clock() - self.t_start)
@@ -238,15 +256,17 @@ class _Loop:
         by_index = {int(e["index"]): e for e in self.history}
         recovered = [c for c in opt.pending if c.id in by_index]
         if recovered:
-            opt.tell([c.id for c in recovered], [cost_of(by_index[c.id]) for c in recovered])
+            self._tell([c.id for c in recovered], by_index)
             self.c.checkpoint(opt, self.wall_s())
         queue = deque(c for c in opt.pending)
+        self._generations(queue)
         self._open_progress()
         inflight: dict = {}  # future -> candidate
-        ready: dict[int, float] = {}  # finished, waiting for lower ids to be told first
-        workers = self.cfg.workers
+        ready: dict[int, dict] = {}  # finished, waiting for lower ids to be told first
         stop_reason = None
         while True:
+            # A multi-objective run flies its baseline (#0) alone: every later violation depends on it.
+            workers = self.cfg.workers if self.tracker is None or self.tracker.baseline is not None else 1
             while len(inflight) < workers:
                 room = self._room(len(inflight))
                 if room <= 0:
@@ -261,6 +281,7 @@ class _Loop:
                         break
                     # Pending before flown: a kill from here on re-flies them, never loses them.
                     self.c.checkpoint(opt, self.wall_s())
+                    self._generations(cands)
                     queue.extend(cands)
                 cand = queue.popleft()
                 params = self.c.space.to_params(cand.x)
@@ -271,14 +292,12 @@ class _Loop:
             for fut in sorted(finished, key=lambda f: inflight[f].id):
                 cand = inflight.pop(fut)
                 res = fut.result()
-                self._record(cand, res)
-                ready[cand.id] = res.cost
+                ready[cand.id] = self._record(cand, res)
             # No checkpoint here: the results are in the history, which a resume tells again from;
             # the next ask checkpoints the optimizer as told (one atomic replace per ask, not two).
             self._tell_in_order(ready, inflight, queue)
         if ready:  # nothing lower is outstanding any more
-            ids = sorted(ready)
-            opt.tell(ids, [ready[i] for i in ids])
+            self._tell(sorted(ready), ready)
         if stop_reason is None:
             if self.cfg.budget_evaluations is not None and len(self.history) >= self.cfg.budget_evaluations:
                 stop_reason = f"budget: {self.cfg.budget_evaluations} evaluations"
@@ -293,9 +312,23 @@ class _Loop:
         lowest = min(outstanding, default=math.inf)
         ids = sorted(i for i in ready if i < lowest)
         if ids:
-            self.opt.tell(ids, [ready.pop(i) for i in ids])
+            self._tell(ids, {i: ready.pop(i) for i in ids})
 
-    def _record(self, cand, res) -> None:
+    def _tell(self, ids: list[int], entries: dict) -> None:
+        """Tell the optimizer the history entries of ``ids``: costs, or objective vectors and violations."""
+        if self.tracker is None:
+            self.opt.tell(ids, [cost_of(entries[i]) for i in ids])
+        else:
+            self.opt.tell(ids, *self.tracker.told([entries[i] for i in ids]))
+
+    def _generations(self, cands) -> None:
+        if self.tracker is not None:
+            from tuner.objectives import generation_of
+
+            for c in cands:
+                self.generation.setdefault(c.id, generation_of(self.opt, c.id, self.cfg.workers))
+
+    def _record(self, cand, res) -> dict:
         if cand.id in self.done_ids:
             raise RuntimeError(f"candidate {cand.id} evaluated twice")  # the resume invariant, checked
         entry = {
@@ -312,14 +345,22 @@ class _Loop:
             "error": res.error,
             "attempts": res.attempts,
         }
+        if res.per_seed is not None:
+            entry["per_seed"] = res.per_seed
+        if self.tracker is not None:
+            entry["objectives"] = self.tracker.values(res)
+            entry["generation"] = self.generation.pop(cand.id)
+            self.tracker.annotate(entry)
         self.eval_cpu_s += res.cpu_s
         self.writer.append(entry)
         self.history.append(entry)
         self.done_ids.add(cand.id)
         if res.ok and res.cost < self.best:
             self.best = res.cost
-            self.c.write_best_params(entry)
+            if self.tracker is None:  # a multi-objective run's best.params is its front's knee (at the end)
+                self.c.write_best_params(entry)
         self._advance()
+        return entry
 
     # -- progress bar ---------------------------------------------------------------------------------
     def _open_progress(self) -> None:

@@ -16,9 +16,9 @@ BACKENDS = ("local", "mavlink", "ray", "ray-mavlink")
 
 
 def _optimizer_names():
-    from tuner.optimizers import OPTIMIZERS  # the registry; imports no optimizer library
+    from tuner.optimizers import MULTI_OBJECTIVE, OPTIMIZERS  # the registry; imports no optimizer library
 
-    return OPTIMIZERS
+    return (*OPTIMIZERS, *MULTI_OBJECTIVE)
 
 
 def _int_at_least(lo: int, what: str):
@@ -148,6 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Tables and PNG plots like the paper's figures, from logs/<run> directories.")
     p.add_argument("runs", nargs="+", metavar="RUN_DIR")
     p.add_argument("--out", help="output directory (default <first run>/report)")
+    p.add_argument("--rescore-mission", metavar="FILE", help="mission the chosen gains and the warm start are "
+                   "flown again on (default configs/missions/unseen_test.yaml)")
+    p.add_argument("--rescore-seeds", type=_nonneg_int, default=3, metavar="N",
+                   help="unseen turbulence seeds to fly them on (default 3; 0: no re-scoring)")
     p.set_defaults(func=_report)
     return parser
 
@@ -245,8 +249,15 @@ def _print_summary(summary: dict, campaign) -> None:
     print(f"{summary['evaluations']} evaluations in {summary['wall_s']:.1f} s ({summary['stop_reason']})")
     if first and first.get("cost") is not None:
         print(f"first evaluation (#{first['index']}): cost {first['cost']:.4g}")
+    obj = summary.get("objectives")
+    if obj:
+        hv = obj["hypervolume"]
+        print(f"front: {obj['front_size']} non-dominated feasible evaluations of {', '.join(obj['names'])}; "
+              f"hypervolume {'-' if hv is None else f'{hv:.6g}'} (reference point in summary.json)")
+        print(f"front: {campaign.paths.front}  (export a point: tuner pick {campaign.paths.root} --knee --out FILE)")
     if best:
-        print(f"best evaluation  (#{best['index']}): cost {best['cost']:.4g}")
+        what = "knee of the front" if obj else "best evaluation "
+        print(f"{what} (#{best['index']}): cost {best['cost']:.4g}")
         print(f"best parameters: {campaign.paths.best_params}")
     if campaign.paths.rrd.is_file():
         print(f"rerun recording: {campaign.paths.rrd}  (open it with: rerun {campaign.paths.rrd})")
@@ -351,8 +362,11 @@ def _calibrate(args) -> int:
     for k, v in base["raw"].items():
         print(f"  {k:>22}: {v:.6g} {UNITS[k]}")
     print("weights:")
+    from tuner.cost import RECEIVER_TERMS
+
     for k, v in weights.items():
-        print(f"  {k}: {'null  # term is 0 at the baseline (no model?)' if v is None else f'{v:.2g}'}")
+        note = "  # suggested: the paper's cost leaves it at 0" if k in RECEIVER_TERMS else ""
+        print(f"  {k}: {'null  # term is 0 at the baseline (no model?)' if v is None else f'{v:.2g}{note}'}")
     return 0
 
 
@@ -361,7 +375,8 @@ def _report(args) -> int:
 
     from tuner.report import make_report
 
-    out = make_report([Path(r) for r in args.runs], Path(args.out) if args.out else None)
+    out = make_report([Path(r) for r in args.runs], Path(args.out) if args.out else None,
+                      rescore_mission=args.rescore_mission, rescore_seeds=args.rescore_seeds)
     print(f"report written to {out}")
     return 0
 

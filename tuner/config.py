@@ -17,6 +17,14 @@ the budget; relative paths are relative to the campaign file::
     backend: local
     workers: 2
     fixed_params: ../baselines/zn_paper_quad.params   # or a mapping; PX4 values under every candidate
+    acoustics: true                               # false: no acoustic model (noise term 0, no receivers)
+    # multi-objective (tuner.objectives): optimizer nsga2, mobo or random
+    objectives: [mission_time, energy, lamax_max_dBA]
+    constraints: [completed, "mission_time <= 1.15 * baseline"]
+    reference_point: {lamax_max_dBA: 90}          # hypervolume reference (default: from the baseline)
+    # robust scoring (tuner.robust): every candidate on these turbulence seeds, instead of flight_seed
+    flight_seeds: [0, 1, 2]
+    aggregate: cvar_0.8                           # mean | cvar_0.8 | max
 
 A search space file is :class:`tuner.space.SearchSpace`'s YAML; its ``warm_start``
 may also be the path of a ``.params`` file (e.g. the Ziegler-Nichols baseline),
@@ -35,11 +43,16 @@ import math
 from dataclasses import MISSING, dataclass, field, fields, replace
 from pathlib import Path
 
+from tuner.cost import RECEIVER_TERMS
 from tuner.errors import TunerError
-from tuner.optimizers import OPTIMIZERS as OPTIMIZER_NAMES  # the registry: imports no optimizer library
+from tuner.optimizers import MULTI_OBJECTIVE, OPTIMIZERS  # the registry: imports no optimizer library
 
+OPTIMIZER_NAMES = (*OPTIMIZERS, *MULTI_OBJECTIVE)
 _KEYS = {"name", "description", "mission", "search_space", "cost", "vehicle", "wind", "flight_seed", "seed",
-         "optimizer", "optimizer_options", "budget", "backend", "workers", "connect", "fixed_params"}
+         "optimizer", "optimizer_options", "budget", "backend", "workers", "connect", "fixed_params",
+         "acoustics", "objectives", "constraints", "reference_point", "flight_seeds", "aggregate"}
+# backends that fly a request's own turbulence seed (EvalRequest.seed): robust scoring needs one
+_PER_REQUEST_SEED = ("local", "ray")
 
 
 def load_yaml(path: Path, what: str):
@@ -70,6 +83,12 @@ class CampaignConfig:
     connect: str | None = None
     fixed_params: dict = field(default_factory=dict)
     description: str = ""
+    acoustics: bool = True
+    objectives: list = field(default_factory=list)  # names (tuner.objectives); empty: single-objective
+    constraints: list = field(default_factory=list)
+    reference_point: dict = field(default_factory=dict)
+    flight_seeds: list = field(default_factory=list)  # robust scoring (tuner.robust); empty: flight_seed only
+    aggregate: str = "mean"
     source: str = ""
 
     # -- derived objects ---------------------------------------------------------------------
@@ -81,7 +100,18 @@ class CampaignConfig:
     def cost(self):
         from tuner.cost import CostSpec
 
-        return CostSpec.from_dict(self.cost_data, source=f"{self.source}: cost")
+        spec = CostSpec.from_dict(self.cost_data, source=f"{self.source}: cost")
+        objectives = self.objective_spec()
+        heard = objectives.receiver_terms() if objectives is not None else ()
+        return replace(spec, receivers=heard, acoustics=self.acoustics)
+
+    def objective_spec(self):
+        """The :class:`tuner.objectives.ObjectiveSpec` of a multi-objective campaign, None otherwise."""
+        from tuner.objectives import ObjectiveSpec
+
+        return ObjectiveSpec.check(self.objectives, self.constraints, self.reference_point,
+                                   src=self.source or "campaign", acoustics=self.acoustics,
+                                   warm_start=bool(self.space_data.get("warm_start")))
 
     def options_for_optimizer(self) -> dict:
         return dict(self.optimizer_options.get(self.optimizer, {}))
@@ -125,6 +155,13 @@ class CampaignConfig:
         src = self.source or "campaign"
         if self.optimizer not in OPTIMIZER_NAMES:
             raise TunerError(f"{src}: optimizer: unknown {self.optimizer!r} (expected one of {', '.join(OPTIMIZER_NAMES)})")
+        self._check_robust(src)
+        multi = self.objective_spec() is not None
+        if multi and self.optimizer not in MULTI_OBJECTIVE:
+            raise TunerError(f"{src}: optimizer: {self.optimizer} is single-objective and the campaign lists "
+                             f"objectives (use one of {', '.join(MULTI_OBJECTIVE)})")
+        if not multi and self.optimizer in MULTI_OBJECTIVE:
+            raise TunerError(f"{src}: optimizer: {self.optimizer} is multi-objective: list the campaign's objectives")
         if self.budget_evaluations is None and self.budget_time_s is None:
             raise TunerError(f"{src}: budget: give evaluations or time_s")
         if self.budget_evaluations is not None and (not isinstance(self.budget_evaluations, int) or self.budget_evaluations < 1):
@@ -143,7 +180,7 @@ class CampaignConfig:
                 raise TunerError(f"{src}: {key}: must be a non-negative integer, got {v!r}")
         space = self.space()
         check_space_against_table(space, f"{src}: search_space")
-        self.cost()
+        cost = self.cost()
         from sitl.params.store import validate
 
         from sitl.errors import ParamError
@@ -159,6 +196,30 @@ class CampaignConfig:
         from sitl.mission.mission import mission_from_dict
 
         mission_from_dict(copy.deepcopy(self.mission), source=f"{src}: mission")
+        if not self.acoustics:
+            heard = [k for k in RECEIVER_TERMS if cost.weights.get(k, 0.0) > 0]
+            if heard:
+                raise TunerError(f"{src}: cost: weights.{heard[0]} needs the acoustic model, and the campaign has "
+                                 f"acoustics: false")
+
+    def _check_robust(self, src: str) -> None:
+        from tuner.robust import AGGREGATES
+
+        if not isinstance(self.acoustics, bool):
+            raise TunerError(f"{src}: acoustics: must be true or false, got {self.acoustics!r}")
+        seeds = self.flight_seeds
+        if not isinstance(seeds, list) or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds):
+            raise TunerError(f"{src}: flight_seeds: must be a list of non-negative integers, got {seeds!r}")
+        if len(set(seeds)) != len(seeds):
+            raise TunerError(f"{src}: flight_seeds: seed {next(s for s in seeds if seeds.count(s) > 1)} twice")
+        if self.aggregate not in AGGREGATES:
+            raise TunerError(f"{src}: aggregate: unknown {self.aggregate!r} (expected one of {', '.join(AGGREGATES)})")
+        if seeds and not self.wind:
+            raise TunerError(f"{src}: flight_seeds: the campaign flies without turbulence (wind: false), every "
+                             f"seed would fly the same")
+        if seeds and self.backend not in _PER_REQUEST_SEED:
+            raise TunerError(f"{src}: flight_seeds: the {self.backend} backend flies one turbulence seed per "
+                             f"vehicle; robust scoring runs on {' or '.join(_PER_REQUEST_SEED)}")
 
 
 def check_space_against_table(space, where: str) -> None:
@@ -270,17 +331,35 @@ def load_campaign(path: str | Path) -> CampaignConfig:
     if vehicle is not None:
         vehicle = str(_resolve(path, vehicle, "vehicle"))
     time_s = budget.get("time_s")
+    robust = _robust_fields(data, path)
     cfg = CampaignConfig(
         name=str(data.get("name", path.stem)), mission=mission, space_data=space_data, cost_data=cost_data,
         optimizer=str(data.get("optimizer", "gwo")), optimizer_options=dict(opts),
         budget_evaluations=budget.get("evaluations"), budget_time_s=None if time_s is None else _num(time_s, path, "budget.time_s"),
-        seed=data.get("seed", 0), flight_seed=data.get("flight_seed", 0), wind=wind, vehicle=vehicle,
+        seed=data.get("seed", 0), flight_seed=robust.pop("flight_seed", data.get("flight_seed", 0)), wind=wind, vehicle=vehicle,
         backend=str(data.get("backend", "local")), workers=data.get("workers", 1), connect=data.get("connect"),
         fixed_params={str(k): v for k, v in fixed.items()}, description=str(data.get("description", "")),
-        source=str(path),
+        acoustics=data.get("acoustics", True), objectives=data.get("objectives") or [],
+        constraints=data.get("constraints") or [], reference_point=data.get("reference_point") or {},
+        source=str(path), **robust,
     )
     cfg.validate()
     return cfg
+
+
+def _robust_fields(data: dict, path: Path) -> dict:
+    """``flight_seeds`` and ``aggregate`` as written (an empty list is an error, not "no robust scoring")."""
+    if "flight_seeds" not in data:
+        if "aggregate" in data:
+            raise TunerError(f"{path}: aggregate: only with flight_seeds (it aggregates over them)")
+        return {}
+    seeds = data["flight_seeds"]
+    if not isinstance(seeds, list) or not seeds:
+        raise TunerError(f"{path}: flight_seeds: must list at least one turbulence seed, got {seeds!r}")
+    if "flight_seed" in data:
+        raise TunerError(f"{path}: flight_seed: give flight_seed or flight_seeds, not both")
+    return {"flight_seeds": seeds, "flight_seed": seeds[0] if isinstance(seeds[0], int) else 0,
+            "aggregate": data.get("aggregate", "mean")}
 
 
 def _num(v, path, field_name) -> float:

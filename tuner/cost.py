@@ -28,6 +28,13 @@ sampled at (the simulation's 125 Hz, or a MAVLink telemetry stream):
   ``sitl.acoustics.noise_cost`` does).
 * ``no_movement`` C_nm: P_nm when the vehicle never got farther than epsilon from its start.
 * ``abort``: the early-abort penalty (see :mod:`tuner.feasibility`) for an aborted or crashed flight.
+* the receiver terms (issue 15), what people on the ground hear, as
+  :func:`sitl.acoustics.receivers.receiver_objectives` defines them: ``lamax_max_dBA``,
+  ``sel_energy_mean_dBA``, ``exposed_area_m2``, ``loudness_n5_sone``, ``sharpness_acum``.
+  Weighted like the others (weight 0 when the cost file leaves them out) and computed only
+  when a weight or an objective needs them (``CostSpec.receivers``): the receiver grid
+  costs more than the rest of the score. Only then are they in ``raw``/``terms``/``metrics``;
+  a term with no receiver outside the exclusion radii (NaN) adds nothing to the cost.
 
 ``terms`` are the weighted contributions (they sum to ``total``), ``raw`` the
 unweighted C values, ``metrics`` physical indicators of the flight.
@@ -47,16 +54,20 @@ from tuner.waypoints import MAV_CMD_NAV_LAND, record_targets_ned
 TERMS = ("mission_time", "final_distance", "attitude_oscillation", "thrust_oscillation", "completion",
          "overshoot", "power", "noise", "no_movement", "abort")
 WEIGHTED = TERMS[:8]  # C_nm and the abort penalty enter unweighted, as C_nm does in eq. cost
+# sitl.acoustics.receivers.OBJECTIVES (named here so that importing the cost loads no acoustics)
+RECEIVER_TERMS = ("lamax_max_dBA", "sel_energy_mean_dBA", "exposed_area_m2", "loudness_n5_sone", "sharpness_acum")
+LOUDNESS_TERMS = ("loudness_n5_sone", "sharpness_acum")  # mosqito, ~50 ms more per flight
 UNITS = {"mission_time": "s", "final_distance": "m^gamma_d", "attitude_oscillation": "rad",
          "thrust_oscillation": "N", "completion": "", "overshoot": "m", "power": "J",
-         "noise": "dB^p s + dB", "no_movement": "", "abort": ""}
+         "noise": "dB^p s + dB", "no_movement": "", "abort": "", "lamax_max_dBA": "dBA",
+         "sel_energy_mean_dBA": "dBA", "exposed_area_m2": "m^2", "loudness_n5_sone": "sone", "sharpness_acum": "acum"}
 
 
 @dataclass(frozen=True)
 class CostSpec:
     """Weights and shape parameters of the cost (``configs/cost.yaml``)."""
 
-    weights: dict[str, float] = field(default_factory=lambda: {k: 1.0 for k in WEIGHTED})
+    weights: dict[str, float] = field(default_factory=lambda: {k: 1.0 for k in WEIGHTED})  # + RECEIVER_TERMS
     gamma_d: float = 0.9  # exponent of the final-distance term, in (0, 1]
     noise_p: float = 12.0  # p of the SWL p-norm
     completion_penalty: float = 1000.0  # P_c
@@ -66,6 +77,14 @@ class CostSpec:
     analysis_rate_hz: float = 10.0  # bin rate of the oscillation terms
     abort: AbortSpec = field(default_factory=AbortSpec)
     source: str = ""
+    receivers: tuple[str, ...] = ()  # receiver terms computed even at weight 0 (objectives, reports)
+    acoustics: bool = True  # False: no acoustic model at all (noise term 0, no receiver terms)
+
+    def receiver_terms(self) -> tuple[str, ...]:
+        """The receiver terms a flight must compute: weighted ones and those asked for (RECEIVER_TERMS order)."""
+        if not self.acoustics:
+            return ()
+        return tuple(k for k in RECEIVER_TERMS if self.weights.get(k, 0.0) > 0.0 or k in self.receivers)
 
     @classmethod
     def load(cls, path: str | Path) -> "CostSpec":
@@ -97,8 +116,9 @@ class CostSpec:
             raise TunerError(f"{source}: weights: must be a mapping of term -> weight ({', '.join(WEIGHTED)})")
         weights = {}
         for k, v in w.items():
-            if k not in WEIGHTED:
-                raise TunerError(f"{source}: weights.{k}: unknown term (weighted terms: {', '.join(WEIGHTED)})")
+            if k not in WEIGHTED and k not in RECEIVER_TERMS:
+                raise TunerError(f"{source}: weights.{k}: unknown term (weighted terms: "
+                                 f"{', '.join(WEIGHTED + RECEIVER_TERMS)})")
             weights[k] = _nonneg(v, f"{source}: weights.{k}")
         missing = [k for k in WEIGHTED if k not in weights]
         if missing:
@@ -235,14 +255,15 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
 # --- the cost ---------------------------------------------------------------------------------
 
 def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_reason: str | None = None,
-                time_limit_s: float | None = None) -> CostBreakdown:
+                time_limit_s: float | None = None, receivers: dict | None = None) -> CostBreakdown:
     """The cost of one flight record (``sitl.sim.record.FlightRecord`` or anything with the same arrays/meta).
 
     ``swl_dB``: broadband source sound power level per record row, dB (None: no
     acoustic model, the noise term is 0 and ``metrics['noise_model']`` says so).
     ``abort_reason``: set when the flight was stopped early (or crashed).
     ``time_limit_s``: mission time charged when the last waypoint was not reached
-    (default ``rec.meta['time_limit_s']``).
+    (default ``rec.meta['time_limit_s']``). ``receivers``: the flight's receiver objectives
+    (:func:`tuner.noise_source.receiver_levels`), scored for ``spec.receiver_terms()``.
     """
     meta = rec.meta
     t = np.asarray(rec.t_s, dtype=float)
@@ -305,6 +326,7 @@ def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_rea
         noise_model = "source_swl"
     else:
         raw["noise"] = 0.0
+        noise_model = noise_model if spec.acoustics else "off"
     # C_nm
     disp = float(np.linalg.norm(pos - start, axis=1).max()) if n else 0.0
     raw["no_movement"] = spec.no_movement_penalty if disp < spec.no_movement_threshold_m else 0.0
@@ -314,6 +336,11 @@ def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_rea
     terms["no_movement"] = raw["no_movement"]
     terms["abort"] = raw["abort"]
     total = float(sum(terms[k] for k in TERMS))
+    heard = {k: float(receivers.get(k, math.nan)) for k in spec.receiver_terms()} if receivers is not None else {}
+    for k, v in heard.items():
+        raw[k] = v
+        terms[k] = spec.weights.get(k, 0.0) * v if math.isfinite(v) else 0.0
+        total += terms[k]
     metrics = {
         "completed": completed,
         "waypoints_reached": reached,
@@ -330,6 +357,7 @@ def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_rea
         "end_reason": str(meta.get("end_reason", "")),
         "crashed": bool(meta.get("crashed", False)),
         "abort_reason": abort_reason,
+        **heard,
     }
     return CostBreakdown(total, terms, raw, metrics)
 

@@ -17,6 +17,10 @@ frame, ENU: x east, y north, z up, metres):
   evaluation's cost, the best so far and its terms, on both the ``evaluation`` and the
   ``wall_time`` timelines (best cost per evaluation and per wall second, term by term).
 * ``campaign/summary`` (markdown): configuration, best cost, its terms and gains.
+* multi-objective runs: ``front/evaluations`` (Points3D in objective space, the first three
+  objectives each scaled to 0-10 m over the feasible evaluations; labelled with their values):
+  the front, the other feasible evaluations and the baseline (#0); ``front/hypervolume`` on the
+  ``generation`` timeline.
 
 A blueprint lays them out: the 3-D view; attitude, thrust, power and SWL plots;
 progress plots and the summary.
@@ -66,7 +70,7 @@ def _progress_columns(history: list[dict]):
     return out
 
 
-def _blueprint(has_swl: bool):
+def _blueprint(has_swl: bool, has_front: bool = False):
     import rerun.blueprint as rrb
 
     flight_plots = [
@@ -76,9 +80,14 @@ def _blueprint(has_swl: bool):
     ]
     if has_swl:
         flight_plots.append(rrb.TimeSeriesView(origin="/flight/swl_dB", name="source SWL (dB)"))
+    views = [rrb.Spatial3DView(origin="/world", name="best flight (ENU, m)")]
+    if has_front:
+        views.append(rrb.Vertical(rrb.Spatial3DView(origin="/front", name="front (objectives scaled 0-10)"),
+                                  rrb.TimeSeriesView(origin="/front/hypervolume", name="hypervolume per generation"),
+                                  name="front"))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="/world", name="best flight (ENU, m)"),
+            *views,
             rrb.Vertical(*flight_plots, name="best flight"),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/progress", contents=["/progress/cost", "/progress/best_cost"],
@@ -87,7 +96,7 @@ def _blueprint(has_swl: bool):
                 rrb.TextDocumentView(origin="/campaign/summary", name="summary"),
                 name="optimizer",
             ),
-            column_shares=[3, 2, 2],
+            column_shares=[3, 2, 2, 2] if has_front else [3, 2, 2],
         ),
         rrb.TimePanel(timeline="flight_time"),
         collapse_panels=False,
@@ -118,8 +127,9 @@ def _log_flight(rec_stream, prefix: str, res, color) -> None:
                    static=True)
 
 
-def write_run_rrd(path: str | Path, cfg, history: list[dict], best, first=None) -> Path:
-    """Write the campaign's recording (module docstring). ``best``/``first``: EvalResults with records."""
+def write_run_rrd(path: str | Path, cfg, history: list[dict], best, first=None, objectives: dict | None = None) -> Path:
+    """Write the campaign's recording (module docstring). ``best``/``first``: EvalResults with records;
+    ``objectives``: a multi-objective run's summary section (:func:`tuner.objectives.finish_front`)."""
     import rerun as rr
 
     from tuner.cost import thrust_newtons_per_unit
@@ -130,7 +140,7 @@ def write_run_rrd(path: str | Path, cfg, history: list[dict], best, first=None) 
     swl = best.swl_dB
     stream = rr.RecordingStream(APP_ID, recording_id=f"{cfg.name}-{cfg.optimizer}-{cfg.seed}")
     tmp = path.with_name(path.name + ".tmp")
-    stream.save(tmp, default_blueprint=_blueprint(swl is not None))
+    stream.save(tmp, default_blueprint=_blueprint(swl is not None, objectives is not None))
 
     # --- the world: mission and flights
     stream.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -190,6 +200,8 @@ def write_run_rrd(path: str | Path, cfg, history: list[dict], best, first=None) 
         for k in TERMS:
             stream.send_columns(f"progress/best_terms/{k}", indexes=idx,
                                 columns=rr.Scalars.columns(scalars=prog["terms"][k]))
+    if objectives is not None:
+        _log_front(stream, history, objectives)
     stream.log("campaign/summary", rr.TextDocument(_summary_markdown(cfg, best, history), media_type="text/markdown"),
                static=True)
     stream.flush()
@@ -223,3 +235,32 @@ def _log_ground_spl(stream, spl) -> None:
     u = np.clip((lv - lv.min()) / max(float(lv.max() - lv.min()), 1e-9), 0.0, 1.0)
     colors = np.column_stack([255 * u, 80 * (1 - u), 255 * (1 - u), np.full_like(u, 200)]).astype(np.uint8)
     stream.log("world/best/ground_spl", rr.Points3D(pts, colors=colors, radii=[0.5]), static=True)
+
+
+def _log_front(stream, history: list[dict], objectives: dict) -> None:
+    import rerun as rr
+
+    from tuner.objectives import front_of
+
+    names = objectives["names"]
+    feasible = [e for e in history if e.get("ok") and e.get("violation") == 0
+                and all((e.get("objectives") or {}).get(k) is not None for k in names)]
+    if feasible:
+        on = {e["index"] for e in front_of(history, names)}
+        F = np.array([[float(e["objectives"][k]) for k in names[:3]] for e in feasible])
+        lo, hi = F.min(axis=0), F.max(axis=0)
+        P = np.zeros((len(F), 3))
+        P[:, :F.shape[1]] = 10.0 * (F - lo) / np.where(hi > lo, hi - lo, 1.0)
+        colors = [[40, 200, 80] if e["index"] in on else [220, 70, 60] if e["index"] == 0 else [150, 150, 150, 120]
+                  for e in feasible]
+        labels = [f"#{e['index']} " + ", ".join(f"{k} {e['objectives'][k]:.4g}" for k in names) for e in feasible]
+        radii = [0.25 if e["index"] in on or e["index"] == 0 else 0.1 for e in feasible]
+        stream.log("front/evaluations", rr.Points3D(P, colors=colors, radii=radii, labels=labels,
+                                                    show_labels=False), static=True)
+        axes = "; ".join(f"{'xyz'[i]}: {k} {lo[i]:.4g}..{hi[i]:.4g}" for i, k in enumerate(names[:3]))
+        stream.log("front/axes", rr.TextDocument(axes), static=True)
+    per_gen = objectives.get("hypervolume_per_generation") or []
+    if per_gen:
+        stream.send_columns("front/hypervolume",
+                            indexes=[rr.TimeColumn("generation", sequence=[g["generation"] for g in per_gen])],
+                            columns=rr.Scalars.columns(scalars=[g["hypervolume"] for g in per_gen]))

@@ -74,3 +74,22 @@ def ground_spl_map(rec) -> dict | None:
     # Grid cell (i, j) = (north_i, east_j): transpose to (east, north) for x-east / y-north plots.
     return {"x_m": res.grid.east_m, "y_m": res.grid.north_m, "spl_dB": np.asarray(res.leq_dB).T,
             "avg_spl_receivers_dB": res.avg_spl_receivers_dB}
+
+
+def receiver_levels(rec, terms) -> dict | None:
+    """The receiver objectives of ``terms`` (names of :data:`tuner.cost.RECEIVER_TERMS`) for a flight, or None.
+
+    None without an acoustic model or when ``terms`` is empty. Through
+    :func:`sitl.acoustics.receivers.receiver_objectives` (the receiver grid); loudness and
+    sharpness (mosqito) only when one of them is asked for.
+    """
+    from tuner.cost import LOUDNESS_TERMS
+
+    m = _model(rec) if terms else None
+    if m is None or len(rec.t_s) < 2:
+        return None
+    from sitl.acoustics.receivers import receiver_objectives
+
+    cfg, _, model = m
+    out = receiver_objectives(rec, cfg, model=model, loudness=any(k in LOUDNESS_TERMS for k in terms))
+    return {k: out[k] for k in terms}

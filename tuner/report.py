@@ -15,6 +15,9 @@ start when the run has one, the paper's baseline). Written to ``<out>/``:
 * ``cost_decomposition.png``: weighted terms, first vs best (table ablations).
 * ``report.md``: the runs table, the cost decomposition with changes, and the
   acoustic and energy indicators (tables performance_table, ablations, acoust_energy).
+* a multi-objective run's front (``front_pairs.png``, ``front_gains.png``) and, for every
+  run, its chosen gains re-scored on an unseen mission and unseen seeds
+  (:mod:`tuner.report_front`).
 """
 from __future__ import annotations
 
@@ -272,12 +275,26 @@ def markdown(runs: list[Run]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def make_report(run_dirs: list[Path], out: Path | None = None) -> Path:
+def make_report(run_dirs: list[Path], out: Path | None = None, *, rescore_mission: Path | None = None,
+                rescore_seeds: int = 3) -> Path:
+    """Write the report of ``run_dirs`` to ``out``; the first run's gains are re-scored on
+    ``rescore_mission`` (default configs/missions/unseen_test.yaml) on ``rescore_seeds`` unseen seeds."""
+    from tuner import report_front
+
     runs = [Run(d) for d in run_dirs]
+    mission = Path(rescore_mission) if rescore_mission else Path(__file__).resolve().parents[1] / "configs" / \
+        "missions" / "unseen_test.yaml"
+    if rescore_seeds and not mission.is_file():
+        raise TunerError(f"{mission}: mission file not found (--rescore-mission)")
     out = Path(out) if out is not None else runs[0].root / "report"
     out.mkdir(parents=True, exist_ok=True)
     plot_progress(runs, out)
     plot_flights(runs[0], out)
     plot_decomposition(runs[0], out)
-    (out / "report.md").write_text(markdown(runs))
+    report_front.plot_front(runs[0], out)
+    text = markdown(runs)
+    rescored = report_front.rescore(runs[0], mission, rescore_seeds)
+    if rescored is not None:
+        text += "\n".join(report_front.rescore_markdown(rescored)) + "\n"
+    (out / "report.md").write_text(text)
     return out

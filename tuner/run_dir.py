@@ -36,6 +36,7 @@ FILES = {
     "rrd": "run.rrd",
     "best_flight": "best_flight.npz",
     "first_flight": "first_flight.npz",
+    "front": "front.jsonl",  # multi-objective runs (tuner.pareto.FRONT_FILE)
 }
 
 

@@ -21,12 +21,15 @@ def write_best_params(cfg, space, paths: RunPaths, entry: dict) -> None:
 
 
 def finish(cfg, space, paths: RunPaths, history: list[dict], backend, *, status: str, stop_reason, wall_s: float,
-           sessions: int, write_rrd: bool = True, now=None, cpu_s: dict | None = None) -> dict:
+           sessions: int, write_rrd: bool = True, now=None, cpu_s: dict | None = None, tracker=None) -> dict:
     """Write the summary of a session (and its best-flight files); returns it.
 
     ``now`` returns the timezone-aware time the summary states as ``finished_at``; ``cpu_s``
     is the session's CPU seconds (``tuner_process``: over the loop; ``evaluations``: in the
     backend's worker processes, or its thread of this process with one local worker).
+    ``tracker``: a multi-objective run's (:class:`tuner.objectives.Tracker`): ``front.jsonl`` is
+    written, the summary gains ``objectives`` (hypervolume per generation, reference point) and
+    the "best" evaluation (best.params, the replayed flight) is the front's knee.
     """
     from tuner.history import json_safe
 
@@ -34,6 +37,11 @@ def finish(cfg, space, paths: RunPaths, history: list[dict], backend, *, status:
     ok = [e for e in history if e.get("ok") and e.get("cost") is not None]
     best = min(ok, key=lambda e: (e["cost"], e["index"])) if ok else None
     first = min(history, key=lambda e: e["index"]) if history else None
+    objectives = None
+    if tracker is not None:
+        from tuner.objectives import finish_front
+
+        objectives, best = finish_front(tracker, history, paths.front)
     summary = {
         "campaign": cfg.name,
         "optimizer": cfg.optimizer,
@@ -61,14 +69,19 @@ def finish(cfg, space, paths: RunPaths, history: list[dict], backend, *, status:
                                            "params": best["params"]},
         "files": {"history": str(paths.history), "best_params": str(paths.best_params), "rrd": str(paths.rrd)},
     }
+    if objectives is not None:
+        summary["objectives"] = objectives
+    if cfg.flight_seeds:
+        summary["flight_seeds"], summary["aggregate"] = list(cfg.flight_seeds), cfg.aggregate
     if best is not None:
         write_best_params(cfg, space, paths, best)
-        summary.update(replay(cfg, paths, backend, best, first, write_rrd=write_rrd))
+        summary.update(replay(cfg, paths, backend, best, first, write_rrd=write_rrd, objectives=objectives))
     atomic_write_text(paths.summary, json.dumps(json_safe(summary), indent=1))
     return summary
 
 
-def replay(cfg, paths: RunPaths, backend, best: dict, first: dict | None, *, write_rrd: bool = True) -> dict:
+def replay(cfg, paths: RunPaths, backend, best: dict, first: dict | None, *, write_rrd: bool = True,
+           objectives: dict | None = None) -> dict:
     """Fly the best (and first) candidates again for their records: the rrd, the report, a reproducibility check."""
     from tuner.backends.base import EvalRequest
     from tuner.history import json_safe
@@ -99,7 +112,8 @@ def replay(cfg, paths: RunPaths, backend, best: dict, first: dict | None, *, wri
         from tuner.logging_rerun import write_run_rrd
 
         try:
-            write_run_rrd(paths.rrd, cfg, read_history(paths.history), flights["best"], first=flights.get("first"))
+            write_run_rrd(paths.rrd, cfg, read_history(paths.history), flights["best"], first=flights.get("first"),
+                          objectives=objectives)
         except ImportError as exc:
             out["rrd_error"] = f"rerun-sdk not available: {exc}"
     out["noise_model"] = (best.get("metrics") or {}).get("noise_model")

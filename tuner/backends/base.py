@@ -59,6 +59,7 @@ class EvalRequest:
     index: int
     params: dict  # PX4 name -> value
     want_record: bool = False  # return the flight record and SWL too (for logging the best flight)
+    seed: int | None = None  # turbulence seed of this flight (None: the setup's); robust scoring flies several
 
 
 @dataclass
@@ -76,6 +77,7 @@ class EvalResult:
     attempts: int = 1
     record: object = None  # FlightRecord when requested
     swl_dB: object = None  # per-row SWL when requested and available
+    per_seed: list | None = None  # robust scoring: each turbulence seed's result (tuner.robust)
 
     @classmethod
     def failure(cls, req: EvalRequest, error: str, wall_s: float = 0.0, attempts: int = 1) -> "EvalResult":

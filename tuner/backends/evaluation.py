@@ -149,7 +149,8 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     t0 = time.perf_counter()
     try:
         params = vehicle_values({**setup.fixed_params, **req.params})
-        rec, reason = fly_mission(setup.mission, params, seed=setup.seed, wind=setup.wind, vehicle=setup.vehicle,
+        seed = setup.seed if req.seed is None else req.seed
+        rec, reason = fly_mission(setup.mission, params, seed=seed, wind=setup.wind, vehicle=setup.vehicle,
                                   abort=setup.cost.abort)
     except SitlError as exc:
         # The vehicle refuses the values (NaN, PX4 hard limits): this candidate cannot be flown.
@@ -166,8 +167,10 @@ def score_flight(setup: EvalSetup, req: EvalRequest, rec, abort_reason: str | No
     """
     from tuner import noise_source
 
-    swl = noise_source.source_swl_dB(rec)
-    cb = flight_cost(rec, setup.cost, swl_dB=swl, abort_reason=abort_reason)
+    spec = setup.cost
+    swl = noise_source.source_swl_dB(rec) if spec.acoustics else None
+    heard = noise_source.receiver_levels(rec, spec.receiver_terms())
+    cb = flight_cost(rec, spec, swl_dB=swl, abort_reason=abort_reason, receivers=heard)
     res = EvalResult(req.index, dict(req.params), True, cb.total, cb.terms, cb.raw, cb.metrics,
                      wall_s=time.perf_counter() - t0)
     if req.want_record:

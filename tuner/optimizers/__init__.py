@@ -53,6 +53,7 @@ OPTIMIZERS: dict[str, str] = {
 MULTI_OBJECTIVE: dict[str, str] = {
     "nsga2": "tuner.optimizers.nsga2:NSGA2",
     "mobo": "tuner.optimizers.mobo:MultiObjectiveBO",
+    "random": "tuner.optimizers.random_search:RandomSearch",
 }
 
 _POSITIONAL = ("self", "dim", "seed", "warm_start")

@@ -108,7 +108,8 @@ class NSGA2(MultiObjectiveOptimizer):
         survivors = None
         if algo.is_initialized:
             X, F, G, rank, crowding = pop.get("X", "F", "G", "rank", "crowding")
-            survivors = {"X": X, "F": F, "G": G, "rank": rank.astype(np.int64), "crowding": crowding.astype(float)}
+            # pymoo leaves rank and crowding None on infeasible survivors (ranked by violation alone): NaN here
+            survivors = {"X": X, "F": F, "G": G, "rank": _floats(rank), "crowding": _floats(crowding)}
         return {
             "generation": self.generation,
             "survivors": survivors,
@@ -127,7 +128,8 @@ class NSGA2(MultiObjectiveOptimizer):
         self.generation = int(state["generation"])
         s = state["survivors"]
         if s is not None:
-            algo.pop = Population.new("X", s["X"], "F", s["F"], "G", s["G"], "rank", s["rank"], "crowding", s["crowding"])
+            algo.pop = Population.new("X", s["X"], "F", s["F"], "G", s["G"], "rank", _nones(s["rank"], int),
+                                      "crowding", _nones(s["crowding"], float))
             algo.is_initialized = True
             algo._set_optimum()
         algo.n_iter = state["n_iter"]
@@ -136,3 +138,12 @@ class NSGA2(MultiObjectiveOptimizer):
         self._off_ids = np.asarray(state["off_ids"], dtype=np.int64)
         self._off_F = np.asarray(state["off_F"], dtype=float).reshape(-1, self.n_objectives)
         self._off_cv = np.asarray(state["off_cv"], dtype=float)
+
+
+def _floats(values) -> np.ndarray:
+    return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+
+
+def _nones(values, kind) -> np.ndarray:
+    """Inverse of :func:`_floats`: pymoo's object array, None where NaN."""
+    return np.array([None if np.isnan(v) else kind(v) for v in np.asarray(values, dtype=float)], dtype=object)
