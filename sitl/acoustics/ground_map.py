@@ -37,11 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from sitl.acoustics.emission import rotor_energy_into
+from sitl.acoustics.emission import _tones_into as tones_into, rotor_energy_into
 from sitl.acoustics.geometry import rotation_matrices
 from sitl.vector_math import log_fast
 
-U_STEP = 0.006  # node spacing in u = sqrt(1 - cos zeta), near cells
+U_STEP = 0.016  # node spacing in u = sqrt(1 - cos zeta), near cells (0.006 before: maps within 0.08 dB of it)
 U_STEP_FAR = 0.016  # and far cells (the directivity's curvature: < 0.03 dB of interpolation error)
 NEAR_M = 8.0  # receivers closer to the vehicle centre than this are propagated rotor by rotor,
 GRAZING_M = 0.5  # and all of them while the vehicle is this low above them
@@ -152,8 +152,8 @@ def _absorption(abs_tab, abs_step, d, b):
 def _emission_rows(tab, tone_tmp, k_lo, k_hi, u_step, rotors, rpm, thrust, torque, with_tones, table, zstep,
                    shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi):
     """tab[k - k_lo] = the band energies of `rotors` (summed) toward u = k u_step. The BPF
-    tones (smooth in zeta, and a Bessel series each) are evaluated every TONE_EVERY nodes, as
-    the difference of the spectra with and without them, and interpolated in between."""
+    tones (smooth in zeta, and a Bessel series each) are evaluated every TONE_EVERY nodes and
+    interpolated in between."""
     for k in range(k_lo, k_hi + 1):
         row = tab[k - k_lo]
         row[:] = 0.0
@@ -168,19 +168,14 @@ def _emission_rows(tab, tone_tmp, k_lo, k_hi, u_step, rotors, rpm, thrust, torqu
     n_k = k_hi - k_lo + 1
     n_t = (n_k - 1 + TONE_EVERY - 1) // TONE_EVERY + 1  # tone nodes; the last one at or beyond k_hi
     for t in range(n_t):
-        full = tone_tmp[t]
-        full[:] = 0.0
-        broad = tone_tmp[n_t]
-        broad[:] = 0.0
+        tone = tone_tmp[t]
+        tone[:] = 0.0
         uk = (k_lo + t * TONE_EVERY) * u_step
         ck = max(-1.0, 1.0 - uk * uk)
         for r in rotors:
-            rotor_energy_into(full, ck, rpm[r], thrust[r], torque[r], True, table, zstep, shift_min, rpm_ref,
-                              kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
-            rotor_energy_into(broad, ck, rpm[r], thrust[r], torque[r], False, table, zstep, shift_min, rpm_ref,
-                              kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0, band_lo, band_hi)
-        for bb in range(nb):
-            full[bb] = max(full[bb] - broad[bb], 0.0)
+            if rpm[r] > 0.0:  # as rotor_energy_into: a stopped rotor is silent
+                tones_into(tone, ck, rpm[r], thrust[r], torque[r], n_harm, n_blades, r_eff, blade_vol, c0, rho0,
+                           band_lo, band_hi)
     for kk in range(n_k):
         t = kk // TONE_EVERY
         w = (kk - t * TONE_EVERY) / TONE_EVERY
@@ -229,10 +224,13 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
     on = np.zeros((BLOCK_FRAMES, max_cells), dtype=np.bool_)
     ub = np.empty((BLOCK_FRAMES, max_cells))  # far cells: u and distance from the centre, per frame
     db = np.empty((BLOCK_FRAMES, max_cells))
+    gb = np.empty((BLOCK_FRAMES, max_cells))  # far cells: spherical spreading 1 / (4 pi d^2)
+    cell_i = np.empty(max_cells, dtype=np.int64)
+    cell_j = np.empty(max_cells, dtype=np.int64)
     n_nodes = int(math.sqrt(2.0) / U_STEP) + 4
     node_tab = np.zeros((n_rot, n_nodes, nb))  # near cells: per rotor
     veh_tab = np.zeros((n_nodes, nb))
-    tone_tmp = np.zeros((n_nodes // TONE_EVERY + 3, nb))
+    tone_tmp = np.zeros((n_nodes // TONE_EVERY + 2, nb))
     far_tab = np.zeros((n_nodes, 6))  # far cells: (broadband, A) x 3 distance nodes
     node_lo = np.empty(n_rot, dtype=np.int64)
     hub = np.empty((n_rot, 3))
@@ -240,6 +238,8 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
     absd = np.empty((3, nb))
     prod = np.ones((BLOCK_FRAMES, 2))  # running products of the levels' energies (one log per ~20 cells)
     a_f = np.empty(BLOCK_FRAMES)
+    a_gap = np.empty(BLOCK_FRAMES)  # the F filter's decay from the previous frame's end to this frame's start
+    t_prev = np.empty(BLOCK_FRAMES)
     ser_lp_tmp = np.empty((BLOCK_FRAMES, max_cells if keep_series else 1), dtype=np.float32)
     ser_la_tmp = np.empty((BLOCK_FRAMES, max_cells if keep_series else 1), dtype=np.float32)
     one_rotor = np.empty(1, dtype=np.int64)
@@ -279,16 +279,20 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                     if not on[fi, m]:
                         continue
                     hit = True
-                    d = math.sqrt(h2 + vz * vz)
-                    db[fi, m] = d
+                    inv_d2 = 1.0 / (h2 + vz * vz)
+                    inv_d = math.sqrt(inv_d2)
+                    db[fi, m] = (h2 + vz * vz) * inv_d
+                    gb[fi, m] = inv_4pi * inv_d2
                     # The hubs' spread about the axis smears the angle: on the axis every rotor is
                     # seen at ~rho / d, where the centre's direction would give 0 (the emission has a
                     # slope at zeta = 0); far from it the smear is of second order.
-                    ub[fi, m] = math.sqrt(max(0.0, 1.0 - (vx * rot[f, 0, 2] + vy * rot[f, 1, 2] + vz * rot[f, 2, 2]) / d)
-                                          + half_rho2 / (d * d))
+                    ub[fi, m] = math.sqrt(max(0.0, 1.0 - (vx * rot[f, 0, 2] + vy * rot[f, 1, 2] + vz * rot[f, 2, 2]) * inv_d)
+                                          + half_rho2 * inv_d2)
                 if not hit:
                     continue
                 cells[m] = i * n + j
+                cell_i[m] = i
+                cell_j[m] = j
                 # Multi-frame blocks have no near cells; near the ground every receiver is grazing.
                 near[m] = nf == 1 and (db[0, m] < NEAR_M or zr - pos[f0, 2] < GRAZING_M)
                 if near[m]:
@@ -348,10 +352,13 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
             prod[fi, 0] = 1.0
             prod[fi, 1] = 1.0
             a_f[fi] = math.exp(-dur[f0 + fi] / TAU_FAST_S)
+            # A cell active in the frame before ends there (laf_t holds the same sum): one exp per frame, not per cell.
+            fp = f0 + fi - 1
+            t_prev[fi] = t_start[fp] + dur[fp] if fp >= 0 else -1.0
+            a_gap[fi] = math.exp(-max(t_start[f0 + fi] - t_prev[fi], 0.0) / TAU_FAST_S)
         for q in range(m):
-            c = cells[q]
-            ci = c // n
-            cj = c - ci * n
+            ci = cell_i[q]
+            cj = cell_j[q]
             if near[q]:  # every rotor from its hub; absorption at the centre distance
                 band[:] = 0.0
                 for r in range(n_rot):
@@ -369,6 +376,9 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                     e = band[bb] * _absorption(abs_tab, abs_step, dcen[q], bb)
                     ez_near += e
                     ea_near += e * aw_lin[bb]
+            # The cell's accumulators stay in registers over the block's frames.
+            acc_z, acc_a, mz, ma = e_z[ci, cj], e_a[ci, cj], lz_max[ci, cj], la_max[ci, cj]
+            y, yt, ymax = laf_y[ci, cj], laf_t[ci, cj], laf_max[ci, cj]
             for fi in range(nf):
                 if not on[fi, q]:
                     continue
@@ -383,26 +393,27 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                     l0 = 2.0 * (xd - 0.5) * (xd - 1.0)
                     l1 = -4.0 * xd * (xd - 1.0)
                     l2 = 2.0 * xd * (xd - 0.5)
-                    g = inv_4pi / (db[fi, q] * db[fi, q]) * s_f[f]
+                    g = gb[fi, q] * s_f[f]
                     ez = g * ((1.0 - w) * (l0 * far_tab[k, 0] + l1 * far_tab[k, 1] + l2 * far_tab[k, 2])
                               + w * (l0 * far_tab[k + 1, 0] + l1 * far_tab[k + 1, 1] + l2 * far_tab[k + 1, 2]))
                     ea = g * ((1.0 - w) * (l0 * far_tab[k, 3] + l1 * far_tab[k, 4] + l2 * far_tab[k, 5])
                               + w * (l0 * far_tab[k + 1, 3] + l1 * far_tab[k + 1, 4] + l2 * far_tab[k + 1, 5]))
-                e_z[ci, cj] += ez * dur[f]
-                e_a[ci, cj] += ea * dur[f]
-                lz_max[ci, cj] = max(lz_max[ci, cj], ez)
-                la_max[ci, cj] = max(la_max[ci, cj], ea)
+                acc_z += ez * dur[f]
+                acc_a += ea * dur[f]
+                mz = max(mz, ez)
+                ma = max(ma, ea)
                 # F time weighting of the frame's constant level (exact at the frame's end,
                 # where the maximum of a rising response lies); decay over frames out of range.
-                y = laf_y[ci, cj]
-                gap = t_start[f] - laf_t[ci, cj]
-                if gap > 1e-9:
-                    y *= math.exp(-gap / TAU_FAST_S)
+                if yt == t_prev[fi]:
+                    y *= a_gap[fi]
+                else:
+                    gap = t_start[f] - yt
+                    if gap > 1e-9:
+                        y *= math.exp(-gap / TAU_FAST_S)
                 a = a_f[fi]
                 y = y * a + ea * (1.0 - a)
-                laf_y[ci, cj] = y
-                laf_t[ci, cj] = t_start[f] + dur[f]
-                laf_max[ci, cj] = max(laf_max[ci, cj], y)
+                yt = t_start[f] + dur[f]
+                ymax = max(ymax, y)
                 ezc, eac = max(ez, 1.0), max(ea, 1.0)
                 n_active[f] += 1
                 if keep_series:
@@ -414,6 +425,8 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                     sum_la[f] += _DB_PER_LN * log_fast(pa)
                     pz, pa = 1.0, 1.0
                 prod[fi, 0], prod[fi, 1] = pz, pa
+            e_z[ci, cj], e_a[ci, cj], lz_max[ci, cj], la_max[ci, cj] = acc_z, acc_a, mz, ma
+            laf_y[ci, cj], laf_t[ci, cj], laf_max[ci, cj] = y, yt, ymax
         for fi in range(nf):
             sum_lp[f0 + fi] += _DB_PER_LN * log_fast(prod[fi, 0])
             sum_la[f0 + fi] += _DB_PER_LN * log_fast(prod[fi, 1])
