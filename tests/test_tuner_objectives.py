@@ -205,3 +205,25 @@ def test_random_search_runs_the_same_campaign_and_its_front_reaches_run_rrd(tmp_
 
     paths = set(RrdReader(tmp_path / "run" / "run.rrd").store().schema().entity_paths())
     assert {"/front/evaluations", "/front/hypervolume", "/world/best/trajectory"} <= paths
+
+
+def test_report_plots_the_front_and_rescores_on_an_unseen_mission_and_seeds(tmp_path, capsys, nsga2_run):
+    from tuner.report import Run
+    from tuner.report_front import plot_front, rescore, rescore_markdown
+
+    # (tuner report's own figures are the single-objective ones; its multi-objective part is this)
+    run, summary = nsga2_run
+    unseen = tmp_path / "unseen.yaml"
+    unseen.write_text(HOP.replace("name: hop", "name: unseen").replace("x: 30, y: 0", "x: 0, y: 25"))
+    r = Run(run)
+    assert plot_front(r, tmp_path) == ["front_pairs.png", "front_gains.png"]
+    got = rescore(r, unseen, 2)
+    assert got["seeds"] == [1, 2]  # the search flew seed 0
+    chosen, base = got["flights"]["chosen"], got["flights"]["warm start"]
+    assert chosen["index"] == summary["objectives"]["knee"] and base["index"] == 0
+    assert base["per_seed"][0]["mission_time"] != base["per_seed"][1]["mission_time"]  # two turbulence seeds
+    assert chosen["mean"]["mission_time"] == pytest.approx(np.mean([p["mission_time"] for p in chosen["per_seed"]]))
+    md = "\n".join(rescore_markdown(got))
+    assert f"`{unseen}` in turbulence, seeds 1, 2 (none used in the search)" in md and "| lamax_max_dBA |" in md
+    one_line_error(cli(capsys, "report", str(run), "--rescore-mission", str(tmp_path / "nope.yaml")),
+                   "nope.yaml: mission file not found")

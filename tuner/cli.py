@@ -268,12 +268,14 @@ def _fly(args) -> int:
 
     from tuner.backends import make_backend
     from tuner.backends.base import EvalRequest, EvalSetup
-    from tuner.cost import TERMS, UNITS, CostSpec
+    from dataclasses import replace
+
+    from tuner.cost import RECEIVER_TERMS, TERMS, UNITS, CostSpec
     from tuner.errors import TunerError
     from tuner.history import json_safe
 
     cost_path = Path(args.cost) if args.cost else _repo_configs() / "cost.yaml"
-    spec = CostSpec.load(cost_path)
+    spec = replace(CostSpec.load(cost_path), receivers=RECEIVER_TERMS)  # every receiver objective in metrics
     params = {}
     if args.params:
         from sitl.params.store import read_params_file
