@@ -20,7 +20,7 @@ from sitl.aero.surrogate import (
     without_affine_table,
 )
 from sitl.aero.surrogate_network import BATCH_BLOCK, LAYER_SIZES, OUTPUTS, WORK_SIZE, surrogate_batch_work, surrogate_predict
-from sitl.aero.surrogate_table import affine_table_coverage
+from sitl.aero.surrogate_table import affine_table_coverage, cached_affine_table
 from sitl.vector_math import expm1_fast, fast_sinh
 from sitl.errors import ConfigError
 
@@ -221,6 +221,21 @@ def test_affine_table_is_the_network_everywhere(s):
     # AND most of the domain is proven affine (what makes the batch fast)
     cov = affine_table_coverage(s)
     assert cov["clean"] > 0.85 and cov["no_candidate"] < 1e-3, cov
+
+
+def test_cached_affine_table_is_the_derived_one_and_a_broken_cache_is_derived_again(s, tmp_path, monkeypatch):
+    from sitl.aero.surrogate import DEFAULT_SURROGATE
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    bare = without_affine_table(s)
+    written = cached_affine_table(bare, DEFAULT_SURROGATE)  # derived, then kept
+    (cache,) = tmp_path.glob("surrogate_table_*.npz")
+    read = cached_affine_table(bare, DEFAULT_SURROGATE)  # read back
+    cache.write_bytes(b"not an npz")
+    rederived = cached_affine_table(bare, DEFAULT_SURROGATE)
+    for t in (written, read, rederived):  # s: load_surrogate's table (what the other tests check against the network)
+        assert all(np.array_equal(getattr(t, f), getattr(s, f)) and getattr(t, f).dtype == getattr(s, f).dtype
+                   for f in s._fields)
 
 
 def test_batch_results_do_not_depend_on_how_points_are_split(s):

@@ -293,6 +293,36 @@ def test_ftp_open_read_burst_and_errors():
     assert _replies(sent)[-1][7] == b"Ff.bin\t2048\x00"
 
 
+def test_ftp_burst_goes_several_frames_to_a_datagram_that_every_parser_splits():
+    from sitl.mavlink.transport import DATAGRAM_BYTES
+    from tuner.link.ftp import fast_ftp_replies
+
+    class Wire(UdpTransport):
+        def __init__(self):
+            self.datagrams, self.send_errors = [], 0
+
+        def _sendto(self, datagram, peer):
+            self.datagrams.append(datagram)
+            return True
+
+    # GIVEN a file whose chunks end in zero bytes now and then (MAVLink 2 cuts those: shorter frames)
+    content = bytes(np.random.default_rng(1).integers(0, 3, 128 * DATA_MAX, dtype=np.uint8))
+    wire, peer = Wire(), _peer()
+    svc = FtpService(Files({"f.bin": content}), Sent(), send_many=wire.send_many)
+    _ftp(svc, peer, 1, OP_OPEN_RO, data=b"f.bin")
+    _ftp(svc, peer, 2, OP_BURST, session=0, offset=0, size=DATA_MAX)
+    # THEN one burst of 128 frames travels in datagrams of at most DATAGRAM_BYTES, several frames each
+    assert 128 / 6 <= len(wire.datagrams) <= 128 / 4 and max(map(len, wire.datagrams)) <= DATAGRAM_BYTES
+    # AND pymavlink's parser and the tuner's fast path read the same 128 chunks, in order, seq by seq
+    ground = M.MAVLink(None, 245, 190)
+    parsed = [unpack_ftp(bytes(m.payload)) for d in wire.datagrams for m in ground.parse_buffer(d)]
+    fast = [r for d in wire.datagrams for r in fast_ftp_replies(d, 245)]
+    assert fast == parsed and len(fast) == 128
+    assert [r[6] for r in fast] == [k * DATA_MAX for k in range(128)] and [r[5] for r in fast][-2:] == [0, 1]
+    assert b"".join(r[7] for r in fast) == content
+    assert [r[0] for r in fast] == [(3 + k) & 0xFFFF for k in range(128)]
+
+
 # --- the vehicle model ----------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def sim():

@@ -43,7 +43,7 @@ from numba import njit
 
 from sitl.aero.surrogate_network import (BATCH_BLOCK, DENSE_BLOCK, LAYER_SIZES, MAX_CANDIDATES, MAX_CHECKS, N_HIDDEN,
                                          WORK_SIZE, RotorSurrogate, _dense_block, _dense_scratch, _heads3)
-from sitl.aero.surrogate_table import with_affine_table
+from sitl.aero.surrogate_table import cached_affine_table
 from sitl.errors import ConfigError
 from sitl.vector_math import fast_sinh
 
@@ -81,7 +81,7 @@ def load_surrogate(path: str | Path | None = None) -> RotorSurrogate:
     expected = [(LAYER_SIZES[k], LAYER_SIZES[k + 1]) for k in range(4)]
     if [s.w1t.shape, s.w2t.shape, s.w3t.shape, s.w4t.shape] != expected:
         raise ConfigError(f"{p}: layer shapes differ from {LAYER_SIZES}")
-    s = with_affine_table(s)
+    s = cached_affine_table(s, p)
     if key is not None:
         _LOADED[key] = s
     return s

@@ -37,8 +37,8 @@ class RotorSurrogate(NamedTuple):
     (module docstring); ``domain`` = [rpm_min, rpm_max,
     v_min, v_max]; ``rotor`` = [diameter_m, rho_kg_m3].
 
-    Derived at load by sitl.aero.surrogate_table (never saved; empty: every point runs
-    the full network): ``cell_region`` (uint16 per grid cell, rpm-major: its region q,
+    Derived at load by sitl.aero.surrogate_table (not in the weights file; cached beside the
+    compiled kernels; empty: every point runs the full network): ``cell_region`` (uint16 per grid cell, rpm-major: its region q,
     or n_regions + b for boundary cell b), ``region_affine`` (per region, heads T, Q, P: the
     pre-sinh argument y = c + a_rpm rpm + a_v V as [c, a_rpm, a_v] * 3),
     ``region_units`` (per region, the 64 hidden pre-activations z as [c, a_rpm, a_v] * 64),

@@ -14,9 +14,15 @@ whose z_u^P changes sign over the cell; at a point, the first candidate whose li
 units have the right sign there is the network's region (exact, the other units are
 settled over the whole cell). Points where none holds run the full network.
 
-Built by ``load_surrogate`` in ~0.2 s (numba); nothing is stored on disk.
+Built by ``load_surrogate`` (~0.4 s of CPU in numba) once per weights file and version of
+this code, then kept beside the compiled kernels (``cached_affine_table``): a vehicle
+process starts without deriving it again.
 """
 from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -285,6 +291,38 @@ def with_affine_table(s: RotorSurrogate, cells: tuple[int, int] = GRID_CELLS) ->
     return s._replace(cell_region=cell_region, region_affine=heads, region_units=units, bnd_cand=bnd_cand,
                       bnd_units=bnd_units, bnd_pair=bnd_pair, bnd_pair_check=bnd_pair_check,
                       bnd_tri=bnd_tri, bnd_tri_check=bnd_tri_check, grid=grid)
+
+
+_TABLE_FIELDS = RotorSurrogate._fields[15:]  # what with_affine_table derives
+
+
+def cached_affine_table(s: RotorSurrogate, weights: Path, cells: tuple[int, int] = GRID_CELLS) -> RotorSurrogate:
+    """:func:`with_affine_table` of the surrogate loaded from ``weights``, read from the numba cache
+    directory when derived before (keyed by the weights, this code and the library versions);
+    derived and written there otherwise. No cache directory, or one that cannot be written: derived."""
+    directory = os.environ.get("NUMBA_CACHE_DIR")
+    if not directory:
+        return with_affine_table(s, cells)
+    import numba
+
+    h = hashlib.sha1(repr((tuple(cells), np.__version__, numba.__version__)).encode())
+    for p in (weights, Path(__file__), Path(__file__).with_name("surrogate_network.py")):
+        h.update(p.read_bytes())
+    path = Path(directory) / f"surrogate_table_{h.hexdigest()[:16]}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return s._replace(**{name: z[name] for name in _TABLE_FIELDS})
+    except (OSError, KeyError, ValueError):
+        pass  # not derived yet (or a partial file): derive it
+    t = with_affine_table(s, cells)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
+        np.savez(tmp, **{name: getattr(t, name) for name in _TABLE_FIELDS})
+        tmp.replace(path)
+    except OSError:
+        pass
+    return t
 
 
 def affine_table_coverage(s: RotorSurrogate) -> dict:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import struct
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_FILE_NOT_FOUND, ERR_FILE_PROTECTED,
+from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, FTP_HEADER, ERR_FILE_NOT_FOUND, ERR_FILE_PROTECTED,
                                    ERR_INVALID_SESSION, ERR_NO_SESSIONS, ERR_UNKNOWN_COMMAND, OP_ACK,
                                    OP_BURST, OP_CRC32, OP_CREATE, OP_LIST, OP_MKDIR, OP_NAK, OP_NONE,
                                    OP_OPEN_RO, OP_OPEN_WO, OP_READ, OP_REMOVE_FILE, OP_RENAME, OP_RESET,
@@ -99,9 +99,10 @@ class VirtualFiles:
 
 class FtpService:
     def __init__(self, files: VirtualFiles, send, system_id: int = 1, component_id: int = 1,
-                 burst_packets: int = 128):
+                 burst_packets: int = 128, send_many=None):
         self.files = files
         self.send = send
+        self.send_many = send_many  # a burst's packets in one call: the transport packs them into few datagrams
         self.system_id = system_id
         self.component_id = component_id
         self.burst_packets = burst_packets
@@ -202,15 +203,22 @@ class FtpService:
         return self._ack(seq, session, OP_LIST, offset=offset, data=out)
 
     def _burst(self, peer, seq, session, content: bytes, offset: int) -> None:
-        end = len(content)
-        for k in range(self.burst_packets):
+        # pack_ftp's layout inline, unpadded (MAVLink 2 drops trailing zeros anyway): a flight
+        # record is ~12 000 of these packets.
+        n = min(self.burst_packets, -(-(len(content) - offset) // DATA_MAX))
+        targets = bytes((0, peer.system_id, peer.component_id))
+        head, template = FTP_HEADER.pack, self._template
+        msgs = []
+        for k in range(n):
             chunk = content[offset:offset + DATA_MAX]
-            last = offset + len(chunk) >= end or k == self.burst_packets - 1
-            self.send(self._out(peer, pack_ftp(seq + 1 + k, session, OP_ACK, OP_BURST, offset=offset, data=chunk,
-                                               burst_complete=1 if last else 0)), peer)
-            offset += len(chunk)
-            if last:
-                break
+            msgs.append(RawMessage(template, targets + head((seq + 1 + k) & 0xFFFF, session, OP_ACK, len(chunk),
+                                                            OP_BURST, k == n - 1, 0, offset) + chunk))
+            offset += DATA_MAX
+        if self.send_many is not None:
+            self.send_many(msgs, peer)
+            return
+        for m in msgs:
+            self.send(m, peer)
 
     def forget(self, peer) -> None:
         peer.state.pop("ftp", None)

@@ -125,7 +125,8 @@ class VehicleServer:
         self.missions = MissionService(self.vehicle, send, self.statustext, sysid, compid, wall=wall)
         self.commands = CommandService(self.vehicle, self.telemetry, self.params, self.metadata, send,
                                        self.statustext, self._after_reset, sysid, compid)
-        self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid)
+        self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid,
+                              send_many=transport.send_many)
         self.logs = LogService(self.records, send, sysid, compid)
         self._routes = {}
         for t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):

@@ -30,6 +30,10 @@ from sitl.mavlink.wire import setup_signing
 MAX_PEERS = 16
 MAX_DORMANT = 64
 _RCVBUF_BYTES = 4 * 1024 * 1024
+# Frames of a bulk transfer go several to a datagram: MAVLink is a byte stream and every parser
+# (pymavlink, QGroundControl, MAVSDK) reads all the frames of a datagram. At most this many
+# bytes, under an Ethernet MTU (no IP fragments) and the 2048-byte buffers of common clients.
+DATAGRAM_BYTES = 1400
 
 
 @dataclass
@@ -192,6 +196,24 @@ class UdpTransport:
         for p in targets:
             self._send_one(msg, p)
 
+    def send_many(self, msgs, peer: Peer) -> None:
+        """Send ``msgs`` in order to one peer, packed into as few datagrams of at most DATAGRAM_BYTES as fit."""
+        mav = peer.codec
+        datagram = b""
+        for msg in msgs:
+            try:
+                buf = msg.pack(mav)
+            except Exception:
+                self.send_errors += 1
+                continue
+            mav.seq = (mav.seq + 1) & 0xFF
+            if datagram and len(datagram) + len(buf) > DATAGRAM_BYTES:
+                self._sendto(datagram, peer)
+                datagram = b""
+            datagram += buf
+        if datagram:
+            self._sendto(datagram, peer)
+
     def _send_one(self, msg, peer: Peer) -> bool:
         mav = peer.codec
         try:
@@ -200,8 +222,11 @@ class UdpTransport:
             self.send_errors += 1
             return False
         mav.seq = (mav.seq + 1) & 0xFF
+        return self._sendto(buf, peer)
+
+    def _sendto(self, datagram: bytes, peer: Peer) -> bool:
         try:
-            self.sock.sendto(buf, peer.address)
+            self.sock.sendto(datagram, peer.address)
             return True
         except OSError as exc:
             # A full socket buffer or an unreachable endpoint loses this packet, as UDP does.

@@ -15,6 +15,8 @@ import struct
 import time
 import zlib
 
+from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C
+
 from sitl.mavlink.dialect import mavlink
 from sitl.params.store import MAV_PARAM_TYPE_REAL32
 
@@ -33,23 +35,23 @@ def raw_payload(msg) -> bytes:
 
 
 _HEADER_V2 = struct.Struct("<BBBBBBBHB")
+_CRC16 = struct.Struct("<H")
+_BYTE = [bytes((b,)) for b in range(256)]
 
 
 def encode_v2(mav, msg_id: int, crc_extra: int, payload: bytes) -> bytes:
     """A MAVLink 2 frame of ``payload`` with the codec's seq, ids and signing (as pymavlink packs it).
 
-    Leaner than pymavlink's generic path; used for the tens of thousands of FTP burst
-    packets of a flight record. The caller advances ``mav.seq`` (as for pymavlink's pack).
+    Leaner than pymavlink's generic path; used for the ~12 000 FTP burst packets of a
+    flight record. The caller advances ``mav.seq`` (as for pymavlink's pack).
     """
-    plen = len(payload)
-    while plen > 1 and payload[plen - 1] == 0:  # MAVLink 2 drops trailing zero bytes
-        plen -= 1
+    body = payload.rstrip(b"\x00") or payload[:1]  # MAVLink 2 drops trailing zero bytes (keeps one)
     signing = mav.signing
-    frame = _HEADER_V2.pack(MAVLINK2_MARKER, plen, 1 if signing.sign_outgoing else 0, 0, mav.seq, mav.srcSystem,
-                            mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16) + payload[:plen]
-    crc = mavlink.x25crc(frame[1:] + bytes((crc_extra,))).crc
-    frame += struct.pack("<H", crc)
-    if signing.sign_outgoing:
+    signed = signing.sign_outgoing
+    frame = _HEADER_V2.pack(MAVLINK2_MARKER, len(body), 1 if signed else 0, 0, mav.seq, mav.srcSystem,
+                            mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16) + body
+    frame += _CRC16.pack(mcrf4xx(_BYTE[crc_extra], mcrf4xx(memoryview(frame)[1:])))
+    if signed:
         frame += struct.pack("<BQ", signing.link_id, signing.timestamp)[:7]
         frame += hashlib.sha256(signing.secret_key + frame).digest()[:6]
         signing.timestamp += 1

@@ -30,7 +30,7 @@ from sitl.mavlink.wire import crc32_px4
 _FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL  # < 256: one byte of the 3-byte id
 _FTP_CRC_EXTRA = bytes((mavlink.MAVLink_file_transfer_protocol_message.crc_extra,))
 _PAYLOAD_LEN = 254  # target_network, target_system, target_component, then the 251-byte FTP payload
-_MIN_FRAME = 10 + 3 + FTP_HEADER.size + 2  # header, targets, FTP header, CRC
+_MIN_FRAME = 10 + 1 + 2  # header, one payload byte (MAVLink 2 cuts trailing zeros), CRC
 
 
 class FtpError(RuntimeError):
@@ -39,9 +39,9 @@ class FtpError(RuntimeError):
 
 def fast_ftp_reply(data: bytes, system_id: int) -> tuple | None:
     """:func:`~sitl.mavlink.protocol.unpack_ftp` of an unsigned MAVLink 2 FILE_TRANSFER_PROTOCOL frame
-    for us, straight from the datagram; None for anything else (left to pymavlink's parser).
+    for us (``data`` is exactly the frame); None for anything else (left to pymavlink's parser).
 
-    A flight record is ~31 000 of these: one CRC call over the frame in place, one header
+    A flight record is ~12 000 of these: one CRC call over the frame in place, one header
     unpack, one copy of the data.
     """
     n = len(data)
@@ -50,13 +50,32 @@ def fast_ftp_reply(data: bytes, system_id: int) -> tuple | None:
         return None
     if mcrf4xx(_FTP_CRC_EXTRA, mcrf4xx(memoryview(data)[1:n - 2])) != data[n - 2] | (data[n - 1] << 8):
         return None
-    if data[11] not in (0, system_id):
-        return None
     if n < 12 + _PAYLOAD_LEN:  # MAVLink 2 cut the payload's trailing zero bytes: put them back
         data = data[:n - 2].ljust(10 + _PAYLOAD_LEN, b"\x00") + data[n - 2:]
+    if data[11] not in (0, system_id):
+        return None
     seq, session, opcode, size, req_op, burst, _pad, offset = FTP_HEADER.unpack_from(data, 13)
     size = min(size, DATA_MAX)
     return seq, session, opcode, size, req_op, burst, offset, data[25:25 + size]
+
+
+def fast_ftp_replies(data: bytes, system_id: int) -> list | None:
+    """:func:`fast_ftp_reply` of every frame of a datagram (the vehicle sends a burst several frames to
+    a datagram); None if any frame is something else (the datagram is left to pymavlink's parser)."""
+    n = len(data)
+    if n >= 2 and n == 12 + data[1]:
+        reply = fast_ftp_reply(data, system_id)
+        return None if reply is None else [reply]
+    out = []
+    pos = 0
+    while pos < n:
+        end = pos + 12 + data[pos + 1] if pos + 1 < n else n + 1
+        reply = fast_ftp_reply(data[pos:end], system_id) if end <= n else None
+        if reply is None:
+            return None
+        out.append(reply)
+        pos = end
+    return out
 
 
 class Ftp:
@@ -69,6 +88,7 @@ class Ftp:
         self.pipeline = max(1, pipeline)
         self.read_window = max(1, read_window)  # ReadFile requests in flight while filling gaps
         self._seq = 0
+        self._pending: deque = deque()  # replies unpacked from a datagram, not read yet
 
     # --- plumbing ------------------------------------------------------------------
     def _send(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size: int | None = None) -> int:
@@ -83,18 +103,24 @@ class Ftp:
 
     def _replies(self, timeout_s: float):
         """FTP replies from the vehicle, unpacked (:func:`~sitl.mavlink.protocol.unpack_ftp`), until
-        ``timeout_s`` passes without one."""
+        ``timeout_s`` passes without one.
+
+        A consumer that stops early leaves the rest of a datagram's replies for the next call.
+        """
         link = self.link
         fast = not link.signing
         system_id = link.system_id
+        pending = self._pending
+        while pending:
+            yield pending.popleft()
         for data in link.datagrams(timeout_s):
-            reply = fast_ftp_reply(data, system_id) if fast else None
-            if reply is not None:
-                yield reply
-                continue
-            for msg in link.parse(data):
-                if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, system_id):
-                    yield unpack_ftp(bytes(msg.payload))
+            replies = fast_ftp_replies(data, system_id) if fast else None
+            if replies is None:
+                replies = [unpack_ftp(bytes(msg.payload)) for msg in link.parse(data)
+                           if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, system_id)]
+            pending.extend(replies)
+            while pending:
+                yield pending.popleft()
 
     def _rto(self, attempt: int = 0) -> float:
         """Wait before a resend: the link's round-trip estimate (sitl/mavlink/rtt.py), at most timeout_s."""
