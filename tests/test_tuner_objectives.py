@@ -227,3 +227,13 @@ def test_report_plots_the_front_and_rescores_on_an_unseen_mission_and_seeds(tmp_
     assert f"`{unseen}` in turbulence, seeds 1, 2 (none used in the search)" in md and "| lamax_max_dBA |" in md
     one_line_error(cli(capsys, "report", str(run), "--rescore-mission", str(tmp_path / "nope.yaml")),
                    "nope.yaml: mission file not found")
+
+
+def test_the_example_config_is_a_valid_robust_multi_objective_campaign():
+    from tuner.config import load_campaign
+
+    cfg = load_campaign(CONFIGS / "campaigns" / "multi_objective_example.yaml")
+    spec = cfg.objective_spec()
+    assert spec.objectives == ("mission_time", "energy", "lamax_max_dBA") and cfg.optimizer == "nsga2"
+    assert cfg.flight_seeds == [0, 1, 2] and cfg.flight_seed == 0 and cfg.aggregate == "cvar_0.8"
+    assert cfg.cost().receiver_terms() == ("lamax_max_dBA",)  # named, so computed at weight 0
