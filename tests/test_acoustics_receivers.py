@@ -112,6 +112,30 @@ def test_objectives_do_not_depend_on_rate_or_grid(mission_objectives):
         assert other["sharpness_acum"] == pytest.approx(base["sharpness_acum"], rel=0.03)
 
 
+def test_windowed_loudness_is_exactly_that_of_every_frame(monkeypatch):
+    # N5 and sharpness from the frames near the loudest plus the envelope of the others (one
+    # mosqito call) equal those of every frame within reach: with the default window, with a
+    # window so narrow that the envelope check fails and it widens, and with all frames
+    import sitl.acoustics.receivers as receivers
+
+    arrays = {k: np.ascontiguousarray(v, dtype=float) for k, v in mission_like(0.008).items()}
+    model = emission_model_for(CFG, GEO)
+    calls = []
+    mosqito = receivers.zwicker_loudness
+    monkeypatch.setattr(receivers, "zwicker_loudness", lambda lv, *a: calls.append(lv.shape[1]) or mosqito(lv, *a))
+    got = {}
+    for window in (receivers.LOUDNESS_WINDOW_DB, 0.05, 1e9):
+        monkeypatch.setattr(receivers, "LOUDNESS_WINDOW_DB", window)
+        got[window] = receivers._loudness_at(-50.0, -10.0, arrays, model, CFG)  # under the climb
+    assert got[0.05] == got[1e9] and got[receivers.LOUDNESS_WINDOW_DB] == got[1e9] and got[1e9][0] > 1.0
+    n_all = calls[-1]
+    assert calls[0] < n_all - 1 and len(calls) > 3  # the default window leaves frames out; 0.05 dB widened
+    # the bound it rests on: no frame is louder than the band-wise maximum of the frames
+    levels = 40.0 + 25.0 * np.random.default_rng(1).random((26, 40))
+    n, _ = zwicker_loudness(np.c_[levels, levels.max(axis=1)], model.bands.centres_Hz)
+    assert n[:-1].max() <= n[-1]
+
+
 def test_loudness_matches_mosqito_reference_case():
     # ISO 532-1's reference: a 1 kHz tone at 60 dB SPL, about 4 sone; mosqito from the signal,
     # ours from the third-octave levels of the same signal (mosqito's filter bank)

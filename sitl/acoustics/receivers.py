@@ -111,14 +111,34 @@ def objectives_of(result: AcousticResult, arrays: dict, model, cfg: AcousticsCon
     return out
 
 
+LOUDNESS_WINDOW_DB = 10.0  # loudness first for the frames within this of the loudest (A-weighted) frame
+
+
 def _loudness_at(north_m: float, east_m: float, arr: dict, model, cfg: AcousticsConfig) -> tuple[float, float]:
-    """(N5 sone, sharpness acum) at one receiver over the frames the vehicle is within reach."""
+    """(N5 sone, sharpness acum) at one receiver over the frames the vehicle is within reach.
+
+    Exactly the N5 and sharpness of every such frame's loudness, computed for fewer frames:
+    ISO 532-1 loudness does not decrease when a band level rises, so no frame is louder than
+    the band-wise maximum (envelope) of the frames. Loudness is computed for the frames
+    within LOUDNESS_WINDOW_DB of the loudest A-weighted level, together with the envelope of
+    the others (one mosqito call); when the envelope is quieter than the N5 of the computed
+    frames, the others cannot reach N5 (nor the frames above it that set the sharpness), so
+    both are exact. Otherwise the window widens (at most to all frames)."""
     t = arr["t_s"]
     step = np.diff(np.r_[t[0] - (t[1] - t[0] if t.shape[0] > 1 else cfg.frame_dt_s), t])
     origin = float(t[0] - step[0])
     ids = frame_ids(t, step, origin, cfg.frame_dt_s)
-    fr = build_frames(ids, origin, cfg.frame_dt_s, step, arr["position_ned_m"], arr["quaternion_wxyz"],
-                      arr["rotor_rpm"], arr["rotor_thrust_N"], arr["rotor_torque_Nm"], model.rpm_exponent)
+    pos = arr["position_ned_m"]
+    # Only the frames whose middle step is within reach (their geometry), built from their own steps.
+    starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
+    mid = (starts + np.r_[starts[1:], ids.shape[0]] - 1) // 2
+    reach = (pos[mid, 0] - north_m) ** 2 + (pos[mid, 1] - east_m) ** 2 <= cfg.grid.radius_m ** 2
+    if not reach.any():
+        return math.nan, math.nan
+    rows = np.isin(ids, ids[starts[reach]])
+    fr = build_frames(ids[rows], origin, cfg.frame_dt_s, step[rows], pos[rows], arr["quaternion_wxyz"][rows],
+                      arr["rotor_rpm"][rows], arr["rotor_thrust_N"][rows], arr["rotor_torque_Nm"][rows],
+                      model.rpm_exponent)
     a = cfg.atmosphere
     alpha = absorption_dB_per_m(model.bands.centres_Hz, a.temperature_C, a.humidity_pct, a.pressure_kPa)
     bands = np.zeros((len(fr), model.bands.n))
@@ -127,11 +147,27 @@ def _loudness_at(north_m: float, east_m: float, arr: dict, model, cfg: Acoustics
                    True, *model.params(), alpha, north_m, east_m, cfg.grid.height_m, cfg.grid.radius_m, bands, active)
     if not active.any():
         return math.nan, math.nan
-    levels = 10.0 * np.log10(np.maximum(bands[active], 1e-12)).T
-    n, s = zwicker_loudness(levels, model.bands.centres_Hz, cfg.receivers.field_type)
+    levels = 10.0 * np.log10(np.maximum(bands[active], 1e-12))  # (frames, bands)
     dur = fr.duration_s[active]
+    la = 10.0 * np.log10(np.maximum(bands[active] @ (10.0 ** (0.1 * model.bands.a_weights_dB)), 1e-12))
+    window = LOUDNESS_WINDOW_DB
+    while True:
+        near = la >= la.max() - window
+        rest = ~near
+        spectra = levels[near] if not rest.any() else np.vstack([levels[near], levels[rest].max(axis=0)])
+        n, s = zwicker_loudness(spectra.T, model.bands.centres_Hz, cfg.receivers.field_type)
+        n5, sharp = n5_and_sharpness(n[:near.sum()], s[:near.sum()], dur[near], math.fsum(dur))
+        if not rest.any() or n[-1] < n5:
+            return n5, sharp
+        window = max(2.0 * window, LOUDNESS_WINDOW_DB)
+
+
+def n5_and_sharpness(n: np.ndarray, s: np.ndarray, dur: np.ndarray, total_s: float) -> tuple[float, float]:
+    """N5: the loudness exceeded during 5 % of total_s by the frames (loudness n, duration dur, in
+    time order; frames not given are quieter than N5); sharpness: the duration-weighted mean of
+    s over the frames at least as loud as N5."""
     order = np.argsort(-n, kind="stable")
     cum = np.cumsum(dur[order])
-    n5 = float(n[order][np.searchsorted(cum, 0.05 * cum[-1])])
+    n5 = float(n[order][min(int(np.searchsorted(cum, 0.05 * total_s)), n.shape[0] - 1)])
     loud = n >= n5
     return n5, float(np.sum(s[loud] * dur[loud]) / np.sum(dur[loud]))
