@@ -166,3 +166,22 @@ def test_an_aborted_flight_is_judged_alike_however_far_past_the_abort_it_was_flo
     for other in (fine, whole):
         assert other.cost == pytest.approx(coarse.cost, rel=1e-12)
         assert other.terms == pytest.approx(coarse.terms, rel=1e-12)
+
+
+def test_a_prelaunched_vehicle_is_taken_over_by_the_first_process_with_its_arguments():
+    from tuner.backends import sitl_process as sp
+
+    args = ["--seed", "7", "--no-wind"]
+    sp.prelaunch(args)
+    (parked, _port, _log), = sp._PRELAUNCHED[tuple(args)]
+    first, second, other = sp.SitlProcess(args), sp.SitlProcess(args), sp.SitlProcess(["--seed", "8"])
+    try:
+        for p in (first, second, other):
+            p.launch()
+        # THEN the first with the same arguments flies the prelaunched process; the others start their own
+        assert first.pid == parked.pid and len({first.pid, second.pid, other.pid}) == 3
+        assert not sp._PRELAUNCHED[tuple(args)]
+    finally:
+        for p in (first, second, other):
+            p.close()
+    assert parked.poll() is not None

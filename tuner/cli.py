@@ -253,6 +253,10 @@ def _print_summary(summary: dict, campaign) -> None:
 
 
 def _fly(args) -> int:
+    if args.backend == "mavlink" and not args.connect:
+        from tuner.backends.mavlink import prelaunch_vehicle
+
+        prelaunch_vehicle(args.seed, not args.no_wind, args.vehicle)  # it boots while this process loads
     from pathlib import Path
 
     from tuner.backends import make_backend

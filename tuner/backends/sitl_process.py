@@ -10,9 +10,14 @@ thread that lives as long as the tuner process.
 A port is taken from the kernel (bind to port 0, release); if another process grabs
 it before the vehicle binds, the vehicle exits with "cannot bind" and is started
 again on another port.
+
+A vehicle boots for about a second (numba, the compiled kernel): :func:`prelaunch`
+starts one before the tuner has loaded its own side, and the first :class:`SitlProcess`
+with the same arguments takes it over instead of starting another (``tuner fly``).
 """
 from __future__ import annotations
 
+import atexit
 import os
 import signal
 import socket
@@ -29,6 +34,7 @@ from tuner.errors import TunerError
 REPO = Path(__file__).resolve().parents[2]
 _LAUNCHER: ThreadPoolExecutor | None = None
 _LAUNCHER_LOCK = threading.Lock()
+_PRELAUNCHED: dict[tuple, list] = {}  # sitl args -> [(process, port, log)] not taken over yet
 
 
 def free_udp_port() -> int:
@@ -75,26 +81,25 @@ class SitlProcess:
             return ""
         return " ".join(text[-chars:].split())
 
-    def _spawn(self, port: int) -> subprocess.Popen:
-        if self._log is not None:
-            self._log.close()
-        self._log = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: it never fills up and blocks
-        cmd = [sys.executable, "-m", "tuner.backends.sitl_process", str(os.getpid()),
-               "--udp", str(port), "--speedup", "max", *self.sitl_args]
-        env = dict(os.environ)
-        env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
-        return _launcher().submit(subprocess.Popen, cmd, cwd=str(REPO), env=env, stdin=subprocess.DEVNULL,
-                                  stdout=subprocess.DEVNULL, stderr=self._log, start_new_session=True).result()
-
     def launch(self) -> None:
         """Spawn the process on a free port (stopping any previous one); :meth:`start` then waits for it.
 
         Launched first, the vehicle boots (imports, compiled kernels, surrogate) while the
-        tuner prepares its own side.
+        tuner prepares its own side. A prelaunched vehicle with these arguments is taken over.
         """
         self.stop()
-        self.port = free_udp_port()
-        self.proc = self._spawn(self.port)
+        if self._log is not None:
+            self._log.close()
+        with _LAUNCHER_LOCK:
+            parked = _PRELAUNCHED.get(tuple(self.sitl_args))
+            taken = parked.pop() if parked else None
+        if taken is not None and taken[0].poll() is None:
+            self.proc, self.port, self._log = taken
+        else:
+            if taken is not None:
+                taken[2].close()
+            self.port = free_udp_port()
+            self.proc, self._log = _spawn(self.sitl_args, self.port)
         self.starts += 1
 
     def start(self):
@@ -169,6 +174,40 @@ class SitlProcess:
         if self._log is not None:
             self._log.close()
             self._log = None
+
+
+def _spawn(sitl_args: list[str], port: int) -> tuple[subprocess.Popen, object]:
+    """The vehicle process on ``port`` and the file its stderr goes to."""
+    log = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: it never fills up and blocks
+    cmd = [sys.executable, "-m", "tuner.backends.sitl_process", str(os.getpid()),
+           "--udp", str(port), "--speedup", "max", *sitl_args]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+    proc = _launcher().submit(subprocess.Popen, cmd, cwd=str(REPO), env=env, stdin=subprocess.DEVNULL,
+                              stdout=subprocess.DEVNULL, stderr=log, start_new_session=True).result()
+    return proc, log
+
+
+def prelaunch(sitl_args: list[str]) -> None:
+    """Start a vehicle with ``sitl_args`` now, for the first SitlProcess with the same arguments to take
+    over (killed at exit if none does)."""
+    port = free_udp_port()
+    proc, log = _spawn(list(sitl_args), port)
+    with _LAUNCHER_LOCK:
+        if not _PRELAUNCHED:
+            atexit.register(_kill_prelaunched)
+        _PRELAUNCHED.setdefault(tuple(sitl_args), []).append((proc, port, log))
+
+
+def _kill_prelaunched() -> None:
+    with _LAUNCHER_LOCK:
+        parked = [p for procs in _PRELAUNCHED.values() for p in procs]
+        _PRELAUNCHED.clear()
+    for proc, _port, log in parked:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        log.close()
 
 
 def _child_main(argv: list[str]) -> int:
