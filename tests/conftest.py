@@ -26,6 +26,19 @@ def one_line_error(r, *fragments, program: str = "tuner"):
         assert frag in lines[0], lines[0]
 
 
+def in_process(main, argv, capsys):
+    """``main(argv)`` of a CLI run here, as a CompletedProcess (for one_line_error) without a process start.
+
+    For errors found before anything is flown or spawned, where the process boundary is not what is tested.
+    """
+    import subprocess
+
+    capsys.readouterr()
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(argv, rc, out, err)
+
+
 def sitl_cmd(*args: str) -> list[str]:
     import sys
 

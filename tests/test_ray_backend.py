@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CONFIGS, REPO, one_line_error
+from conftest import CONFIGS, REPO, in_process, one_line_error
 
 os.environ["RAY_USAGE_STATS_ENABLED"] = "0"
 ray = pytest.importorskip("ray")
@@ -156,12 +156,12 @@ def test_mavlink_flights_in_ray_actors_match_the_local_costs(cluster, reference,
         assert e["cost"] == pytest.approx(ref[e["index"]]["cost"], rel=1e-6)  # the backend contract's tolerance
 
 
-def run_cli(*args, env=None):
-    return subprocess.run(TUNER + list(args), cwd=REPO, capture_output=True, text=True, timeout=60,
-                          env=env or dict(os.environ, PYTHONPATH=str(REPO)))
+def test_bad_cluster_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    from tuner.cli import main
 
+    def run_cli(*args):  # in this process: each is refused before a Ray driver or a run directory exists
+        return in_process(main, args, capsys)
 
-def test_bad_cluster_input_is_one_line_and_exit_2(tmp_path):
     cfg = str(campaign_yaml(tmp_path, budget=2))
     t0 = time.perf_counter()
     one_line_error(run_cli("run", "--config", cfg, "--backend", "ray", "--ray-address", "127.0.0.1:9",
@@ -174,12 +174,11 @@ def test_bad_cluster_input_is_one_line_and_exit_2(tmp_path):
     one_line_error(run_cli("study", "--config", str(CONFIGS / "studies" / "quick.yaml"), "--backend", "ray",
                            "--ray-address", "127.0.0.1:9", "--out", str(tmp_path / "s")), "127.0.0.1:9", "no Ray head")
     # Ray not installed: the import fails as it would without the extra
-    code = ("import sys; sys.modules['ray'] = None; from tuner.cli import main; "
-            f"sys.exit(main(['run', '--config', {cfg!r}, '--backend', 'ray', '--out', {str(tmp_path / 'd')!r}]))")
-    r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
-                       env=dict(os.environ, PYTHONPATH=str(REPO)))
-    one_line_error(r, "Ray", "not installed", "pip install -e '.[cluster]'")
+    monkeypatch.setitem(sys.modules, "ray", None)
+    one_line_error(run_cli("run", "--config", cfg, "--backend", "ray", "--out", str(tmp_path / "d")),
+                   "Ray", "not installed", "pip install -e '.[cluster]'")
     assert not (tmp_path / "d").exists()  # found before the run directory is made
+    assert not any((tmp_path / d).exists() for d in "abcs")
 
 
 def test_import_tuner_does_not_import_ray():
@@ -208,8 +207,9 @@ def test_a_cluster_without_the_project_is_one_line_and_exit_2(tmp_path):
     address = bare.address
     try:
         run = tmp_path / "run"
-        r = run_cli("run", "--config", str(campaign_yaml(tmp_path, budget=2)), "--backend", "ray", "--ray-address",
-                    address, "--out", str(run))
+        r = subprocess.run(TUNER + ["run", "--config", str(campaign_yaml(tmp_path, budget=2)), "--backend", "ray",
+                                    "--ray-address", address, "--out", str(run)], cwd=REPO, capture_output=True,
+                           text=True, timeout=60, env=dict(os.environ, PYTHONPATH=str(REPO)))
     finally:
         bare.shutdown()
     # THEN one error line naming what is missing and the fix, before any run directory is made

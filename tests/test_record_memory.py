@@ -1,7 +1,6 @@
 """Flight-record memory is bounded: growth as flown, a byte cap per record, a total for the kept ones."""
 from __future__ import annotations
 
-import subprocess
 
 import pytest
 
@@ -11,7 +10,7 @@ from sitl.mission.mission import load_mission
 from sitl.control import nav_state as S
 from sitl.sim.record import ROW_BYTES, FlightRecord, max_rows
 
-from conftest import MISSIONS, one_line_error, sitl_cmd
+from conftest import MISSIONS, in_process, one_line_error
 
 
 def test_a_long_time_limit_costs_memory_only_for_the_steps_flown():
@@ -26,11 +25,12 @@ def test_a_long_time_limit_costs_memory_only_for_the_steps_flown():
     assert sim._buf.t_s.shape[0] * ROW_BYTES < 40e6  # not 2.5 M rows (1.3 GB) up front
 
 
-def test_a_duration_beyond_the_record_limit_is_one_clear_error():
+def test_a_duration_beyond_the_record_limit_is_one_clear_error(capsys):
+    from sitl.cli import main
+
     with pytest.raises(SitlError, match=r"duration 1e\+12 s: .* GB flight record, over the .* GB limit"):
         sitl.simulate(MISSIONS / "hover.yaml", duration=1e12, acoustics=None)
-    r = subprocess.run(sitl_cmd("simulate", "--mission", str(MISSIONS / "hover.yaml"), "--duration", "1e12"),
-                       capture_output=True, text=True, timeout=300)
+    r = in_process(main, ["simulate", "--mission", MISSIONS / "hover.yaml", "--duration", "1e12"], capsys)
     one_line_error(r, "duration 1e+12 s", "GB limit", program="sitl")
 
 

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import sitl
+import sitl.cli
 from sitl.sim.api import summary
 from sitl.sim.record import FlightRecord
 from sitl.sim.simulation import Simulation
 from sitl.control.nav_state import MODE_MISSION
 
-from conftest import MISSIONS, sitl_cmd
+from conftest import MISSIONS, in_process, sitl_cmd
 
 
 @pytest.mark.parametrize("mission", ["composite_train", "unseen_test"])
@@ -141,20 +142,19 @@ def test_record_carries_per_step_source_spectra():
     ("1\t1\tMPC_XY_PP\t0.5\t9\n", ".params", "unknown parameter 'MPC_XY_PP'"),
     ("MC_ROLL_P: .nan\n", ".yaml", "MC_ROLL_P: value nan is not finite"),
 ])
-def test_simulate_cli_bad_params_one_line(tmp_path, content, suffix, fragment):
+def test_simulate_cli_bad_params_one_line(tmp_path, content, suffix, fragment, capsys):
     f = tmp_path / f"gains{suffix}"
     f.write_text(content)
-    out = subprocess.run(sitl_cmd("simulate", "--mission", str(MISSIONS / "hover.yaml"), "--params", str(f)),
-                         capture_output=True, text=True, timeout=120)
+    out = in_process(sitl.cli.main, ["simulate", "--mission", MISSIONS / "hover.yaml", "--params", f], capsys)
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0] and lines[0].startswith("sitl: error:")
 
 
-def test_simulate_cli_malformed_mission_one_line(tmp_path):
+def test_simulate_cli_malformed_mission_one_line(tmp_path, capsys):
     f = tmp_path / "m.yaml"
     f.write_text("waypoints:\n  - [1, 2]\n")
-    out = subprocess.run(sitl_cmd("simulate", "--mission", str(f)), capture_output=True, text=True, timeout=120)
+    out = in_process(sitl.cli.main, ["simulate", "--mission", f], capsys)
     assert out.returncode == 2
     assert out.stderr.strip().count("\n") == 0 and "waypoints[0]" in out.stderr
 

@@ -5,21 +5,26 @@ import subprocess
 
 import pytest
 
-from conftest import MISSIONS, one_line_error, sitl_cmd
+from conftest import MISSIONS, in_process, one_line_error, sitl_cmd
 
 
-def test_a_mission_file_that_is_not_utf8_is_one_line(tmp_path):
+# The two errors below are found before anything flies: sitl.cli.main in this process (no process start);
+# the exit status and the one stderr line are what a shell sees (test_output_piped... keeps the process).
+def test_a_mission_file_that_is_not_utf8_is_one_line(tmp_path, capsys):
+    from sitl.cli import main
+
     bad = tmp_path / "latin1.yaml"
     bad.write_bytes("name: caf\xe9\nitems: []\n".encode("latin-1"))
-    r = subprocess.run(sitl_cmd("simulate", "--mission", str(bad)), capture_output=True, text=True, timeout=120)
-    one_line_error(r, str(bad), "not UTF-8", program="sitl")
+    one_line_error(in_process(main, ["simulate", "--mission", bad], capsys), str(bad), "not UTF-8", program="sitl")
 
 
-def test_save_into_a_missing_directory_is_one_line_before_flying(tmp_path):
+def test_save_into_a_missing_directory_is_one_line_before_flying(tmp_path, capsys):
+    from sitl.cli import main
+
     target = tmp_path / "no" / "such" / "rec.npz"
-    r = subprocess.run(sitl_cmd("simulate", "--mission", str(MISSIONS / "hover.yaml"), "--save", str(target)),
-                       capture_output=True, text=True, timeout=300)
+    r = in_process(main, ["simulate", "--mission", MISSIONS / "hover.yaml", "--save", target], capsys)
     one_line_error(r, "--save", "does not exist", program="sitl")
+    assert r.stdout == ""  # refused before flying: no summary printed
 
 
 def test_output_piped_into_head_ends_quietly(tmp_path):

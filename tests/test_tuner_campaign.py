@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import CONFIGS, REPO, one_line_error
+from conftest import CONFIGS, REPO, in_process, one_line_error
 
 TUNER = [sys.executable, "-m", "tuner"]
 
@@ -153,7 +153,12 @@ def run_cli(*args, cwd=REPO):
                           env=dict(os.environ, PYTHONPATH=str(REPO)))
 
 
-def test_user_errors_are_one_line_and_exit_2(tmp_path):
+def test_user_errors_are_one_line_and_exit_2(tmp_path, capsys):
+    from tuner.cli import main
+
+    def run_cli(*args):  # in this process: each is refused before a flight or a run directory
+        return in_process(main, args, capsys)
+
     bad_yaml = tmp_path / "bad.yaml"
     bad_yaml.write_text("name: [x\n")
     one_line_error(run_cli("run", "--config", str(bad_yaml)), "malformed YAML")
