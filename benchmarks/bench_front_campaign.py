@@ -8,7 +8,7 @@ and prints each run's final hypervolume. The reference point is each run's own d
 warm start, evaluation #0, plus 20 %), the same in every run since every run flies the same warm
 start first on the same turbulence; the script checks that.
 
-    python benchmarks/bench_front_campaign.py [--budget 48] [--population 8] [--robust] [--workers 2]
+    python benchmarks/bench_front_campaign.py [--budget 120] [--population 12] [--robust] [--workers 2]
 
 ``--robust`` keeps the config's flight_seeds (3 flights per candidate); by default each candidate
 flies the first of them only, to fit the budget in a few minutes.
@@ -34,8 +34,8 @@ def run_one(cfg, optimizer: str, seed: int, root: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(REPO / "configs" / "campaigns" / "multi_objective_example.yaml"))
-    ap.add_argument("--budget", type=int, default=48)
-    ap.add_argument("--population", type=int, default=8)
+    ap.add_argument("--budget", type=int, default=120)
+    ap.add_argument("--population", type=int, default=12)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--robust", action="store_true", help="keep the config's flight_seeds")
     args = ap.parse_args()
