@@ -82,7 +82,8 @@ def _vel(vel_sp, vel=(0, 0, 0), integ=None, tilt=math.radians(30)):
     gains = VelocityGains(np.array([1.8, 1.8, 4.0]), np.array([0.4, 0.4, 2.0]), np.array([0.2, 0.2, 0.0]),
                           0.4 * G * math.tan(tilt))
     thrust = ThrustLimits(hover=0.31, min_norm=0.12, max_norm=1.0, xy_margin=0.3, tilt_max_rad=tilt)
-    velocity_control(np.array(vel_sp, float), np.array(vel, float), np.zeros(3), integ, gains, thrust, G, 0.008, acc, thr)
+    velocity_control(np.array(vel_sp, float), np.array(vel, float), np.zeros(3), integ, np.zeros(3), gains, thrust, G, 0.008,
+                     acc, thr)
     return thr, integ
 
 

@@ -1,9 +1,9 @@
 # The paper's composite training mission (short hops, long transits, climbs and
 # descents), 9 waypoints in the local z-up frame, starting on the ground at (0, 0, 0).
-# Waypoints from the paper's public implementation; 2 m acceptance, 5 m/s cruise, 150 s limit.
+# Waypoints from the paper's public implementation; 2 m acceptance, 150 s limit. No speed is set, so
+# the vehicle cruises at MPC_XY_CRUISE (PX4's 5 m/s default, the paper's speed) and a tuner may vary it.
 name: composite_train
 frame: local_enu
-cruise_speed_m_s: 5.0
 acceptance_radius_m: 2.0
 time_limit_s: 150
 stall_timeout_s: 5

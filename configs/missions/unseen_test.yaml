@@ -1,8 +1,7 @@
 # The paper's unseen test mission (generalisation check), 9 waypoints in the local
-# z-up frame; the first waypoint is the start point on the ground.
+# z-up frame; the first waypoint is the start point on the ground. Cruise speed: MPC_XY_CRUISE.
 name: unseen_test
 frame: local_enu
-cruise_speed_m_s: 5.0
 acceptance_radius_m: 2.0
 time_limit_s: 150
 stall_timeout_s: 5

@@ -33,6 +33,8 @@ params:
   MPC_XY_VEL_MAX: 13.89      # 50 km/h
   MPC_Z_VEL_MAX_UP: 5.56     # 20 km/h
   MPC_Z_VEL_MAX_DN: 5.56
+  MPC_Z_V_AUTO_UP: 5.56      # the paper's 20 km/h in missions too
+  MPC_Z_V_AUTO_DN: 4.0       # PX4's largest auto descent speed (the paper's 5.56 m/s is outside its range)
   MPC_TILTMAX_AIR: 30.0
   MPC_XY_CRUISE: 5.0
   MPC_THR_HOVER: 0.42       # (1936 rpm / 3000 rpm)^2: hover of the rotor surrogate at 12.75 N

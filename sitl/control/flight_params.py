@@ -16,6 +16,7 @@ from sitl.control.allocation import allocation_matrix, effectiveness_matrix
 from sitl.control.attitude_control import AttitudeGains
 from sitl.control.position_control import ThrustLimits, VelocityGains
 from sitl.control.rate_control import RateGains
+from sitl.control.trajectory_smoothing import SmoothingLimits
 from sitl.params.physical import inertia_matrix
 from sitl.units import rpm_to_rad_s
 from sitl.vehicle.dynamics import BodyParams, make_body_params
@@ -33,8 +34,19 @@ class FlightParams(NamedTuple):
     vel_max_dn: float
     cruise_m_s: float
     veld_alpha: float  # low-pass coefficient of the velocity derivative
+    # auto modes (PX4 FlightTaskAuto): trajectory limits, climb/descent speeds, landing and take-off
+    smooth: SmoothingLimits
+    vel_auto_up: float  # m/s (MPC_Z_V_AUTO_UP)
+    vel_auto_dn: float  # m/s (MPC_Z_V_AUTO_DN)
+    vel_ctl_dn: float  # m/s, the position controller's descent limit (room above the trajectory's)
+    acc_up: float  # m/s^2 (MPC_ACC_UP_MAX)
+    yawrate_auto: float  # rad/s (MPC_YAWRAUTO_MAX)
+    acc_rad_m: float  # NAV_ACC_RAD (modes other than a mission item)
+    land_alt1_m: float
+    land_alt2_m: float
     land_speed: float
     tko_speed: float
+    tko_ramp_s: float
     takeoff_alt_m: float
     rtl_alt_m: float
     rtl_descend_alt_m: float
@@ -107,7 +119,16 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
         vel_max_xy=p["MPC_XY_VEL_MAX"], vel_max_up=p["MPC_Z_VEL_MAX_UP"], vel_max_dn=p["MPC_Z_VEL_MAX_DN"],
         cruise_m_s=p["MPC_XY_CRUISE"],
         veld_alpha=_lp_alpha(p["MPC_VELD_LP"], dt),
-        land_speed=p["MPC_LAND_SPEED"], tko_speed=p["MPC_TKO_SPEED"], takeoff_alt_m=p["MIS_TAKEOFF_ALT"],
+        smooth=SmoothingLimits(vel_max_xy=p["MPC_XY_VEL_MAX"], acc_xy=p["MPC_ACC_HOR"], acc_dn=p["MPC_ACC_DOWN_MAX"],
+                               jerk=p["MPC_JERK_AUTO"], traj_p=p["MPC_XY_TRAJ_P"], err_max_xy=p["MPC_XY_ERR_MAX"],
+                               err_max_z=p["MPC_Z_ERR_MAX"], acc_rad_z=p["NAV_MC_ALT_RAD"]),
+        vel_auto_up=p["MPC_Z_V_AUTO_UP"], vel_auto_dn=p["MPC_Z_V_AUTO_DN"],
+        # PX4 widens the descent limit to 1.2x the auto speed so the position loop can still correct.
+        vel_ctl_dn=max(p["MPC_Z_VEL_MAX_DN"], 1.2 * p["MPC_Z_V_AUTO_DN"]),
+        acc_up=p["MPC_ACC_UP_MAX"], yawrate_auto=math.radians(p["MPC_YAWRAUTO_MAX"]), acc_rad_m=p["NAV_ACC_RAD"],
+        land_alt1_m=max(p["MPC_LAND_ALT1"], p["MPC_LAND_ALT2"]), land_alt2_m=p["MPC_LAND_ALT2"],
+        land_speed=p["MPC_LAND_SPEED"], tko_speed=p["MPC_TKO_SPEED"], tko_ramp_s=p["MPC_TKO_RAMP_T"],
+        takeoff_alt_m=p["MIS_TAKEOFF_ALT"],
         rtl_alt_m=p["RTL_RETURN_ALT"], rtl_descend_alt_m=p["RTL_DESCEND_ALT"], rtl_land_delay_s=p["RTL_LAND_DELAY"],
         att=AttitudeGains(p=v3("MC_ROLL_P", "MC_PITCH_P", "MC_YAW_P"), yaw_weight=p["MC_YAW_WEIGHT"],
                           rate_max=np.radians(v3("MC_ROLLRATE_MAX", "MC_PITCHRATE_MAX", "MC_YAWRATE_MAX"))),

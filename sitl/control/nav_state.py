@@ -31,10 +31,11 @@ NAV_DTYPE = np.dtype([
     ("still_t_s", np.float64),  # time without moving (stall detection)
     ("still_n", np.float64), ("still_e", np.float64), ("still_d", np.float64),  # where it last moved
     ("hold_n", np.float64), ("hold_e", np.float64), ("hold_d", np.float64),  # loiter point
-    ("yaw_sp_rad", np.float64),
+    ("yaw_sp_rad", np.float64),  # heading the mission asks for
+    ("yaw_cmd_rad", np.float64),  # heading setpoint flown: yaw_sp_rad at most MPC_YAWRAUTO_MAX away per s
     ("rtl_phase", np.int64),  # 0 climb, 1 return, 2 land
-    ("anchored", np.bool_),  # anchor_n/e latched for the current take-off or landing
-    ("anchor_n", np.float64), ("anchor_e", np.float64),
+    ("anchored", np.bool_),  # anchor latched for the current take-off, landing or leg
+    ("anchor_n", np.float64), ("anchor_e", np.float64), ("anchor_d", np.float64),  # anchor_d: a leg's start
     ("stop_on_end", np.bool_),  # run_steps returns when the flight ends
     ("item_changed", np.bool_),  # the navigator moved on this step
 ], align=True)

@@ -87,9 +87,10 @@ def _limit_tilt(bz, tilt_max_rad):
 
 
 @njit(cache=True)
-def velocity_control(vel_sp, vel, vel_dot, vel_int, gains, thrust, g, dt, acc_sp, thr_sp):
-    """PID velocity control to a normalised NED thrust vector (PX4 _velocityControl).
+def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt, acc_sp, thr_sp):
+    """PID velocity control plus acceleration feed-forward to a normalised NED thrust vector (PX4 _velocityControl).
 
+    acc_ff (3,): the trajectory's acceleration, m/s^2 (PX4 adds the PID output to it);
     gains: VelocityGains; thrust: ThrustLimits; g: m/s^2. vel_int (3,) is updated in place.
     Outputs acc_sp (m/s^2) and thr_sp (normalised, NED; thr_sp[2] < 0 is upward thrust).
     """
@@ -101,9 +102,9 @@ def velocity_control(vel_sp, vel, vel_dot, vel_int, gains, thrust, g, dt, acc_sp
     ex = vel_sp[0] - vel[0]
     ey = vel_sp[1] - vel[1]
     ez = vel_sp[2] - vel[2]
-    acc_sp[0] = ex * gain_p[0] + vel_int[0] - vel_dot[0] * gain_d[0]
-    acc_sp[1] = ey * gain_p[1] + vel_int[1] - vel_dot[1] * gain_d[1]
-    acc_sp[2] = ez * gain_p[2] + vel_int[2] - vel_dot[2] * gain_d[2]
+    acc_sp[0] = acc_ff[0] + ex * gain_p[0] + vel_int[0] - vel_dot[0] * gain_d[0]
+    acc_sp[1] = acc_ff[1] + ey * gain_p[1] + vel_int[1] - vel_dot[1] * gain_d[1]
+    acc_sp[2] = acc_ff[2] + ez * gain_p[2] + vel_int[2] - vel_dot[2] * gain_d[2]
 
     # --- acceleration -> thrust (PX4 _accelerationControl), hover-thrust feed-forward
     # Desired body z axis (NED): opposite to the specific force the thrust must supply.

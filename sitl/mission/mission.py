@@ -6,13 +6,13 @@ y north, z up: the paper's frame) or as lat/lon/alt relative to a home:
     name: composite_train
     frame: local_enu            # or: global (then every item has lat, lon, alt)
     home: {lat: 47.3977, lon: 8.5456, alt: 488.0}
-    cruise_speed_m_s: 5.0       # default speed (else MPC_XY_CRUISE)
+    cruise_speed_m_s: 5.0       # speed of every item (PX4 DO_CHANGE_SPEED); absent: MPC_XY_CRUISE
     acceptance_radius_m: 2.0    # default acceptance radius (else NAV_ACC_RAD)
     time_limit_s: 150
     stall_timeout_s: 5          # end the flight if the vehicle has not moved for this long
     items:
       - {type: takeoff, alt: 10}
-      - {type: waypoint, x: 10, y: 10, z: 70, hold_s: 0, speed_m_s: 5, acceptance_radius_m: 2}
+      - {type: waypoint, x: 10, y: 10, z: 70, hold_s: 0, speed_m_s: 5, acceptance_radius_m: 2}  # speed: DO_CHANGE_SPEED
       - {type: land}
 
 ``waypoints: [[x, y, z], ...]`` is accepted as shorthand for a list of waypoint items.

@@ -1,7 +1,7 @@
 """The simulation step loop: one compiled function that every caller runs.
 
 Data flows one way each control step (dt = SIM_DT, 8 ms by default):
-navigator -> position/velocity control -> attitude control -> rate control ->
+navigator -> jerk-limited trajectory -> position/velocity control -> attitude control -> rate control ->
 allocation -> motors -> wind -> rotor aerodynamics -> rigid-body RK4 -> ground
 contact and crash checks -> record row. ``sitl.simulate``, the MAVLink SITL and
 the tuner's in-process backend all call :func:`run_steps`; there is no other copy.
@@ -24,6 +24,7 @@ from sitl.control.attitude_control import attitude_control
 from sitl.control.navigator import navigate
 from sitl.control.position_control import position_control, thrust_to_attitude, velocity_control
 from sitl.control.rate_control import rate_control
+from sitl.control.trajectory_smoothing import GOAL_SIZE, limit_yaw_rate, reset_trajectory, smooth_setpoints
 from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
                                     END_STALLED, MODE_IDLE, MODE_MISSION)
 from sitl.frames import quat_to_dcm, quat_to_euler
@@ -71,9 +72,12 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
     x, pos, vel, quat, rate = st.x, st.pos, st.vel, st.quat, st.rate
     nav = st.nav
     dt = fp.dt_s
+    wp = np.empty((3, 3))
+    goal = np.empty(GOAL_SIZE)
     pos_sp = np.empty(3)
     vel_ff = np.empty(3)
-    limits = np.empty(3)
+    vel_traj = np.empty(3)
+    acc_traj = np.empty(3)
     vel_sp = np.empty(3)
     acc_sp = np.empty(3)
     thr_sp = np.empty(3)
@@ -101,11 +105,20 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         armed = nav.armed
         contact = nav.contact
 
-        # --- navigator -> setpoints
-        disarm = navigate(nav, pos, vel, mission, fp, dt, pos_sp, vel_ff, limits)
+        # --- navigator -> goal -> jerk-limited trajectory (PX4 FlightTaskAuto) -> setpoints
+        disarm = navigate(nav, pos, vel, mission, fp, dt, wp, vel_ff, goal)
         if nav.item_changed:
             nav.still_t_s = 0.0
-        yaw_sp = nav.yaw_sp_rad
+        if armed and nav.mode != MODE_IDLE:
+            smooth_setpoints(st.traj, pos, wp, vel_ff, goal, fp.smooth, dt, pos_sp, vel_traj, acc_traj)
+            nav.yaw_cmd_rad = limit_yaw_rate(nav.yaw_cmd_rad, nav.yaw_sp_rad, fp.yawrate_auto, dt)
+        else:  # on the next arming the trajectory starts where the vehicle is
+            reset_trajectory(st.traj, pos, vel)
+            for i in range(3):
+                pos_sp[i] = wp[1, i]
+            nav.yaw_cmd_rad = math.atan2(2.0 * (quat[0] * quat[3] + quat[1] * quat[2]),
+                                         1.0 - 2.0 * (quat[2] * quat[2] + quat[3] * quat[3]))
+        yaw_sp = nav.yaw_cmd_rad
 
         # --- numerical derivatives for the D terms (PX4 filters them too)
         for i in range(3):
@@ -119,8 +132,9 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
         if armed and nav.mode != MODE_IDLE:
             if contact:
                 _reset_controllers(st)
-            position_control(pos_sp, vel_ff, pos, fp.pos_p, limits[0], limits[1], limits[2], vel_sp)
-            velocity_control(vel_sp, vel, st.vel_dot, st.vel_int, fp.vel, fp.thrust, fp.g_m_s2, dt, acc_sp, thr_sp)
+            position_control(pos_sp, vel_traj, pos, fp.pos_p, fp.vel_max_xy, fp.vel_max_up, fp.vel_ctl_dn, vel_sp)
+            velocity_control(vel_sp, vel, st.vel_dot, st.vel_int, acc_traj, fp.vel, fp.thrust, fp.g_m_s2, dt, acc_sp,
+                             thr_sp)
             collective = thrust_to_attitude(thr_sp, yaw_sp, q_sp)
             attitude_control(quat, q_sp, fp.att, rate_sp)
             rate_control(rate, rate_sp, st.ang_acc, fp.rate, st.rate_ctl, dt, contact, torque_sp)

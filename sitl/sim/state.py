@@ -13,6 +13,7 @@ import numpy as np
 
 from sitl.control.nav_state import new_nav
 from sitl.control.rate_control import RateState
+from sitl.control.trajectory_smoothing import TrajectoryState, new_trajectory_state
 from sitl.vehicle.dynamics import POS, QUAT, RATE, STATE_SIZE, VEL
 
 
@@ -33,6 +34,7 @@ class SimState(NamedTuple):
     wind_filter: np.ndarray  # Dryden filter states
     wind_ned: np.ndarray  # (3,) air velocity (mean + turbulence), NED m/s
     nav: np.record  # sitl.control.nav_state.NAV_DTYPE
+    traj: TrajectoryState  # the auto modes' jerk-limited setpoint trajectory
     work: np.ndarray  # (5, 13) integrator scratch
 
 
@@ -45,5 +47,6 @@ def new_state(wind_filter_size: int) -> SimState:
         vel_prev=np.zeros(3), vel_dot=np.zeros(3), rate_prev=np.zeros(3), ang_acc=np.zeros(3),
         rate_ctl=RateState(np.zeros(3), np.zeros(3, dtype=np.bool_), np.zeros(3, dtype=np.bool_)),
         wind_filter=np.zeros(wind_filter_size), wind_ned=np.zeros(3), nav=new_nav(),
+        traj=new_trajectory_state(),
         work=np.zeros((5, STATE_SIZE)),
     )
