@@ -38,6 +38,8 @@ GOAL_CRUISE, GOAL_UP, GOAL_DN, GOAL_ACC_UP, GOAL_ACC_RAD, GOAL_PIN_Z = range(6)
 GOAL_SIZE = 6
 
 _EPS = 1.2e-7  # PX4 compares against FLT_EPSILON
+# The helpers are inlined into smooth_setpoints (numba inline='always'): one step calls ~20 of them, and
+# as calls they cost about as much again as their arithmetic (measured, benchmarks/bench_simulation.py).
 _L1_MIN_M = 5.0  # PX4's smallest L1 distance on a turn
 _CLAMP_SMALL_M_S = 0.5  # PX4's "accuracy" of the 3-D speed clamp
 
@@ -82,7 +84,7 @@ def reset_trajectory(tr, pos, vel):
 
 # --- one axis: minimum-time jerk-limited velocity trajectory (PX4 VelocitySmoothing) ---------------
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _saturate_t1(a0, j, t1, a_max):
     """Shorten the jerk phase so the acceleration stays within +-a_max (j signed)."""
     a1 = a0 + j * t1
@@ -93,7 +95,7 @@ def _saturate_t1(a0, j, t1, a_max):
     return t1
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _t1_min_time(a0, dv, j, a_max):
     delta = 2.0 * a0 * a0 + 4.0 * j * dv
     if delta < 0.0:
@@ -110,7 +112,7 @@ def _t1_min_time(a0, dv, j, a_max):
     return max(_saturate_t1(a0, j, t1, a_max), 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _t1_given_total(total, a0, dv, j, a_max):
     delta = total * total * j * j + 2.0 * total * a0 * j - a0 * a0 - 4.0 * j * dv
     if delta < 0.0:
@@ -131,7 +133,7 @@ def _t1_given_total(total, a0, dv, j, a_max):
     return _saturate_t1(a0, j, t1, a_max)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def plan_axis(axes, i, vel_sp):
     """Plan from the axis's current state to the velocity vel_sp (clamped to +-AX_VMAX) in minimum time."""
     v_sp = min(max(vel_sp, -axes[i, AX_VMAX]), axes[i, AX_VMAX])
@@ -167,7 +169,7 @@ def plan_axis(axes, i, vel_sp):
         axes[i, AX_T3] = t3
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _plan_axis_in(axes, i, vel_sp, total):
     """Re-plan an already planned axis so that it reaches its velocity after ``total`` s."""
     v_sp = min(max(vel_sp, -axes[i, AX_VMAX]), axes[i, AX_VMAX])
@@ -180,7 +182,7 @@ def _plan_axis_in(axes, i, vel_sp, total):
     axes[i, AX_T3] = t3
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _poly(axes, i, j, a0, v0, x0, t):
     axes[i, AX_J] = j
     axes[i, AX_A] = a0 + j * t
@@ -188,7 +190,7 @@ def _poly(axes, i, j, a0, v0, x0, t):
     axes[i, AX_X] = x0 + v0 * t + 0.5 * a0 * t * t + j * t * t * t / 6.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def advance_axis(axes, i, dt, stretch):
     """Move along the plan by dt * stretch s (jerk phase, constant acceleration, jerk phase, coast)."""
     axes[i, AX_T] += dt * stretch
@@ -209,7 +211,7 @@ def advance_axis(axes, i, dt, stretch):
         _poly(axes, i, 0.0, 0.0, axes[i, AX_V], axes[i, AX_X], rest)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _synchronise(axes, vn, ve, vd):
     """Stretch the faster axes' plans to end with the slowest one (PX4 timeSynchronization)."""
     longest = 0.0
@@ -239,7 +241,7 @@ def max_speed_from_distance(jerk, accel, distance, final_speed):
     return max(v, final_speed)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _tan_half_angle(ux, uy, vx, vy):
     """tan(alpha / 2) of the angle alpha between two 2-D vectors (90 deg if either is zero).
 
@@ -249,25 +251,27 @@ def _tan_half_angle(ux, uy, vx, vy):
     for acos and tan (the same value in a third of the time); alpha stays below pi, as in PX4."""
     nu = ux * ux + uy * uy
     nv = vx * vx + vy * vy
-    c = 0.0 if nu <= _EPS * _EPS or nv <= _EPS * _EPS else (ux * vx + uy * vy) / math.sqrt(nu * nv)
-    c = min(max(c, -1.0 + 1e-14), 1.0)
-    return math.sqrt((1.0 - c) / (1.0 + c))
+    if nu <= _EPS * _EPS or nv <= _EPS * _EPS:
+        return 1.0
+    uv = math.sqrt(nu * nv)
+    dot = min(max(ux * vx + uy * vy, -uv), uv)
+    return math.sqrt((uv - dot) / max(uv + dot, 1e-14 * uv))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _start_speed_xy(sn, se, tn, te, nn, ne, exit_speed, cruise, acc, jerk, turn_acc, acc_rad):
     """Horizontal speed allowed at s on the way to t, to fly the corner at t towards n (then exit_speed)."""
     tnx, tny = tn - nn, te - ne
-    d_tn = math.sqrt(tnx * tnx + tny * tny)
+    d_tn2 = tnx * tnx + tny * tny
     at_target = 0.0
-    if d_tn > 0.001 and d_tn >= acc_rad:
+    if d_tn2 > 1e-6 and d_tn2 >= acc_rad * acc_rad:  # a next leg that starts outside the acceptance circle
         t = _tan_half_angle(tn - sn, te - se, tnx, tny)
         at_target = min(math.sqrt(turn_acc * acc_rad * t), exit_speed, cruise)  # speed on the turn's circle
     d_st = math.sqrt((sn - tn) ** 2 + (se - te) ** 2)
     return min(cruise, max_speed_from_distance(jerk, acc, d_st, at_target))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _max_speed_xy(axes, wp, cruise, lim, acc_rad):
     pn, pe = axes[0, AX_X], axes[1, AX_X]
     acc, jerk = axes[0, AX_AMAX], axes[0, AX_JMAX]
@@ -279,7 +283,7 @@ def _max_speed_xy(axes, wp, cruise, lim, acc_rad):
                            cruise, acc, jerk, turn_acc, acc_rad)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _max_speed_z(axes, wp, lim):
     pz = axes[2, AX_X]
     arrival = 0.0
@@ -294,18 +298,21 @@ def _max_speed_z(axes, wp, lim):
                                                          arrival))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _turning(axes, tn, te, acc_rad):
+    """PX4: turning while the trajectory moves (> 0.2 m/s) more than ~11 deg off the target's direction,
+    outside the acceptance radius (compared squared: no square roots in the step)."""
     vn, ve = axes[0, AX_V], axes[1, AX_V]
     dn, de = tn - axes[0, AX_X], te - axes[1, AX_X]
-    sv = math.sqrt(vn * vn + ve * ve)
-    sd = math.sqrt(dn * dn + de * de)
-    if sv <= 0.2 or sd <= acc_rad:
+    sv2 = vn * vn + ve * ve
+    sd2 = dn * dn + de * de
+    if sv2 <= 0.04 or sd2 <= acc_rad * acc_rad:
         return False
-    return (vn * dn + ve * de) / (sv * sd) < 0.98
+    dot = vn * dn + ve * de
+    return dot < 0.0 or dot * dot < 0.98 * 0.98 * sv2 * sd2
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _aim_point(axes, wp, acc_rad, turning):
     """The target, or while turning the L1 point on the leg previous -> target (PX4 L1-style guidance)."""
     tn, te, td = wp[1, 0], wp[1, 1], wp[1, 2]
@@ -330,7 +337,7 @@ def _aim_point(axes, wp, acc_rad, turning):
     return wp[0, 0] + ahead * ux, wp[0, 1] + ahead * uy, (td if lz == 0.0 else wp[0, 2] + ahead * uz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _stretch(err, vel_traj_dot, err_max):
     """Slow the trajectory's clock while it leads the vehicle and moves away from it."""
     if err_max > _EPS and vel_traj_dot >= 0.0:
@@ -424,6 +431,6 @@ def limit_yaw_rate(yaw_prev, yaw_target, rate_max, dt):
     return _wrap_pi(yaw_prev + min(max(_wrap_pi(yaw_target - yaw_prev), -step), step))
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _wrap_pi(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
