@@ -16,7 +16,9 @@ def test_paper_missions_load_in_ned():
     assert len(m.items) == 9 and m.time_limit_s == 150
     # ENU (x east, y north, z up) (90, 10, 70) -> NED (10, 90, -70)
     assert m.items[1].position_ned_m == (10.0, 90.0, -70.0)
-    assert m.items[0].acceptance_radius_m == 2.0 and m.items[0].speed_m_s == 5.0
+    # no speed in the file: the items fly MPC_XY_CRUISE (PX4: a mission without DO_CHANGE_SPEED)
+    assert m.items[0].acceptance_radius_m == 2.0 and math.isnan(m.items[0].speed_m_s)
+    assert m.to_array(default_acc_rad_m=10.0, default_speed_m_s=6.5)[0, 5] == 6.5
     u = load_mission(MISSIONS / "unseen_test.yaml")
     assert u.items[-1].position_ned_m == (0.0, 0.0, -2.0)
 
