@@ -223,3 +223,24 @@ def test_rate_integrator_limits_change_the_flight():
     ref = _fly(_yaw_mission(), MPC_YAWRAUTO_MAX=360.0)
     rec = _fly(_yaw_mission(), MPC_YAWRAUTO_MAX=360.0, MC_YR_INT_LIM=0.0)
     assert np.abs(rec.rates_body_rad_s[:, 2] - ref.rates_body_rad_s[:, 2]).max() > 1e-3
+
+
+def test_noise_extended_space_loads_inside_px4_ranges_warm_started_on_zn():
+    from sitl.params.table import PARAMS
+    from sitl.yaml_io import read_yaml
+    from tuner.config import load_space_data
+    from tuner.space import SearchSpace
+    from tuner.space_yaml import TUNED
+
+    path = Path(__file__).resolve().parents[1] / "configs" / "search_spaces" / "noise_extended.yaml"
+    data = load_space_data(read_yaml(path, "search space"), path)
+    space = SearchSpace.from_dict(data, source=str(path))
+    assert space.warm_start is not None
+    for name, b in data["parameters"].items():
+        d = PARAMS[name]
+        assert d.min <= b["lower"] < b["upper"] <= d.max, name
+        assert b["lower"] <= data["warm_start"][name] <= b["upper"], name
+    assert set(TUNED) <= set(data["parameters"])
+    assert {n: data["warm_start"][n] for n in TUNED} == pytest.approx({n: ZN[n] for n in TUNED})
+    # PX4 caps the cruise speed at MPC_XY_VEL_MAX: a cruise bound above the largest one would be dead space
+    assert data["parameters"]["MPC_XY_CRUISE"]["upper"] <= data["parameters"]["MPC_XY_VEL_MAX"]["upper"]
