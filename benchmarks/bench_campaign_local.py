@@ -41,7 +41,7 @@ def main() -> None:
     cfg = load_campaign(REPO / "configs/campaigns/testcase3_warm_turbulence.yaml").with_overrides(
         optimizer="gwo", budget_evaluations=300, workers=args.workers, backend="local")
     cfg.optimizer_options = {"gwo": {"population": 30, "iterations": 10}}
-    bare_s = bare_kernel_s(cfg)
+    bare_s, kernel_s = bare_kernel_s(cfg)
     with tempfile.TemporaryDirectory() as tmp:
         run_dir = Path(args.out) if args.out else Path(tmp) / "bench"
         t0 = time.perf_counter()
@@ -52,16 +52,19 @@ def main() -> None:
         per_eval_cpu = (summary["cpu_s"]["evaluations"] + summary["cpu_s"]["tuner_process"]) / n
         core = args.workers * summary["wall_s"] / n
         print(f"GWO 30 x 10 = {n} evaluations, local backend, {args.workers} workers:")
-        print(f"  bare sitl.simulate(..., acoustics='source') {1e3 * bare_s:.1f} ms CPU (median of 7, this run)")
+        print(f"  bare sitl.simulate(..., acoustics='source') {1e3 * bare_s:.1f} ms CPU, of which the kernel's flight "
+              f"(acoustics=None) {1e3 * kernel_s:.1f} ms (medians of 7, this run)")
         print(f"  per-evaluation CPU {1e3 * per_eval_cpu:.1f} ms = {per_eval_cpu / bare_s:.2f}x bare (target <= 1.3x); "
               f"core time {1e3 * core:.1f} ms = {core / bare_s:.2f}x bare")
         print(f"    of which in the workers {1e3 * summary['cpu_s']['evaluations'] / n:.1f} ms, "
               f"in the tuner process {1e3 * summary['cpu_s']['tuner_process'] / n:.1f} ms")
-        print(f"  campaign loop {summary['wall_s']:.1f} s ({summary['evaluations_per_s']:.1f} evaluations/s, target >= 35; "
-              f"the bare kernel on {args.workers} cores: {args.workers / bare_s:.1f}/s), "
+        print(f"  campaign loop {summary['wall_s']:.1f} s: {summary['evaluations_per_s']:.1f} evaluations/s (target >= 35); "
+              f"ceiling on {args.workers} idle cores from this run's CPU times: kernel flights alone "
+              f"{args.workers / kernel_s:.1f}/s, bare evaluations (flight + source acoustics) {args.workers / bare_s:.1f}/s; "
               f"whole command incl. start-up, replay and run.rrd {total_s:.1f} s  (target <= 60 s)")
         print(f"  first (ZN warm start) cost {summary['first']['cost']:.2f}, best cost {summary['best']['cost']:.2f} "
               f"(#{summary['best']['index']}), {summary['aborted_evaluations']} aborted")
+        compare_batches(cfg, args.workers)
         best_params = summary["best"]["params"]
         zn = read_params_file(REPO / "configs/baselines/zn_paper_quad.params")
         fixed = cfg.fixed_params
@@ -87,8 +90,47 @@ def main() -> None:
             (run_dir / "bench_costs.json").write_text(json.dumps(rows, indent=1))
 
 
-def bare_kernel_s(cfg) -> float:
-    """CPU seconds of one bare ``sitl.simulate`` with source acoustics, warm-start gains (median of 7, warm)."""
+def compare_batches(cfg, workers: int, generations: int = 6, population: int = 30) -> None:
+    """Population batches (one worker call per worker and generation) against one flight per call.
+
+    The same generations of candidates (uniform in the search space, seeded) through one
+    LocalBackend, alternating the two ways generation by generation so that load changes hit
+    both; each generation is waited for before the next, as a generational optimizer does.
+    Prints wall time per evaluation, CPU (workers' evaluations + this process) per evaluation,
+    and whether the costs are identical."""
+    import numpy as np
+
+    from tuner.backends.base import EvalRequest
+    from tuner.backends.local import LocalBackend
+
+    space = cfg.space()
+    rng = np.random.default_rng(7)
+    gens = [[EvalRequest(g * population + i, space.to_params(rng.random(space.dim))) for i in range(population)]
+            for g in range(generations)]
+    stats = {"one flight per call": [0.0, 0.0, []], "population batches": [0.0, 0.0, []]}
+    with LocalBackend(cfg.eval_setup(), workers=workers) as backend:
+        backend.evaluate(gens[0][0])
+        for g, reqs in enumerate(gens):
+            for way in (list(stats) if g % 2 == 0 else list(stats)[::-1]):
+                w0, c0 = time.perf_counter(), time.process_time()
+                futs = backend.submit_batch(reqs) if way == "population batches" else [backend.submit(r) for r in reqs]
+                res = [f.result() for f in futs]
+                st = stats[way]
+                st[0] += time.perf_counter() - w0
+                st[1] += time.process_time() - c0 + sum(r.cpu_s for r in res)
+                st[2].extend(r.cost for r in res)
+    n = generations * population
+    print(f"\n  {generations} generations x {population} candidates, {workers} workers, each way in turn:")
+    for way, (wall, cpu, _) in stats.items():
+        print(f"    {way:<20}: {1e3 * wall / n:6.1f} ms wall per evaluation ({n / wall:5.1f}/s), "
+              f"{1e3 * cpu / n:6.1f} ms CPU per evaluation")
+    (w1, c1, k1), (w2, c2, k2) = stats.values()
+    print(f"    batches / single: wall {w2 / w1:.2f}, CPU {c2 / c1:.2f}; costs identical: {k1 == k2}")
+
+
+def bare_kernel_s(cfg) -> tuple[float, float]:
+    """CPU seconds of one bare ``sitl.simulate`` with source acoustics and of the same flight without
+    acoustics (the kernel alone), warm-start gains (medians of 7, warm, interleaved)."""
     import statistics
 
     import sitl
@@ -96,12 +138,13 @@ def bare_kernel_s(cfg) -> float:
 
     space = cfg.space()
     params = vehicle_values({**cfg.fixed_params, **space.to_params(space.warm_start)})
-    times = []
+    times = {"source": [], None: []}
     for _ in range(8):
-        t0 = time.process_time()
-        sitl.simulate(cfg.mission, params=params, seed=cfg.flight_seed, wind=cfg.wind, acoustics="source")
-        times.append(time.process_time() - t0)
-    return statistics.median(times[1:])
+        for acoustics, ts in times.items():
+            t0 = time.process_time()
+            sitl.simulate(cfg.mission, params=params, seed=cfg.flight_seed, wind=cfg.wind, acoustics=acoustics)
+            ts.append(time.process_time() - t0)
+    return statistics.median(times["source"][1:]), statistics.median(times[None][1:])
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""The local backend: worker processes give the in-process numbers, a killed worker's evaluation is retried."""
+"""The local backend: worker processes and population batches give the in-process numbers, a killed worker's
+evaluation is retried."""
 import os
 import signal
 import time
@@ -32,9 +33,12 @@ def test_workers_in_parallel_give_the_in_process_costs_and_match_a_plain_simulat
     with LocalBackend(setup, workers=2) as two:
         futs = [two.submit(EvalRequest(i, p)) for i, p in enumerate(PARAMS)]
         par = [f.result(timeout=300) for f in futs]
-    for a, b in zip(ref, par):
-        assert a.ok and b.ok and a.index == b.index
+        # a population batch (one worker call per worker) flies each candidate as a single request does
+        batch = [f.result(timeout=300) for f in two.submit_batch([EvalRequest(i, p) for i, p in enumerate(PARAMS)])]
+    for a, b, c in zip(ref, par, batch):
+        assert a.ok and b.ok and a.index == b.index == c.index
         assert b.cost == a.cost and b.terms == a.terms
+        assert (c.cost, c.terms, c.raw, c.metrics) == (a.cost, a.terms, a.raw, a.metrics)
     # the chunked flight with its abort checks scores exactly like one uninterrupted simulate()
     rec = sitl.simulate(setup.mission, params=PARAMS[0], seed=setup.seed, wind=True)
     plain = flight_cost(rec, setup.cost, swl_dB=source_swl_dB(rec))

@@ -10,6 +10,12 @@ numba's on-disk cache, which the parent fills first so workers never compile
 concurrently. A worker that dies (killed, out of memory) breaks the pool: the
 pool is rebuilt and the evaluations it had in flight are retried, up to
 ``max_attempts`` times each, before they are reported as failed.
+
+``submit_batch`` hands a population to the workers in one call each (contiguous slices),
+every candidate flown by the same evaluation as a single request, so the numbers are
+identical. Campaigns submit one flight per call: measured side by side
+(``benchmarks/bench_campaign_local.py``), batches were not faster here, because the
+hand-off is ~1 % of an evaluation's CPU and a slice waits for its slowest flights.
 """
 from __future__ import annotations
 
@@ -44,6 +50,11 @@ def _worker_ready() -> int:
 
 def _worker_eval(req: EvalRequest) -> EvalResult:
     return _evaluate_here(_WORKER_SETUP, req)
+
+
+def _worker_eval_batch(reqs: list[EvalRequest]) -> list[EvalResult]:
+    # One hand-off for a slice of a population, each candidate flown by the same evaluation as one request.
+    return [_evaluate_here(_WORKER_SETUP, r) for r in reqs]
 
 
 def _evaluate_here(setup: EvalSetup, req: EvalRequest) -> EvalResult:
@@ -121,6 +132,53 @@ class LocalBackend(Backend):
         outer: Future = Future()
         self._dispatch(req, outer, attempt=1, t0=time.perf_counter())
         return outer
+
+    def submit_batch(self, reqs: list[EvalRequest]) -> list[Future]:
+        """Several evaluations in one worker call per worker: contiguous slices of ``reqs``.
+
+        Each candidate is flown exactly as by :meth:`submit` (results bit-identical); what a
+        batch saves is the per-flight hand-off. A slice whose worker dies is retried one
+        request at a time, as :meth:`submit` would."""
+        self.start()
+        if self.workers <= 1 or len(reqs) <= 1:
+            return [self.submit(r) for r in reqs]
+        with self._lock:
+            if self._pool is None:
+                self._pool = self._new_pool()
+            pool = self._pool
+        t0 = time.perf_counter()
+        outers = [Future() for _ in reqs]
+        bounds = [round(k * len(reqs) / self.workers) for k in range(self.workers + 1)]
+        for lo, hi in zip(bounds[:-1], bounds[1:]):
+            if hi > lo:
+                self._dispatch_slice(pool, reqs[lo:hi], outers[lo:hi], t0)
+        return outers
+
+    def _dispatch_slice(self, pool, reqs, outers, t0: float) -> None:
+        try:
+            inner = pool.submit(_worker_eval_batch, reqs)
+        except (BrokenProcessPool, RuntimeError):
+            self._replace_pool(pool)
+            for r, o in zip(reqs, outers):
+                self._retry(r, o, 1, t0, "worker pool broke")
+            return
+
+        def done(f: Future) -> None:
+            try:
+                results = f.result()
+            except BrokenProcessPool:
+                self._replace_pool(pool)
+                for r, o in zip(reqs, outers):
+                    self._retry(r, o, 1, t0, "a worker process died mid-evaluation")
+                return
+            except BaseException as exc:  # noqa: BLE001
+                for o in outers:
+                    o.set_exception(exc)
+                return
+            for res, o in zip(results, outers):
+                o.set_result(res)
+
+        inner.add_done_callback(done)
 
     def _dispatch(self, req: EvalRequest, outer: Future, attempt: int, t0: float) -> None:
         with self._lock:
