@@ -157,7 +157,7 @@ def _loudness_at(north_m: float, east_m: float, arr: dict, model, cfg: Acoustics
         spectra = levels[near] if not rest.any() else np.vstack([levels[near], levels[rest].max(axis=0)])
         n, s = zwicker_loudness(spectra.T, model.bands.centres_Hz, cfg.receivers.field_type)
         n5, sharp = n5_and_sharpness(n[:near.sum()], s[:near.sum()], dur[near], math.fsum(dur))
-        if not rest.any() or n[-1] < n5:
+        if not rest.any() or (math.isfinite(n5) and n[-1] < n5):
             return n5, sharp
         window = max(2.0 * window, LOUDNESS_WINDOW_DB)
 
@@ -165,9 +165,13 @@ def _loudness_at(north_m: float, east_m: float, arr: dict, model, cfg: Acoustics
 def n5_and_sharpness(n: np.ndarray, s: np.ndarray, dur: np.ndarray, total_s: float) -> tuple[float, float]:
     """N5: the loudness exceeded during 5 % of total_s by the frames (loudness n, duration dur, in
     time order; frames not given are quieter than N5); sharpness: the duration-weighted mean of
-    s over the frames at least as loud as N5."""
+    s over the frames at least as loud as N5. Both NaN when the frames given last less than
+    5 % of total_s (N5 is then among the others)."""
     order = np.argsort(-n, kind="stable")
     cum = np.cumsum(dur[order])
-    n5 = float(n[order][min(int(np.searchsorted(cum, 0.05 * total_s)), n.shape[0] - 1)])
+    k = int(np.searchsorted(cum, 0.05 * total_s))
+    if k >= n.shape[0]:
+        return math.nan, math.nan
+    n5 = float(n[order][k])
     loud = n >= n5
     return n5, float(np.sum(s[loud] * dur[loud]) / np.sum(dur[loud]))
