@@ -18,8 +18,8 @@ Flight record transfer (what the tuner scores from)
    ``--speedup max``, its rows equal :func:`sitl.simulate`'s for the same mission,
    parameters and seed, bit for bit (acoustic arrays are derived client-side with
    :func:`sitl.sim.api.add_acoustics`, a pure function of the record).
-2. On closing, the record is serialised once as ``records/flight_NNNN.npz`` (the
-   ``FlightRecord.save`` layout, uncompressed) in the vehicle's MAVLink FTP file system,
+2. On closing, the record becomes ``records/flight_NNNN.npz`` (the ``FlightRecord.save``
+   layout, uncompressed, serialised on first request) in the vehicle's MAVLink FTP file system,
    with ``records/index.json`` listing size and CRC-32 of every stored record; the newest
    16 are kept (``--record-dir`` also writes them to disk).
 3. The vehicle announces it: NAMED_VALUE_INT ``SIM_REC`` = the flight number, broadcast at
@@ -27,8 +27,9 @@ Flight record transfer (what the tuner scores from)
 4. The client fetches it with MAVLink FTP: OpenFileRO (size), BurstReadFile bursts of 128
    x 239-byte packets with several bursts in flight, gap detection by offset and
    re-requests, then CalcFileCRC32 against the bytes received (PX4's CRC-32), and
-   ``FlightRecord.load`` (the zip members carry their own CRC-32 too). A 150-s composite
-   flight is ~7.5 MB, ~31 000 packets, fetched in about 0.25 s on loopback. The same
+   ``FlightRecord.load`` (the zip members carry their own CRC-32 too). A burst's packets
+   travel five to a datagram (at most 1400 bytes: every MAVLink parser splits them). A 150-s
+   composite flight is ~7.5 MB, ~31 000 packets; the arrays the tuner scores, ~2.9 MB. The same
    records, as ULog (:mod:`sitl.sim.ulog`), are the logs of the log protocol (``log_service``),
    for ground stations.
 

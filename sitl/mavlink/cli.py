@@ -65,9 +65,8 @@ def config_from_args(args: argparse.Namespace):
     import math
 
     from sitl.errors import ConfigError
-    from sitl.mavlink.server import ServerConfig
+    from sitl.mavlink.boot import ServerConfig
     from sitl.mavlink.wire import signing_key
-    from sitl.mission.mission import DEFAULT_HOME
 
     if not 0 < args.udp < 65536:
         raise ConfigError(f"--udp: port must be 1..65535, got {args.udp}")
@@ -82,7 +81,7 @@ def config_from_args(args: argparse.Namespace):
             raise ConfigError(f"--speedup: expected a number or 'max', got {args.speedup!r}") from None
         if not (math.isfinite(speedup) and speedup > 0):
             raise ConfigError(f"--speedup: must be > 0, got {args.speedup}")
-    home = DEFAULT_HOME
+    home = None  # the default's
     if args.home:
         try:
             home = tuple(float(v) for v in args.home.split(","))
@@ -115,6 +114,10 @@ def config_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
+    from sitl.mavlink.boot import start_beacon
+
+    config = config_from_args(args)
+    beacon = start_beacon(config)  # heard from now on, while the server and the simulation load
     from sitl.mavlink.server import serve
 
-    return serve(config_from_args(args), acoustics=not args.no_acoustic_telemetry)
+    return serve(config, acoustics=not args.no_acoustic_telemetry, beacon=beacon)

@@ -6,7 +6,8 @@ after landing), reset, or ``record_limit_s`` of recording. Its rows are exactly 
 :func:`sitl.simulate` produces for the same mission, parameters and seed when the flight
 starts right after a reset (the tuner's evaluation sequence).
 
-Each closed record is serialised once as an uncompressed ``.npz`` in the layout
+Each closed record is serialised once, when first asked for (a tuner reading only some of
+its arrays never needs the whole file), as an uncompressed ``.npz`` in the layout
 :meth:`sitl.sim.record.FlightRecord.save` writes (arrays plus ``__meta__`` JSON, loadable
 with ``FlightRecord.load``). Uncompressed because the float64 rows hardly compress (about
 18 %) while deflating them costs ~0.3 s; the zip members carry their own CRC-32 as well.
@@ -23,7 +24,6 @@ from __future__ import annotations
 import io
 import json
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -50,20 +50,56 @@ def record_to_npz_bytes(record: FlightRecord) -> bytes:
     return buf.getvalue()
 
 
-@dataclass(frozen=True)
 class RecordEntry:
-    number: int  # flight number, 1, 2, ... since launch
-    name: str  # file name in the FTP records/ directory
-    data: bytes
-    crc32: int  # PX4/MAVLink-FTP CRC-32 of data
-    rows: int
-    end_reason: str
-    duration_s: float
-    created_unix_s: float
+    """One closed flight record: its rows until serialised, then its ``.npz`` bytes and their CRC-32."""
+
+    def __init__(self, number: int, name: str, record: FlightRecord, end_reason: str, created_unix_s: float):
+        self.number = number  # flight number, 1, 2, ... since launch
+        self.name = name  # file name in the FTP records/ directory
+        self.rows = len(record)
+        self.end_reason = end_reason
+        self.duration_s = float(record.t_s[-1] - record.t_s[0]) if self.rows else 0.0
+        self.created_unix_s = created_unix_s
+        self._record: FlightRecord | None = record
+        self._data: bytes | None = None
+        self._crc32: int | None = None
+
+    @property
+    def data(self) -> bytes:
+        if self._data is None:
+            self._data = record_to_npz_bytes(self._record)
+            self._record = None  # the bytes hold it now
+        return self._data
+
+    @property
+    def crc32(self) -> int:
+        """PX4/MAVLink-FTP CRC-32 of data."""
+        if self._crc32 is None:
+            self._crc32 = crc32_px4(self.data)
+        return self._crc32
 
     @property
     def size(self) -> int:
         return len(self.data)
+
+    @property
+    def held_bytes(self) -> int:
+        """Memory it holds: its bytes, or its arrays and meta before it is serialised."""
+        if self._record is None:
+            return len(self._data)
+        return sum(a.nbytes for a in self._record.arrays.values()) + len(json.dumps(self._record.meta, default=_jsonable))
+
+    def arrays_and_meta(self, fields: tuple[str, ...]) -> tuple[dict, dict] | None:
+        """Those arrays and the meta; None if one of them is not in the record."""
+        if self._record is not None:
+            arrays, meta = self._record.arrays, self._record.meta
+            if any(f not in arrays for f in fields):
+                return None
+            return {f: arrays[f] for f in fields}, meta
+        with np.load(io.BytesIO(self._data)) as z:
+            if any(f not in z.files or f == "__meta__" for f in fields):
+                return None
+            return {f: z[f] for f in fields}, json.loads(bytes(z["__meta__"]).decode())
 
     def summary(self) -> dict:
         return {"flight": self.number, "file": f"{RECORDS_DIR}/{self.name}", "size": self.size,
@@ -88,12 +124,10 @@ class RecordStore:
         number = self.last_number
         record.meta["flight"] = number
         record.meta["record_closed_by"] = end_reason
-        data = record_to_npz_bytes(record)
-        n = len(record)
-        entry = RecordEntry(number=number, name=f"flight_{number:04d}.npz", data=data, crc32=crc32_px4(data),
-                            rows=n, end_reason=end_reason,
-                            duration_s=float(record.t_s[-1] - record.t_s[0]) if n else 0.0,
-                            created_unix_s=time.time())
+        # Its meta frozen as it will be serialised (nothing the vehicle changes later can reach it).
+        meta = json.loads(json.dumps(record.meta, default=_jsonable, allow_nan=True))
+        entry = RecordEntry(number, f"flight_{number:04d}.npz", FlightRecord(record.arrays, meta), end_reason,
+                            time.time())
         self._entries[number] = entry
         while len(self._entries) > self.keep or \
                 (len(self._entries) > 1 and self.total_bytes() > self.max_total_bytes):
@@ -103,12 +137,12 @@ class RecordStore:
         if self.directory is not None:
             self.directory.mkdir(parents=True, exist_ok=True)
             tmp = self.directory / (entry.name + ".part")
-            tmp.write_bytes(data)
+            tmp.write_bytes(entry.data)
             tmp.replace(self.directory / entry.name)
         return entry
 
     def total_bytes(self) -> int:
-        return sum(e.size for e in self._entries.values())
+        return sum(e.held_bytes for e in self._entries.values())
 
     def ulog(self, number: int) -> bytes | None:
         """Record ``number`` as a ULog file (None if not kept)."""
@@ -138,13 +172,10 @@ class RecordStore:
         key = (name, fields)
         if key not in self._subsets:
             entry = self.by_name(name)
-            if entry is None:
+            found = entry.arrays_and_meta(fields) if entry is not None and fields else None
+            if found is None:
                 return None
-            with np.load(io.BytesIO(entry.data)) as z:
-                if not fields or any(f not in z.files or f == "__meta__" for f in fields):
-                    return None
-                meta = json.loads(bytes(z["__meta__"]).decode())
-                data = record_to_npz_bytes(FlightRecord({f: z[f] for f in fields}, meta))
+            data = record_to_npz_bytes(FlightRecord(*found))
             self._subsets[key] = (data, crc32_px4(data))
         return self._subsets[key]
 

@@ -1,9 +1,10 @@
 """The vehicle process: transport -> router -> services, around one simulated vehicle.
 
-Start-up: the UDP socket is bound and a boot beacon thread sends HEARTBEAT
-(MAV_STATE_BOOT) every second -- and at once to any new peer -- while the simulation and
-its compiled kernel load, queueing whatever arrives; the main loop then answers the queue.
-So a client sees the vehicle within a fraction of a second, even on a cold numba cache.
+Start-up (:mod:`sitl.mavlink.boot`): the UDP socket is bound and a boot beacon thread sends
+HEARTBEAT (MAV_STATE_BOOT) every second -- and at once to any new peer -- before this module,
+numba, the simulation and its compiled kernel load, queueing whatever arrives; the main loop
+then answers the queue. So a client sees the vehicle within a fraction of a second, even on a
+cold numba cache.
 
 Main loop (single thread): receive a bounded batch of datagrams (select with zero timeout
 while the simulation is busy at max speed), dispatch them to the services, let the
@@ -18,11 +19,10 @@ import math
 import select
 import signal
 import sys
-import threading
 import time
-from dataclasses import dataclass, field
 
 from sitl.mavlink import px4_modes as PX4
+from sitl.mavlink.boot import BootBeacon, ServerConfig, start_beacon
 from sitl.mavlink.command_service import CommandService
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
@@ -41,72 +41,6 @@ M = mavlink
 STATUSTEXT_CHUNK = 50
 
 
-@dataclass
-class ServerConfig:
-    port: int = 14550
-    bind: str = "127.0.0.1"
-    speedup: float | None = 1.0  # None: max
-    vehicle: str | None = None
-    params: str | None = None
-    param_store: str | None = None
-    seed: int | None = None
-    instance: int = 0
-    wind: bool = True
-    home: tuple = DEFAULT_HOME
-    gcs: list = field(default_factory=list)  # fixed (host, port) endpoints
-    signing_key: bytes | None = None
-    record_dir: str | None = None
-    keep_records: int = 16
-    record_max_bytes: int = 256_000_000  # one flight record
-    records_max_bytes: int = 1_000_000_000  # all records kept
-    verbose: bool = False
-
-    @property
-    def system_id(self) -> int:
-        return 1 + self.instance
-
-    @property
-    def udp_port(self) -> int:
-        return self.port + self.instance
-
-
-def boot_heartbeat(system_id: int = 1):
-    return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                       0, M.MAV_STATE_BOOT, 3)
-
-
-class BootBeacon(threading.Thread):
-    """HEARTBEAT (BOOT) while the simulation loads; keeps what arrives for the main loop."""
-
-    def __init__(self, transport: UdpTransport):
-        super().__init__(name="sitl-boot-beacon", daemon=True)
-        self.transport = transport
-        self.queue: list = []
-        self._stop_evt = threading.Event()
-
-    def run(self) -> None:
-        hb = boot_heartbeat()
-        next_beat = 0.0
-        while not self._stop_evt.is_set():
-            now = time.monotonic()
-            known = set(self.transport.peers)
-            batch = self.transport.receive()
-            self.queue.extend(batch[: max(0, 10000 - len(self.queue))])
-            for peer, _ in batch:
-                if peer.address not in known:
-                    known.add(peer.address)
-                    self.transport.send(hb, peer)
-            if now >= next_beat:
-                self.transport.send(hb)
-                next_beat = now + 1.0
-            select.select([self.transport.sock], [], [], 0.05)
-
-    def stop(self) -> list:
-        self._stop_evt.set()
-        self.join()
-        return self.queue
-
-
 class VehicleServer:
     def __init__(self, config: ServerConfig, transport: UdpTransport, sim, acoustic_fn=None, wall=time.monotonic):
         self.config = config
@@ -115,7 +49,7 @@ class VehicleServer:
         sysid, compid = config.system_id, M.MAV_COMP_ID_AUTOPILOT1
         self.records = RecordStore(keep=config.keep_records, directory=config.record_dir,
                                    max_total_bytes=config.records_max_bytes)
-        self.vehicle = SimRunner(sim, home=config.home, speedup=config.speedup, records=self.records,
+        self.vehicle = SimRunner(sim, home=config.home or DEFAULT_HOME, speedup=config.speedup, records=self.records,
                                  record_max_bytes=config.record_max_bytes, wall=wall)
         self.metadata = MetadataFiles()
         send = self.send
@@ -282,22 +216,14 @@ class VehicleServer:
             self.transport.close()
 
 
-def serve(config: ServerConfig, acoustics: bool = True, ready=None) -> int:
+def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: BootBeacon | None = None) -> int:
     """Run the vehicle process until SIGINT/SIGTERM; returns the exit code.
 
     acoustics: send the SWL telemetry (the acoustic model is loaded during boot).
+    beacon: the one :func:`~sitl.mavlink.boot.start_beacon` started (else started here).
     """
-    from sitl.errors import SitlError
-
-    try:
-        transport = UdpTransport(config.udp_port, bind=config.bind, system_id=config.system_id,
-                                 component_id=M.MAV_COMP_ID_AUTOPILOT1, signing_key=config.signing_key,
-                                 fixed_peers=config.gcs)
-    except OSError as exc:
-        raise SitlError(f"--udp {config.udp_port}: cannot bind {config.bind}:{config.udp_port} ({exc.strerror})") \
-            from None
-    beacon = BootBeacon(transport)
-    beacon.start()
+    beacon = beacon or start_beacon(config)
+    transport = beacon.transport
     try:
         sim = _load_simulation(config)
         acoustic_fn = _load_acoustics(sim) if acoustics else None

@@ -18,7 +18,6 @@ import zlib
 from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C
 
 from sitl.mavlink.dialect import mavlink
-from sitl.params.store import MAV_PARAM_TYPE_REAL32
 
 MAVLINK2_MARKER = 0xFD
 _SIGNING_EPOCH_UNIX_S = 1420070400  # MAVLink signing timestamps count 10 us from 2015-01-01
@@ -89,7 +88,7 @@ def param_value_bytes(value: float, is_int: bool) -> bytes:
 
 def decode_param_bytes(raw4: bytes, param_type: int) -> float:
     """Value of the 4-byte field for the given MAV_PARAM_TYPE (bytewise encoding for integers)."""
-    if param_type == MAV_PARAM_TYPE_REAL32:
+    if param_type == mavlink.MAV_PARAM_TYPE_REAL32:
         return struct.unpack("<f", raw4)[0]
     fmt = _INT_TYPES.get(param_type)
     if fmt is None:

@@ -122,8 +122,12 @@ class SitlProcess:
                         link.wait_heartbeat(0.5)
                     except LinkError:
                         continue
-                    link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))  # the record counter stays: a lost
-                    return link                                                # announcement is repeated at 1 Hz
+                    # The record counter stays (a lost announcement is repeated), with the HEARTBEAT, every
+                    # 5 s of simulated time: at --speedup max 1 Hz would be ~200 messages a flight to read.
+                    link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))
+                    for name in ("HEARTBEAT", "NAMED_VALUE_INT"):
+                        link.commands.set_message_rate(name, 0.2)
+                    return link
             except BaseException:
                 link.close()
                 self.stop()

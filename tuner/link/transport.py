@@ -11,7 +11,7 @@ from __future__ import annotations
 import select
 import socket
 
-_RCVBUF = 4 * 1024 * 1024  # a flight record arrives as ~31 000 datagrams in bursts
+_RCVBUF = 4 * 1024 * 1024  # a flight record arrives in bursts of 128 packets, five to a datagram
 
 
 def _udp_socket() -> socket.socket:
