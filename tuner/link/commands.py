@@ -72,14 +72,37 @@ class Commands:
     def set_message_rate(self, message: int | str, rate_hz: float | None) -> None:
         """Stream ``message`` to us at ``rate_hz`` (0: off, None: the vehicle's default)."""
         mid = STREAM_BY_NAME[message].msg_id if isinstance(message, str) else int(message)
-        interval = 0.0 if rate_hz is None else (-1.0 if rate_hz <= 0 else 1e6 / rate_hz)
-        self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, interval)
+        self.command(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, _interval_us(rate_hz))
+
+    def set_message_rates(self, rates: dict) -> None:
+        """:meth:`set_message_rate` for every {message: rate_hz}: all sent at once, then the ACKs counted.
+
+        The ACKs do not say which stream they answer (the same command), so if one is missing
+        after a round trip, every rate is set again one by one (setting a rate twice changes nothing).
+        """
+        link = self.link
+        cmd = M.MAV_CMD_SET_MESSAGE_INTERVAL
+        started = sent_at = link.clock()
+        for message, rate_hz in rates.items():
+            mid = STREAM_BY_NAME[message].msg_id if isinstance(message, str) else int(message)
+            link.send(M.MAVLink_command_long_message(link.target_system, link.target_component, cmd, 0, mid,
+                                                     _interval_us(rate_hz), 0, 0, 0, 0, 0))
+        acks = 0
+        for m in link.messages(min(link.rtt.rto(0), link.timeout_s)):
+            if m.get_type() == "COMMAND_ACK" and m.command == cmd and m.result != M.MAV_RESULT_IN_PROGRESS:
+                if m.result != M.MAV_RESULT_ACCEPTED:
+                    link.settle()
+                    raise CommandError(cmd, m.result, "; ".join(link.texts_since(started)))
+                acks += 1
+                if acks == len(rates):
+                    link.rtt.sample(link.clock() - sent_at)
+                    return
+        for message, rate_hz in rates.items():
+            self.set_message_rate(message, rate_hz)
 
     def quiet(self, keep=("HEARTBEAT",)) -> None:
         """Turn off every stream except ``keep`` (events such as MISSION_ITEM_REACHED still come)."""
-        for s in STREAMS.values():
-            if s.name not in keep and s.default_hz > 0:
-                self.set_message_rate(s.msg_id, 0)
+        self.set_message_rates({s.msg_id: 0 for s in STREAMS.values() if s.name not in keep and s.default_hz > 0})
 
     def arm(self, force: bool = False) -> None:
         self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, FORCE_MAGIC if force else 0)
@@ -122,3 +145,8 @@ class Commands:
         self.command(MAV_CMD_SITL_RESET, -1 if seed is None else int(seed), 1 if restore_params else 0,
                      1 if clear_mission else 0, 0 if time_limit_s is None else float(time_limit_s))
         self.link.reached.clear()
+
+
+def _interval_us(rate_hz: float | None) -> float:
+    """MAV_CMD_SET_MESSAGE_INTERVAL's p2 for a rate: -1 off, 0 the vehicle's default, else the interval in us."""
+    return 0.0 if rate_hz is None else (-1.0 if rate_hz <= 0 else 1e6 / rate_hz)
