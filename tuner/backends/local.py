@@ -15,7 +15,7 @@ pool is rebuilt and the evaluations it had in flight are retried, up to
 every candidate flown by the same evaluation as a single request, so the numbers are
 identical. Campaigns submit one flight per call: measured side by side
 (``benchmarks/bench_campaign_local.py``), batches were not faster here, because the
-hand-off is ~1 % of an evaluation's CPU and a slice waits for its slowest flights.
+hand-off and the campaign loop are ~3 % of an evaluation's CPU and a slice waits for its slowest flights.
 """
 from __future__ import annotations
 
