@@ -273,10 +273,12 @@ class BayesianOptimizer(Optimizer):
         """q of ``acq_candidates`` Sobol points in the box, each maximising qLogEI given the ones before it.
 
         With nothing pending, the first point maximises the analytic LogEI (the same quantity
-        for one point, without Monte-Carlo samples).
+        for one point, without Monte-Carlo samples), from one joint posterior over the N points:
+        LogExpectedImprovement over N one-point batches would repeat the N+train covariance per
+        batch (its marginals are the same numbers; the joint call is ~2x cheaper per ask at N = 256).
         """
         import torch
-        from botorch.acquisition.analytic import LogExpectedImprovement
+        from botorch.acquisition.analytic import _log_ei_helper
         from botorch.acquisition.logei import qLogExpectedImprovement
 
         m = max(1, math.ceil(math.log2(self.acq_candidates)))
@@ -287,9 +289,13 @@ class BayesianOptimizer(Optimizer):
             for _ in range(q):
                 before = [torch.as_tensor(pending, dtype=torch.double)] + [c.unsqueeze(0) for c in chosen]
                 x_pending = torch.cat(before) if sum(len(b) for b in before) else None
-                acq = (LogExpectedImprovement(model, best_f=best_f) if x_pending is None else
-                       qLogExpectedImprovement(model, best_f=best_f, X_pending=x_pending))
-                value = acq(pts.unsqueeze(1))
+                if x_pending is None:  # botorch's LogExpectedImprovement.forward, on the joint marginals
+                    post = model.posterior(pts)
+                    mean = post.mean.squeeze(-1)
+                    sigma = post.variance.clamp_min(1e-12).sqrt().squeeze(-1)
+                    value = _log_ei_helper((mean - best_f) / sigma) + sigma.log()
+                else:
+                    value = qLogExpectedImprovement(model, best_f=best_f, X_pending=x_pending)(pts.unsqueeze(1))
                 for c in chosen:
                     value[(pts == c).all(dim=1)] = -math.inf
                 chosen.append(pts[int(torch.argmax(value))])
