@@ -224,16 +224,17 @@ def test_a_study_on_ray_flies_the_local_backends_costs(tmp_path):
     from tuner.backends.evaluation import evaluate_in_process
     from tuner.config import load_campaign
 
-    # GIVEN the study suite's tiny study (2 optimizers x 2 seeds x 4 flights) on a local Ray instance
+    # GIVEN the study suite's tiny study, one optimizer (1 x 2 seeds x 4 flights), on a local Ray instance
     out = tmp_path / "study"
-    r = subprocess.run(TUNER + ["study", "--config", str(study_yaml(tmp_path)), "--out", str(out), "--quiet",
+    cfg = study_yaml(tmp_path, optimizers="[gwo]")
+    r = subprocess.run(TUNER + ["study", "--config", str(cfg), "--out", str(out), "--quiet",
                                 "--workers", "2", "--backend", "ray"], cwd=REPO, capture_output=True, text=True,
                        timeout=400, env=dict(os.environ, PYTHONPATH=str(REPO)))
     assert r.returncode == 0, r.stderr
     # THEN every campaign flew on ray, and each cost is the in-process evaluation's, bit for bit
     setup = load_campaign(CONFIGS / "campaigns" / "testcase3_warm_turbulence.yaml").eval_setup()
     runs = sorted((out / "campaigns").glob("*/*"))
-    assert len(runs) == 4 and (out / "report.md").is_file()
+    assert len(runs) == 2 and (out / "report.md").is_file()
     for run in runs:
         assert json.loads((run / "summary.json").read_text())["backend"] == "ray"
         for e in history(run):

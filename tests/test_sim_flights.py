@@ -1,7 +1,6 @@
 """Whole flights through the simulation core: the paper's missions, hover, determinism, crashes, CLI."""
 import json
 import math
-import subprocess
 
 import numpy as np
 import pytest
@@ -13,7 +12,7 @@ from sitl.sim.record import FlightRecord
 from sitl.sim.simulation import Simulation
 from sitl.control.nav_state import MODE_MISSION
 
-from conftest import MISSIONS, in_process, sitl_cmd
+from conftest import MISSIONS, in_process
 
 
 @pytest.mark.parametrize("mission", ["composite_train", "unseen_test"])
@@ -111,9 +110,11 @@ def test_record_save_load_round_trip(tmp_path):
         assert np.array_equal(v, back.arrays[k], equal_nan=True), k
 
 
-def test_simulate_cli_json():
-    out = subprocess.run(sitl_cmd("simulate", "--mission", str(MISSIONS / "unseen_test.yaml"), "--no-wind", "--json"),
-                         capture_output=True, text=True, timeout=300)
+def test_simulate_cli_json(capsys):
+    # main() here: a process of its own would spend its time loading the kernels (the CLI's process
+    # start and a --json run are tested by test_sitl_cli_errors.py::test_output_piped_into_head_ends_quietly).
+    out = in_process(sitl.cli.main, ["simulate", "--mission", MISSIONS / "unseen_test.yaml", "--no-wind", "--json"],
+                     capsys)
     assert out.returncode == 0, out.stderr
     s = json.loads(out.stdout)
     for key in ("completed", "waypoints_reached", "waypoints_total", "flight_time_s", "final_distance_m",

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import CONFIGS, one_line_error
+from conftest import CONFIGS, in_process, one_line_error
 
 TUNER = [sys.executable, "-m", "tuner"]
 SEEDS = 2
@@ -144,21 +144,38 @@ def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     assert strip((whole / "report.md").read_text()) == strip((out / "report.md").read_text())
 
 
-def test_bad_input_is_one_line_and_exit_2(study, tmp_path):
+def test_bad_input_is_one_line_and_exit_2(study, tmp_path, capsys):
+    from tuner.cli import main
+
+    def run(*args):  # in this process: every case is refused before a campaign starts
+        return in_process(main, ["study", *args], capsys)
+
     cfg, whole = study
     one_line_error(run("--config", study_yaml(tmp_path, optimizers="[gwo, nelder]")), "unknown optimizer 'nelder'")
     bad = tmp_path / "case.yaml"
     bad.write_text(cfg.read_text().replace("testcase3_warm_turbulence: {campaign",
                                            "testcase9: {campaign: nowhere.yaml, budget: 5}\n  x: {campaign", 1))
     one_line_error(run("--config", bad), "nowhere.yaml")
+    renamed = tmp_path / "renamed.yaml"  # a test case the campaign file is not
+    renamed.write_text(cfg.read_text().replace("  testcase3_warm_turbulence: {campaign", "  testcase9: {campaign", 1))
+    one_line_error(run("--config", renamed), "study calls it test case 'testcase9'")
+    unknown_gen = tmp_path / "gen.yaml"
+    unknown_gen.write_text(cfg.read_text().replace("{test_case: testcase3_warm_turbulence", "{test_case: testcase9", 1))
+    one_line_error(run("--config", unknown_gen), "generalisation.test_case", "unknown test case 'testcase9'")
     one_line_error(run("--config", cfg, "--seeds", 0), "--seeds", "at least 1")
     one_line_error(run("--config", study_yaml(tmp_path, seeds=0)), "seeds", "at least 1")
     zero = tmp_path / "zero.yaml"
     zero.write_text(cfg.read_text().replace("budget: 3000", "budget: 0"))
     one_line_error(run("--config", zero), "budget", "positive")
+    negative = tmp_path / "negative.yaml"
+    negative.write_text(cfg.read_text().replace("budget: 3000", "budget: -5"))
+    one_line_error(run("--config", negative), "budget", "positive")
     one_line_error(run("--config", cfg, "--scale", "-1"), "--scale")
     other = tmp_path / "other.yaml"
     other.write_text(cfg.read_text().replace("compare: gwo", "compare: cmaes"))
     one_line_error(run("--resume", whole, "--config", other), "another study")
     one_line_error(run("--resume", next((whole / "campaigns").glob("*/*"))), "not a study directory")
     one_line_error(run("--config", cfg, "--out", whole), "not empty")
+    # AND the installed command gives the same line and exit status as a process of its own
+    one_line_error(subprocess.run([*TUNER, "study", "--config", str(zero)], capture_output=True, text=True,
+                                  timeout=120), "budget", "positive")
