@@ -16,8 +16,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(PY) -m tuner run --config configs/campaigns/demo.yaml
 
+# Two pytest workers (pytest-xdist), whole files per worker: module fixtures (the Ray cluster, the
+# study) are built once per file and the single-threaded tests fill both cores; then the tests with
+# wall-clock limits (marker wallclock: start-up, pacing, --help), alone so the other worker can't slow them.
 test: $(STAMP)
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not wallclock" tests
+	$(PY) -m pytest -q -m wallclock tests
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulation.py

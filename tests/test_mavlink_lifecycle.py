@@ -15,6 +15,8 @@ from sitl.sim.record import FlightRecord
 from tuner.link.commands import CommandError
 from tuner.link.system import udp_system
 
+pytestmark = pytest.mark.wallclock  # wall-clock limits: run outside `make test`'s parallel pass
+
 CRASHING_GAINS = {"MC_ROLL_P": 12.0, "MC_ROLLRATE_P": 0.01, "MC_ROLLRATE_I": 10.0, "MC_RR_INT_LIM": 1.0}
 
 

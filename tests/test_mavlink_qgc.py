@@ -17,6 +17,8 @@ from sitl.mission.mission import MAV_CMD_NAV_TAKEOFF, load_mission
 
 from conftest import MISSIONS
 
+pytestmark = pytest.mark.wallclock  # wall-clock limits: run outside `make test`'s parallel pass
+
 # What QGroundControl's PX4 plugin reads on connect (src/AutoPilotPlugins/PX4: Airframe, Sensors,
 # Radio, Power and Safety pages) and its "setup complete" conditions.
 QGC_REQUIRED = ("SYS_AUTOSTART", "SYS_HAS_MAG", "CAL_GYRO0_ID", "CAL_ACC0_ID", "CAL_MAG0_ID", "CAL_MAG0_ROT",

@@ -186,6 +186,7 @@ def test_resume_refuses_a_used_directory_and_keeps_its_history(tmp_path, short_r
     assert (run / "history.jsonl").read_bytes() == before
 
 
+@pytest.mark.wallclock  # a wall-clock limit: run outside `make test`'s parallel pass
 def test_help_is_fast():
     t = time.perf_counter()
     r = run_cli("--help")
