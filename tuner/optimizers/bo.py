@@ -23,8 +23,9 @@ cost per ask is bounded, independent of how many points were told:
 * ``acq_candidates`` N > 0 maximises the acquisition over N scrambled-Sobol points
   of the trust region (TuRBO's own discrete maximisation, one batched posterior)
   instead of ``optimize_acqf``'s gradient restarts; several points are picked
-  greedily, each with the ones before it as ``X_pending``. With both, an ask costs
-  a small fraction of a 0.2-s flight (``benchmarks/bench_study.py``).
+  greedily, each with the ones before it as ``X_pending``. With both, an ask at 3000
+  told costs about half to three quarters of a bare evaluation, most of it the refit
+  (``benchmarks/bench_study.py``).
 * Costs above the local set's upper Tukey fence (Q3 + 1.5 IQR) are clipped to
   the fence before fitting: failure penalties (the cost's 1000-point completion
   term, infeasible runs) would otherwise dominate the GP's scale.
