@@ -276,7 +276,7 @@ class BayesianOptimizer(Optimizer):
         With nothing pending, the first point maximises the analytic LogEI (the same quantity
         for one point, without Monte-Carlo samples), from one joint posterior over the N points:
         LogExpectedImprovement over N one-point batches would repeat the N+train covariance per
-        batch (its marginals are the same numbers; the joint call is ~2x cheaper per ask at N = 256).
+        batch (its marginals are the same numbers; an ask without a refit is ~30 % cheaper at N = 256).
         """
         import torch
         from botorch.acquisition.analytic import _log_ei_helper
