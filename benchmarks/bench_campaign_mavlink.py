@@ -74,7 +74,7 @@ inner_fly = fs.fly
 fs.fly = lambda *a, **k: inner_fly(*a, **k, lap=lambda phase: mark("flight sequence: " + phase))
 mark("tuner.cli imported")
 sys.stdout = open(os.devnull, "w")
-cli.main(["fly", "--backend", "mavlink", "--mission", sys.argv[1], "--json"])
+cli.main(["fly", "--backend", "mavlink", "--mission", sys.argv[1]])
 mark("exit")
 own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
 sys.stdout = sys.__stdout__
@@ -112,7 +112,7 @@ def tuner_fly_s(backend: str) -> float:
     """Wall time of ``tuner fly --backend BACKEND`` on the training mission, a fresh process (as a user runs it)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "tuner", "fly", "--backend", backend, "--mission", str(MISSION), "--json"],
+    subprocess.run([sys.executable, "-m", "tuner", "fly", "--backend", backend, "--mission", str(MISSION)],
                    cwd=REPO, env=env, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 

@@ -95,14 +95,15 @@ def test_receiver_objectives_are_cost_terms_only_when_weighted_or_named(tmp_path
     assert off.receiver_terms() == () and flight_cost(rec, off).metrics["noise_model"] == "off"
 
 
-def test_tuner_fly_reports_the_receiver_objectives_when_asked(tmp_path, capsys):
+def test_tuner_fly_reports_the_receiver_objectives_in_json_and_when_asked(tmp_path, capsys):
     from tuner.cost import RECEIVER_TERMS
 
     hop = tmp_path / "hop.yaml"
     hop.write_text(HOP.replace("x: 30", "x: 60"))
-    plain = cli(capsys, "fly", "--mission", str(hop), "--no-wind", "--json")
-    heard = cli(capsys, "fly", "--mission", str(hop), "--no-wind", "--json", "--receivers")
-    a, b = json.loads(plain.stdout), json.loads(heard.stdout)
-    assert not set(RECEIVER_TERMS) & set(a["metrics"]) and set(RECEIVER_TERMS) <= set(b["metrics"])
-    assert a["cost"] == b["cost"]  # weight 0 in configs/cost.yaml: the same cost
+    plain = cli(capsys, "fly", "--mission", str(hop), "--no-wind").stdout
+    asked = cli(capsys, "fly", "--mission", str(hop), "--no-wind", "--receivers").stdout
+    b = json.loads(cli(capsys, "fly", "--mission", str(hop), "--no-wind", "--json").stdout)
+    assert not any(k in plain for k in RECEIVER_TERMS) and all(k in asked for k in RECEIVER_TERMS)
+    assert set(RECEIVER_TERMS) <= set(b["metrics"])
+    assert f"{b['cost']:.6g}" in plain  # weight 0 in configs/cost.yaml: the same cost
     assert all(isinstance(b["metrics"][k], float) for k in RECEIVER_TERMS)

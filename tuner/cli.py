@@ -88,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save", metavar="FILE", help="save the flight record (.npz)")
     p.add_argument("--json", action="store_true", help="print cost, terms and metrics as JSON")
     p.add_argument("--receivers", action="store_true", help="also the receiver noise objectives (lamax_max_dBA, "
-                   "sel_energy_mean_dBA, exposed_area_m2, loudness_n5_sone, sharpness_acum) under metrics")
+                   "sel_energy_mean_dBA, exposed_area_m2, loudness_n5_sone, sharpness_acum) in the plain summary "
+                   "(--json always reports them under metrics)")
     p.set_defaults(func=_fly)
 
     p = sub.add_parser("params", help="a vehicle's parameters over MAVLink (list, get, set, export, diff)",
@@ -282,7 +283,8 @@ def _fly(args) -> int:
 
     cost_path = Path(args.cost) if args.cost else _repo_configs() / "cost.yaml"
     spec = CostSpec.load(cost_path)
-    if args.receivers:  # opt-in: the receiver grid and mosqito cost more than the flight (issue 10's 1-s fly)
+    # The plain summary skips them (the receiver grid and mosqito cost more than the flight; issue 10's 1-s fly).
+    if args.receivers or args.json:
         spec = replace(spec, receivers=RECEIVER_TERMS)
     params = {}
     if args.params:
