@@ -38,8 +38,9 @@ GOAL_CRUISE, GOAL_UP, GOAL_DN, GOAL_ACC_UP, GOAL_ACC_RAD, GOAL_PIN_Z = range(6)
 GOAL_SIZE = 6
 
 _EPS = 1.2e-7  # PX4 compares against FLT_EPSILON
-# The helpers are inlined into smooth_setpoints (numba inline='always'): one step calls ~20 of them, and
-# as calls they cost about as much again as their arithmetic (measured, benchmarks/bench_simulation.py).
+# The helpers are inlined into smooth_setpoints (numba inline='always'), and every division and square
+# root here is guarded, so numpy's error model (no ZeroDivisionError checks) applies: each saves ~10 %
+# of the smoother's time per step (measured in a numba loop over smooth_setpoints).
 _L1_MIN_M = 5.0  # PX4's smallest L1 distance on a turn
 _CLAMP_SMALL_M_S = 0.5  # PX4's "accuracy" of the 3-D speed clamp
 
@@ -66,7 +67,7 @@ def new_trajectory_state() -> TrajectoryState:
     return TrajectoryState(np.zeros((3, AXIS_COLUMNS)), np.zeros(2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def reset_trajectory(tr, pos, vel):
     """Start the trajectory at the vehicle: at rest in acceleration, its velocity and position (NED)."""
     axes = tr.axes
@@ -84,7 +85,7 @@ def reset_trajectory(tr, pos, vel):
 
 # --- one axis: minimum-time jerk-limited velocity trajectory (PX4 VelocitySmoothing) ---------------
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _saturate_t1(a0, j, t1, a_max):
     """Shorten the jerk phase so the acceleration stays within +-a_max (j signed)."""
     a1 = a0 + j * t1
@@ -95,7 +96,7 @@ def _saturate_t1(a0, j, t1, a_max):
     return t1
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _t1_min_time(a0, dv, j, a_max):
     delta = 2.0 * a0 * a0 + 4.0 * j * dv
     if delta < 0.0:
@@ -112,7 +113,7 @@ def _t1_min_time(a0, dv, j, a_max):
     return max(_saturate_t1(a0, j, t1, a_max), 0.0)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _t1_given_total(total, a0, dv, j, a_max):
     delta = total * total * j * j + 2.0 * total * a0 * j - a0 * a0 - 4.0 * j * dv
     if delta < 0.0:
@@ -133,7 +134,7 @@ def _t1_given_total(total, a0, dv, j, a_max):
     return _saturate_t1(a0, j, t1, a_max)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def plan_axis(axes, i, vel_sp):
     """Plan from the axis's current state to the velocity vel_sp (clamped to +-AX_VMAX) in minimum time."""
     v_sp = min(max(vel_sp, -axes[i, AX_VMAX]), axes[i, AX_VMAX])
@@ -169,7 +170,7 @@ def plan_axis(axes, i, vel_sp):
         axes[i, AX_T3] = t3
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _plan_axis_in(axes, i, vel_sp, total):
     """Re-plan an already planned axis so that it reaches its velocity after ``total`` s."""
     v_sp = min(max(vel_sp, -axes[i, AX_VMAX]), axes[i, AX_VMAX])
@@ -182,7 +183,7 @@ def _plan_axis_in(axes, i, vel_sp, total):
     axes[i, AX_T3] = t3
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _poly(axes, i, j, a0, v0, x0, t):
     axes[i, AX_J] = j
     axes[i, AX_A] = a0 + j * t
@@ -190,7 +191,7 @@ def _poly(axes, i, j, a0, v0, x0, t):
     axes[i, AX_X] = x0 + v0 * t + 0.5 * a0 * t * t + j * t * t * t / 6.0
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def advance_axis(axes, i, dt, stretch):
     """Move along the plan by dt * stretch s (jerk phase, constant acceleration, jerk phase, coast)."""
     axes[i, AX_T] += dt * stretch
@@ -211,7 +212,7 @@ def advance_axis(axes, i, dt, stretch):
         _poly(axes, i, 0.0, 0.0, axes[i, AX_V], axes[i, AX_X], rest)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _synchronise(axes, vn, ve, vd):
     """Stretch the faster axes' plans to end with the slowest one (PX4 timeSynchronization)."""
     longest = 0.0
@@ -229,7 +230,7 @@ def _synchronise(axes, vn, ve, vd):
 
 # --- speed limits from the path (PX4 TrajectoryConstraints / TrajMath) ------------------------------
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def max_speed_from_distance(jerk, accel, distance, final_speed):
     """Largest speed from which the vehicle can still slow to final_speed within distance (m/s).
 
@@ -241,7 +242,7 @@ def max_speed_from_distance(jerk, accel, distance, final_speed):
     return max(v, final_speed)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _tan_half_angle(ux, uy, vx, vy):
     """tan(alpha / 2) of the angle alpha between two 2-D vectors (90 deg if either is zero).
 
@@ -258,7 +259,7 @@ def _tan_half_angle(ux, uy, vx, vy):
     return math.sqrt((uv - dot) / max(uv + dot, 1e-14 * uv))
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _start_speed_xy(sn, se, tn, te, nn, ne, exit_speed, cruise, acc, jerk, turn_acc, acc_rad):
     """Horizontal speed allowed at s on the way to t, to fly the corner at t towards n (then exit_speed)."""
     tnx, tny = tn - nn, te - ne
@@ -271,7 +272,7 @@ def _start_speed_xy(sn, se, tn, te, nn, ne, exit_speed, cruise, acc, jerk, turn_
     return min(cruise, max_speed_from_distance(jerk, acc, d_st, at_target))
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _max_speed_xy(axes, wp, cruise, lim, acc_rad):
     pn, pe = axes[0, AX_X], axes[1, AX_X]
     acc, jerk = axes[0, AX_AMAX], axes[0, AX_JMAX]
@@ -283,7 +284,7 @@ def _max_speed_xy(axes, wp, cruise, lim, acc_rad):
                            cruise, acc, jerk, turn_acc, acc_rad)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _max_speed_z(axes, wp, lim):
     pz = axes[2, AX_X]
     arrival = 0.0
@@ -298,7 +299,7 @@ def _max_speed_z(axes, wp, lim):
                                                          arrival))
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _turning(axes, tn, te, acc_rad):
     """PX4: turning while the trajectory moves (> 0.2 m/s) more than ~11 deg off the target's direction,
     outside the acceptance radius (compared squared: no square roots in the step)."""
@@ -312,7 +313,7 @@ def _turning(axes, tn, te, acc_rad):
     return dot < 0.0 or dot * dot < 0.98 * 0.98 * sv2 * sd2
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _aim_point(axes, wp, acc_rad, turning):
     """The target, or while turning the L1 point on the leg previous -> target (PX4 L1-style guidance)."""
     tn, te, td = wp[1, 0], wp[1, 1], wp[1, 2]
@@ -337,7 +338,7 @@ def _aim_point(axes, wp, acc_rad, turning):
     return wp[0, 0] + ahead * ux, wp[0, 1] + ahead * uy, (td if lz == 0.0 else wp[0, 2] + ahead * uz)
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _stretch(err, vel_traj_dot, err_max):
     """Slow the trajectory's clock while it leads the vehicle and moves away from it."""
     if err_max > _EPS and vel_traj_dot >= 0.0:
@@ -345,7 +346,7 @@ def _stretch(err, vel_traj_dot, err_max):
     return 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def smooth_setpoints(tr, pos, wp, vel_ff, goal, lim, dt, pos_sp, vel_sp, acc_sp):
     """One step of the trajectory towards the navigator's goal; writes pos_sp, vel_sp, acc_sp (3,) NED.
 
@@ -424,13 +425,20 @@ def smooth_setpoints(tr, pos, wp, vel_ff, goal, lim, dt, pos_sp, vel_sp, acc_sp)
         acc_sp[i] = axes[i, AX_A]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model='numpy')
 def limit_yaw_rate(yaw_prev, yaw_target, rate_max, dt):
     """The yaw setpoint moved from yaw_prev towards yaw_target by at most rate_max * dt (rad, wrapped)."""
     step = rate_max * dt
     return _wrap_pi(yaw_prev + min(max(_wrap_pi(yaw_target - yaw_prev), -step), step))
 
 
-@njit(cache=True, inline='always')
+@njit(cache=True, inline='always', error_model='numpy')
 def _wrap_pi(a):
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """a wrapped into [-pi, pi); the usual |a| < 3 pi without a floating-point modulo."""
+    if a >= 3.0 * math.pi or a < -3.0 * math.pi:
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
+    if a >= math.pi:
+        return a - 2.0 * math.pi
+    if a < -math.pi:
+        return a + 2.0 * math.pi
+    return a
