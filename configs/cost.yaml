@@ -9,24 +9,26 @@
 # Ziegler-Nichols baseline (configs/baselines/zn_paper_quad.params, from `tuner zn`) on the
 # composite training mission without turbulence, as the paper calibrates. Baseline raw terms
 # (`tuner calibrate --baseline configs/baselines/zn_paper_quad.params`):
-#   mission time 112.69 s, final distance^0.9 1.82, attitude oscillation 33.49 rad,
-#   thrust oscillation 1228.8 N, overshoot 6.17 m, energy 39881 J (mean 354 W),
-#   noise 8.42e25 dB^12 s (mean source SWL 96.8 dB; emission model `directivity`: with the
+#   mission time 132.78 s, final distance^0.9 1.85, attitude oscillation 25.66 rad,
+#   thrust oscillation 485.9 N, overshoot 0 m, energy 43720 J (mean 329 W),
+#   noise 9.93e25 dB^12 s (mean source SWL 97.4 dB; emission model `directivity`: with the
 #   earlier `dnn` model 9.81e25, 98.1 dB, weight 1.1e-24)
-# -> weights 1, 1, 3.4, 0.092, 18, 0.0028, 1.3e-24; the baseline then costs ~670.
-# Cross-checks: with turbulence (--wind, seed 0) the rule gives 3.4, 0.028, 15, 0.0027, 1.2e-24
-# (the thrust command is ~3x busier in turbulence); on the unseen test mission 3.3, 0.064,
-# 11, 0.0027, 1.3e-24. The public implementation's noise weight, 2e-25 per sample logged
-# every 0.24 s, is 8.3e-25 per dB^12 s as a time integral: the same order.
+# -> weights 1, 1, 5.2, 0.27, 18, 0.003, 1.3e-24; the baseline then costs ~660. (Overshoot is 0 at
+# the baseline since its flights follow PX4's jerk-limited trajectory: its weight, 18, is the one
+# calibrated before, when the baseline overshot by 6.17 m.)
+# Cross-checks: with turbulence (--wind, seed 0) the rule gives 4.8, 0.037, 1.8e3 (overshoot
+# 0.073 m), 0.0029, 1.3e-24 (the thrust command is ~7x busier in turbulence); on the unseen test
+# mission 4.3, 0.2, - (overshoot 0), 0.0029, 1.3e-24. The public implementation's noise weight,
+# 2e-25 per sample logged every 0.24 s, is 8.3e-25 per dB^12 s as a time integral: the same order.
 # Rerun `tuner calibrate` when the vehicle, rotor or acoustic model changes.
 weights:
   mission_time: 1.0          # w_t, per s
   final_distance: 1.0        # w_d, per m^gamma_d
-  attitude_oscillation: 3.4  # w_o, per rad of roll + pitch variation
-  thrust_oscillation: 0.092  # w_to, per N of collective-thrust command variation
+  attitude_oscillation: 5.2  # w_o, per rad of roll + pitch variation
+  thrust_oscillation: 0.27   # w_to, per N of collective-thrust command variation
   completion: 1.0            # w_c (C_c already carries P_c)
   overshoot: 18.0            # w_os, per m
-  power: 0.0028              # w_p, per J
+  power: 0.003               # w_p, per J
   noise: 1.3e-24             # w_n, per dB^p s
 gamma_d: 0.9                 # final-distance exponent (public implementation)
 noise_p: 12                  # p of ||s||_p^p (public implementation)
@@ -40,7 +42,7 @@ abort:
   diverge_margin_m: 30            # farther from the active waypoint than at its start + this
   no_movement_after_s: 5          # ... and still within no-movement distance of the start
   min_displacement_m: 0.5
-  first_waypoint_timeout_s: 45    # the baseline reaches the first waypoint in ~13 s
+  first_waypoint_timeout_s: 45    # the baseline reaches the first waypoint in ~16 s
   # Simulated time between checks (wall time only: verdict and cost do not depend on it). A check
   # costs ~0.1 ms (the kernel's call and the rows' hand-off), flying 1 s past an abort ~0.4 ms:
   # 5 s checks cost a 150-s flight ~3 ms instead of ~11 ms, an aborted one at most 2 ms more.
