@@ -112,7 +112,8 @@ def test_local_items_carry_the_paper_waypoints_exactly():
     m = load_mission("configs/missions/composite_train.yaml")
     plan = plan_from_items(items_from_mission(m, frame="local"), DEFAULT_HOME)
     np.testing.assert_array_equal(plan.mission.to_array(2.0, 5.0), m.to_array(2.0, 5.0))
-    assert plan.items[0].command == M.MAV_CMD_DO_CHANGE_SPEED and plan.nav_seq[0] == 1
+    # the paper's missions set no speed (they fly MPC_XY_CRUISE): no DO_CHANGE_SPEED is sent
+    assert plan.items[0].command == MAV_CMD_NAV_WAYPOINT and plan.nav_seq[0] == 0
 
 
 def test_global_items_round_trip_within_a_centimetre():

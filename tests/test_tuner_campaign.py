@@ -44,7 +44,8 @@ def short_run(tmp_path_factory):
     from tuner.config import load_campaign
 
     tmp = tmp_path_factory.mktemp("campaign")
-    cfg = load_campaign(campaign_yaml(tmp))
+    # 6 generations: the ZN warm start flies PX4's smoothed trajectory well, 3 rarely find better
+    cfg = load_campaign(campaign_yaml(tmp, iterations=6))
     run = tmp / "run"
     summary = Campaign(cfg, run, progress=False).run()
     return run, summary
@@ -54,7 +55,7 @@ def test_a_short_real_campaign_improves_on_its_warm_start(short_run):
     run, summary = short_run
     h = history(run)
     # GIVEN a warm-started GWO campaign THEN the first evaluation is the warm start (the ZN gains)
-    assert [e["index"] for e in sorted(h, key=lambda e: e["index"])] == list(range(24))
+    assert [e["index"] for e in sorted(h, key=lambda e: e["index"])] == list(range(48))
     first = min(h, key=lambda e: e["index"])
     from sitl.params.store import read_params_file
 
@@ -73,7 +74,7 @@ def test_a_short_real_campaign_improves_on_its_warm_start(short_run):
     assert best["MC_ROLLRATE_K"] == pytest.approx(zn["MC_ROLLRATE_K"])
     assert all(best[k] == pytest.approx(v) for k, v in summary["best"]["params"].items())
     s = json.loads((run / "summary.json").read_text())
-    assert s["evaluations"] == 24 and s["status"] == "finished"
+    assert s["evaluations"] == 48 and s["status"] == "finished"
     # the best flight flown again gives the same cost (the run is reproducible)
     assert s["best_replay_relative_difference"] < 1e-9
 
@@ -99,7 +100,7 @@ def test_run_rrd_reads_back_with_rerun_and_holds_the_entities(short_run):
 
 def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path, short_run):
     ref = {e["index"]: e for e in history(short_run[0])}
-    cfg = campaign_yaml(tmp_path, workers=2)
+    cfg = campaign_yaml(tmp_path, workers=2, iterations=6)  # short_run's campaign
     run = tmp_path / "killed"
     env = dict(os.environ, PYTHONPATH=str(REPO))
     # GIVEN a campaign with two worker processes killed (SIGKILL, whole process group) mid-run
@@ -118,14 +119,14 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path, short_run):
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     done_before = len(history(run))
-    assert 9 <= done_before < 24
+    assert 9 <= done_before < 48
     # WHEN it is resumed
     r = subprocess.run(TUNER + ["run", "--resume", str(run), "--quiet", "--no-rrd"], cwd=REPO, env=env,
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     # THEN every candidate was evaluated exactly once, with the uninterrupted run's gains and costs
     h = history(run)
-    assert sorted(e["index"] for e in h) == list(range(24))
+    assert sorted(e["index"] for e in h) == list(range(48))
     for e in h:
         assert e["params"] == ref[e["index"]]["params"]
         assert e["cost"] == pytest.approx(ref[e["index"]]["cost"], rel=1e-12)

@@ -61,8 +61,9 @@ def test_an_infeasible_real_flight_is_cut_and_scored_the_same_whatever_the_check
     from tuner.cost import CostSpec
     from tuner.backends.evaluation import evaluate_in_process
 
-    # GIVEN gains that never leave the ground (no position or altitude loop)
-    params = {"MPC_XY_P": 0.0, "MPC_Z_P": 0.0}
+    # GIVEN a thrust limit below hover: the vehicle never leaves the ground (zero position gains no
+    # longer keep it there: the trajectory's velocity and acceleration feed-forward fly it, as in PX4)
+    params = {"MPC_THR_MAX": 0.3}
     costs = []
     for interval in (0.5, 2.0):
         spec = CostSpec(abort=AbortSpec(check_interval_s=interval))
