@@ -8,8 +8,8 @@ OPTIONS = {
     "gwo": (16, {"population": 8, "iterations": 2}),
     "pso": (16, {"population": 8, "iterations": 2}),
     "ga": (16, {"population": 8, "iterations": 3}),
-    "cmaes": (16, {"population": 8, "iterations": 2}),
-    "bo": (10, {"n_init": 5, "num_restarts": 1, "raw_samples": 32, "fit_maxiter": 30}),
+    "cmaes": (32, {"population": 8, "iterations": 4}),
+    "bo": (16, {"n_init": 5, "num_restarts": 1, "raw_samples": 32, "fit_maxiter": 30}),
     "sac": (12, {"learning_starts": 6, "batch_size": 6}),
     "td3": (12, {"learning_starts": 6, "batch_size": 6}),
 }
