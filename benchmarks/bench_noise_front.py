@@ -1,0 +1,376 @@
+"""Issue 15's acceptance: the noise front's quietest point against Ziegler-Nichols on the unseen mission.
+
+    .venv/bin/python benchmarks/bench_noise_front.py logs/<noise_front run>     # the acceptance
+    .venv/bin/python benchmarks/bench_noise_front.py --params FILE.params      # any gains against ZN
+    .venv/bin/python benchmarks/bench_noise_front.py --bound [--space FILE] [--free NAME ...] [--evals N]
+
+Acceptance (a run directory of `tuner run --config configs/campaigns/noise_front.yaml`):
+ZN is flown on the run's training mission on the run's flight seeds (mean mission time,
+the cost's ``mission_time``); the chosen point is the front's (front.jsonl) lowest
+``lamax_max_dBA`` among points whose ``mission_time`` is at most 1.15 x that (tuner.pareto.pick).
+It and ZN then fly the unseen test mission in turbulence on ``--seeds`` (default 1000-1009,
+checked disjoint from the run's flight seeds); per seed and mean: mission time, completion,
+max receiver LAmax, energy-mean SEL, exposed area, energy, mean source SWL, and the
+differences. Pass: the chosen point completes every flight, its mean mission time is within
++15 % of ZN's, max LAmax is >= 3 dB lower and energy-mean SEL >= 2 dB lower (means over seeds).
+
+Bound (--bound): what any setting of a search space can give on the unseen mission itself (so an
+optimistic bound, flown on --search-seeds, then re-flown on --seeds). One-at-a-time sweeps of
+every free parameter over its range (the others at the warm start), then CMA-ES (the tuner's
+ask/tell) minimising g = max(dLAmax / 3 dB, dSEL / 2 dB) against ZN with the mission time
+within +15 % and completion as penalties: g <= -1 meets both targets. The mechanism lines say
+what sets each figure: the receiver with the max LAmax, when the vehicle passes it, how high,
+at what rotor speed; the share of the summed receiver exposure flown below 10 m, in climb
+(> 1 m/s up) and in descent (> 1 m/s down).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+UNSEEN = REPO / "configs/missions/unseen_test.yaml"
+ZN = REPO / "configs/baselines/zn_paper_quad.params"
+EXTENDED = REPO / "configs/search_spaces/noise_extended.yaml"
+TIME_FACTOR = 1.15  # the issue's +15 % mission time
+TARGET_DB = {"lamax_max_dBA": -3.0, "sel_energy_mean_dBA": -2.0}  # the issue's acceptance
+COLUMNS = ("mission_time_s", "completed", "lamax_max_dBA", "sel_energy_mean_dBA", "exposed_area_m2", "energy_J",
+           "avg_swl_dB")
+
+
+# --- flights ----------------------------------------------------------------------------------
+
+def fly(params: dict, mission, seed: int, wind: bool = True, vehicle=None) -> dict:
+    """The COLUMNS of one flight (sitl.simulate with receiver maps; mission time: the limit if not completed)."""
+    import sitl
+    from sitl.sim.api import summary
+
+    rec = sitl.simulate(mission, params=params, seed=seed, wind=wind, vehicle=vehicle)
+    s = summary(rec)
+    row = {k: (math.nan if s.get(k) is None else s[k]) for k in COLUMNS if k in s}
+    row["completed"] = bool(s["completed"])
+    row["mission_time_s"] = s["flight_time_s"] if s["completed"] else float(rec.meta["time_limit_s"])
+    return row
+
+
+def _fly_job(job):
+    return fly(*job)
+
+
+def fly_all(jobs: list, workers: int) -> list[dict]:
+    """fly(*job) for every job, ``workers`` processes (1: here)."""
+    if workers <= 1:
+        return [fly(*j) for j in jobs]
+    with ProcessPoolExecutor(workers) as pool:
+        return list(pool.map(_fly_job, jobs))
+
+
+def mean_row(rows: list[dict]) -> dict:
+    out = {k: float(np.mean([r[k] for r in rows])) for k in COLUMNS if k != "completed"}
+    out["completed"] = all(r["completed"] for r in rows)
+    return out
+
+
+def deltas(zn: dict, cand: dict) -> dict:
+    """Candidate minus ZN: dB for the levels, relative for time and energy."""
+    return {"mission_time": cand["mission_time_s"] / zn["mission_time_s"] - 1.0,
+            "lamax_max_dBA": cand["lamax_max_dBA"] - zn["lamax_max_dBA"],
+            "sel_energy_mean_dBA": cand["sel_energy_mean_dBA"] - zn["sel_energy_mean_dBA"],
+            "exposed_area_m2": cand["exposed_area_m2"] - zn["exposed_area_m2"],
+            "energy": cand["energy_J"] / zn["energy_J"] - 1.0,
+            "avg_swl_dB": cand["avg_swl_dB"] - zn["avg_swl_dB"]}
+
+
+def verdict(zn: dict, cand: dict) -> dict:
+    """The acceptance checks on the mean rows: name -> bool."""
+    d = deltas(zn, cand)
+    return {"completed": bool(cand["completed"]), "mission time <= +15 %": d["mission_time"] <= TIME_FACTOR - 1.0 + 1e-12,
+            "LAmax max <= -3 dB": d["lamax_max_dBA"] <= TARGET_DB["lamax_max_dBA"],
+            "SEL energy mean <= -2 dB": d["sel_energy_mean_dBA"] <= TARGET_DB["sel_energy_mean_dBA"]}
+
+
+def _table_line(seed, who: str, r: dict) -> str:
+    return (f"{seed:>6} {who:>5} {r['mission_time_s']:7.2f} {str(r['completed']):>5} {r['lamax_max_dBA']:7.2f} "
+            f"{r['sel_energy_mean_dBA']:7.2f} {r['exposed_area_m2']:8.0f} {r['energy_J']:9.0f} {r['avg_swl_dB']:7.2f}")
+
+
+def print_comparison(seeds, zn_rows, cand_rows, label: str) -> bool:
+    print(f"{'seed':>6} {'who':>5} {'time s':>7} {'done':>5} {'LAmax':>7} {'SEL':>7} {'area m2':>8} {'energy J':>9} "
+          f"{'SWL':>7}")
+    for s, z, c in zip(seeds, zn_rows, cand_rows):
+        print(_table_line(s, "ZN", z))
+        print(_table_line(s, label, c))
+    zn, cand = mean_row(zn_rows), mean_row(cand_rows)
+    print(_table_line("mean", "ZN", zn))
+    print(_table_line("mean", label, cand))
+    d = deltas(zn, cand)
+    print(f"difference ({label} - ZN): mission time {100 * d['mission_time']:+.1f} %, LAmax max {d['lamax_max_dBA']:+.2f} dB, "
+          f"SEL energy mean {d['sel_energy_mean_dBA']:+.2f} dB, exposed area {d['exposed_area_m2']:+.0f} m2, "
+          f"energy {100 * d['energy']:+.1f} %, mean SWL {d['avg_swl_dB']:+.2f} dB")
+    checks = verdict(zn, cand)
+    for name, ok in checks.items():
+        print(f"  {'PASS' if ok else 'FAIL'}  {name}")
+    return all(checks.values())
+
+
+# --- the front's point -----------------------------------------------------------------------
+
+def quietest(rows, zn_time_s: float, factor: float = TIME_FACTOR):
+    """The front row with the lowest lamax_max_dBA among those with mission_time <= factor x zn_time_s."""
+    from tuner.pareto import pick
+
+    # The bound itself counts as within (1.15 x 100 is 114.99999999999999 in floating point).
+    return pick(rows, minimize="lamax_max_dBA", maxima={"mission_time": factor * zn_time_s * (1.0 + 1e-12)})
+
+
+def run_flight_seeds(snapshot: dict) -> list[int]:
+    seeds = snapshot.get("flight_seeds") or [snapshot.get("flight_seed", 0)]
+    return [int(s) for s in seeds]
+
+
+def zn_training_time(snapshot: dict, zn: dict, workers: int) -> float:
+    """ZN's mean mission time (the cost's mission_time) on the run's training mission and flight seeds."""
+    from tuner.backends.base import EvalRequest, EvalSetup
+    from tuner.backends.evaluation import evaluate_in_process
+    from tuner.cost import CostSpec
+
+    cost = CostSpec.from_dict(snapshot["cost_data"], source="campaign.json: cost")
+    times = []
+    for seed in run_flight_seeds(snapshot):
+        setup = EvalSetup(mission=snapshot["mission"], cost=cost, seed=seed, wind=bool(snapshot.get("wind", True)),
+                          vehicle=snapshot.get("vehicle"))
+        times.append(evaluate_in_process(setup, EvalRequest(0, zn)).raw["mission_time"])
+    return float(np.mean(times))
+
+
+# --- mechanism ---------------------------------------------------------------------------------
+
+def mechanism(params: dict, mission, seed: int) -> dict:
+    """What sets the max LAmax and the SEL of one flight (see the module docstring)."""
+    import sitl
+    from sitl.acoustics import load_config
+    from sitl.sim.api import add_acoustics
+
+    cfg = dataclasses.replace(load_config(), keep_series=True)
+    rec = sitl.simulate(mission, params=params, seed=seed, acoustics=None)
+    res = add_acoustics(rec, config=cfg)
+    g, pos, t = res.grid, rec.position_ned_m, rec.t_s
+    north, east = np.meshgrid(g.north_m, g.east_m, indexing="ij")
+    keep = np.isfinite(res.sel_dB)
+    for p in (pos[0], pos[-1]):
+        keep &= (north - p[0]) ** 2 + (east - p[1]) ** 2 > cfg.receivers.exclude_radius_m ** 2
+    i, j = np.unravel_index(np.argmax(np.where(keep, res.lafmax_dB, -np.inf)), keep.shape)
+    slant = np.sqrt((pos[:, 0] - g.north_m[i]) ** 2 + (pos[:, 1] - g.east_m[j]) ** 2 + pos[:, 2] ** 2)
+    k = int(np.argmin(slant))
+    # Summed exposure of the kept receivers, frame by frame, attributed to the vehicle's state then.
+    energy = np.zeros(len(res.frame_t_s))
+    kept = keep.ravel()
+    for f in range(len(energy)):
+        s = slice(res.series_ptr[f], res.series_ptr[f + 1])
+        m = kept[res.series_cell[s]]
+        energy[f] = np.sum(10.0 ** (0.1 * res.series_spla_dB[s][m].astype(float))) * res.frame_duration_s[f]
+    row = np.clip(np.searchsorted(t, res.frame_t_s), 0, len(t) - 1)
+    height, climb = -pos[row, 2], -rec.velocity_ned_m_s[row, 2]
+    share = lambda m: float(energy[m].sum() / energy.sum())  # noqa: E731
+    return {"lamax_dBA": float(res.lafmax_dB[i, j]), "receiver_ne_m": (float(g.north_m[i]), float(g.east_m[j])),
+            "t_s": float(t[k]), "height_m": float(-pos[k, 2]), "slant_m": float(slant[k]),
+            "speed_m_s": float(np.linalg.norm(rec.velocity_ned_m_s[k])), "rpm": float(rec.rotor_rpm[k].mean()),
+            "swl_dBA": float(rec.arrays["source_swl_dBA"][k]), "hover_rpm_mean": float(rec.rotor_rpm.mean()),
+            "below_10m": share(height < 10.0), "climb": share(climb > 1.0), "descent": share(climb < -1.0)}
+
+
+def print_mechanism(label: str, m: dict) -> None:
+    print(f"  {label}: max LAmax {m['lamax_dBA']:.1f} dBA at receiver N{m['receiver_ne_m'][0]:.0f} E{m['receiver_ne_m'][1]:.0f}, "
+          f"passed at t = {m['t_s']:.1f} s, {m['height_m']:.1f} m up ({m['slant_m']:.1f} m slant), {m['speed_m_s']:.1f} m/s, "
+          f"{m['rpm']:.0f} rpm, source {m['swl_dBA']:.1f} dBA (flight mean {m['hover_rpm_mean']:.0f} rpm); "
+          f"exposure below 10 m {100 * m['below_10m']:.0f} %, in climb {100 * m['climb']:.0f} %, "
+          f"in descent {100 * m['descent']:.0f} %")
+
+
+# --- the bound ---------------------------------------------------------------------------------
+
+def bound_space(space_path: Path | None, free: list[str]):
+    """The search space of the bound: a space file, plus ``free`` PX4 names over their table limits."""
+    from sitl.params.table import PARAMS
+    from tuner.config import load_space_data, load_yaml
+    from tuner.space import SearchSpace
+
+    data = {"parameters": {}}
+    if space_path is not None:
+        data = load_space_data(load_yaml(space_path, "search space file"), space_path, "search space")
+    zn = _zn_params()
+    for spec in free:
+        name, _, rng = spec.partition("=")
+        if name not in PARAMS:
+            raise SystemExit(f"bench_noise_front: error: --free {spec!r}: unknown PX4 parameter {name!r}")
+        lo, hi = (float(v) for v in rng.split(":")) if rng else (PARAMS[name].min, PARAMS[name].max)
+        data["parameters"][name] = {"lower": lo, "upper": hi}
+    warm = dict(data.get("warm_start") or {})
+    base = {**_vehicle_defaults(), **zn}
+    for name, r in data["parameters"].items():
+        warm.setdefault(name, min(max(base[name], r["lower"]), r["upper"]))
+    data["warm_start"] = warm
+    return SearchSpace.from_dict(data, source=str(space_path or "--free"))
+
+
+def _zn_params() -> dict:
+    from sitl.params.store import read_params_file
+
+    return read_params_file(ZN)
+
+
+def _vehicle_defaults() -> dict:
+    from sitl.params.table import PARAMS
+    from sitl.vehicle.airframe import load_airframe
+
+    return {**{k: p.default for k, p in PARAMS.items()}, **load_airframe(None).params}
+
+
+def target_ratio(zn: dict, cand: dict) -> float:
+    """g = max(dLAmax / 3 dB, dSEL / 2 dB) (<= -1: both targets met), plus penalties for slow or failed flights."""
+    d = deltas(zn, cand)
+    g = max(d["lamax_max_dBA"] / -TARGET_DB["lamax_max_dBA"], d["sel_energy_mean_dBA"] / -TARGET_DB["sel_energy_mean_dBA"])
+    over = max(0.0, d["mission_time"] - (TIME_FACTOR - 1.0))
+    return g + 10.0 * over + (0.0 if cand["completed"] else 10.0)
+
+
+def run_bound(args) -> None:
+    from tuner.optimizers import make_optimizer
+
+    space_path = Path(args.space) if args.space else (EXTENDED if EXTENDED.is_file() else None)
+    space = bound_space(space_path, args.free)
+    zn = _zn_params()
+    mission = str(UNSEEN)
+    seeds = args.search_seeds
+    zn_rows = fly_all([(zn, mission, s) for s in seeds], args.workers)
+    zn_mean = mean_row(zn_rows)
+    print(f"bound on {UNSEEN.name} in turbulence, search seeds {seeds}, space {space_path or '(none)'} + {args.free}: "
+          f"{space.dim} free parameters")
+    print(f"ZN: mission time {zn_mean['mission_time_s']:.2f} s, LAmax max {zn_mean['lamax_max_dBA']:.2f} dBA, "
+          f"SEL energy mean {zn_mean['sel_energy_mean_dBA']:.2f} dBA, energy {zn_mean['energy_J']:.0f} J")
+    print_mechanism("ZN", mechanism(zn, mission, seeds[0]))
+    warm = space.warm_start
+
+    def cand_params(u):
+        return {**zn, **space.to_params(np.clip(u, 0.0, 1.0))}
+
+    if args.sweep_points > 1:
+        print(f"one-at-a-time sweeps (others at the warm start; seed {seeds[0]}): value -> time %, dLAmax, dSEL dB")
+        jobs, labels = [], []
+        for k, name in enumerate(space.names):
+            for u in np.linspace(0.0, 1.0, args.sweep_points):
+                x = warm.copy()
+                x[k] = u
+                p = cand_params(x)
+                jobs.append((p, mission, seeds[0]))
+                labels.append((name, p[name]))
+        z0 = zn_rows[0]
+        for (name, value), r in zip(labels, fly_all(jobs, args.workers)):
+            d = deltas(z0, r)
+            print(f"  {name:>18} {value:10.4g}: {100 * d['mission_time']:+6.1f} % {'' if r['completed'] else '(not completed) '}"
+                  f"{d['lamax_max_dBA']:+6.2f} {d['sel_energy_mean_dBA']:+6.2f}")
+    opt = make_optimizer("cmaes", space.dim, args.seed, warm_start=warm, budget=args.evals)
+    best = {"g": (math.inf, None, None), "lamax_max_dBA": (math.inf, None, None), "sel_energy_mean_dBA": (math.inf, None, None)}
+    while opt.n_told < args.evals:
+        cands = opt.ask()[: args.evals - opt.n_told]
+        jobs = [(cand_params(c.x), mission, s) for c in cands for s in seeds]
+        rows = fly_all(jobs, args.workers)
+        scores = []
+        for i, c in enumerate(cands):
+            r = mean_row(rows[i * len(seeds):(i + 1) * len(seeds)])
+            g = target_ratio(zn_mean, r)
+            scores.append(g)
+            d = deltas(zn_mean, r)
+            feasible = r["completed"] and d["mission_time"] <= TIME_FACTOR - 1.0
+            for key, v in (("g", g), ("lamax_max_dBA", d["lamax_max_dBA"]), ("sel_energy_mean_dBA", d["sel_energy_mean_dBA"])):
+                if feasible and v < best[key][0]:
+                    best[key] = (v, cand_params(c.x), d)
+        opt.tell([c.id for c in cands], scores)
+        print(f"  {opt.n_told:4d} evaluations: best g {best['g'][0]:+.3f}, best dLAmax {best['lamax_max_dBA'][0]:+.2f} dB, "
+              f"best dSEL {best['sel_energy_mean_dBA'][0]:+.2f} dB", flush=True)
+    opt.close()
+    for key, label in (("lamax_max_dBA", "lowest LAmax"), ("sel_energy_mean_dBA", "lowest SEL")):
+        v, _, d = best[key]
+        if d is not None:
+            print(f"{label} within +15 % time (search seeds): dLAmax {d['lamax_max_dBA']:+.2f} dB, "
+                  f"dSEL {d['sel_energy_mean_dBA']:+.2f} dB, time {100 * d['mission_time']:+.1f} %")
+    g, p, _ = best["g"]
+    if p is None:
+        print("no evaluation completed within +15 % of ZN's mission time")
+        return
+    print("best point for both targets (g = %.3f on the search seeds):" % g)
+    print(json.dumps({k: round(float(p[k]), 6) for k in space.all_names}))
+    print_mechanism("best", mechanism(p, mission, seeds[0]))
+    print(f"re-flown on unseen seeds {args.seeds}:")
+    compare(p, args.seeds, args.workers, "bound")
+
+
+def compare(params: dict, seeds: list[int], workers: int, label: str) -> bool:
+    zn = _zn_params()
+    rows = fly_all([(zn, str(UNSEEN), s) for s in seeds] + [(params, str(UNSEEN), s) for s in seeds], workers)
+    return print_comparison(seeds, rows[:len(seeds)], rows[len(seeds):], label)
+
+
+# --- command line ------------------------------------------------------------------------------
+
+def seed_list(text: str) -> list[int]:
+    out = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi) + 1) if hi else [int(lo)])
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("run", nargs="?", help="run directory of a noise_front campaign (front.jsonl, campaign.json)")
+    ap.add_argument("--params", help="fly this .params file against ZN instead of a front's point")
+    ap.add_argument("--bound", action="store_true", help="the physical bound on the unseen mission (see above)")
+    ap.add_argument("--seeds", type=seed_list, default=seed_list("1000-1009"), help="unseen turbulence seeds (1000-1009)")
+    ap.add_argument("--search-seeds", type=seed_list, default=seed_list("900,901"), help="--bound: seeds of the search")
+    ap.add_argument("--space", help=f"--bound: search space file (default {EXTENDED.relative_to(REPO)} if present)")
+    ap.add_argument("--free", action="append", default=[], metavar="NAME[=LO:HI]",
+                    help="--bound: also search this PX4 parameter (default range: its table limits)")
+    ap.add_argument("--evals", type=int, default=240, help="--bound: CMA-ES evaluations (240)")
+    ap.add_argument("--sweep-points", type=int, default=5, help="--bound: points per one-at-a-time sweep (0: none)")
+    ap.add_argument("--seed", type=int, default=0, help="--bound: CMA-ES seed")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    if args.bound:
+        run_bound(args)
+        return 0
+    if args.params:
+        from sitl.params.store import read_params_file
+
+        return 0 if compare({**_zn_params(), **read_params_file(args.params)}, args.seeds, args.workers, "cand") else 1
+    if not args.run:
+        ap.error("give a run directory, --params FILE or --bound")
+    from tuner.pareto import read_front
+    from tuner.run_dir import read_config_snapshot
+
+    run = Path(args.run)
+    snapshot = read_config_snapshot(run)
+    used = set(run_flight_seeds(snapshot))
+    if used & set(args.seeds):
+        ap.error(f"--seeds {sorted(used & set(args.seeds))} were used in the search (flight seeds {sorted(used)})")
+    zn = _zn_params()
+    zn_time = zn_training_time(snapshot, zn, args.workers)
+    rows = read_front(run / "front.jsonl")
+    row = quietest(rows, zn_time)
+    print(f"{run}: {len(rows)} front points; ZN's training mission time {zn_time:.2f} s (flight seeds {sorted(used)}); "
+          f"quietest within +15 %: #{row.index} {json.dumps({k: round(v, 4) for k, v in row.objectives.items()})}")
+    params = {**zn, **snapshot.get("fixed_params", {}), **row.params}
+    print_mechanism("ZN", mechanism(zn, str(UNSEEN), args.seeds[0]))
+    print_mechanism(f"#{row.index}", mechanism(params, str(UNSEEN), args.seeds[0]))
+    return 0 if compare(params, args.seeds, args.workers, f"#{row.index}") else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

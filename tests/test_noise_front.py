@@ -1,0 +1,46 @@
+"""The noise-front acceptance benchmark's choice of point (benchmarks/bench_noise_front.py) on synthetic fronts."""
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from tuner.pareto import FrontRow, ParetoError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_noise_front", ROOT / "benchmarks" / "bench_noise_front.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _row(index, time_s, lamax):
+    return FrontRow(index, {"MPC_XY_CRUISE": 5.0 + index}, {"mission_time": time_s, "energy": 3e4, "lamax_max_dBA": lamax},
+                    {})
+
+
+def test_quietest_point_within_the_time_bound():
+    # GIVEN a front whose quietest point is 20 % slower than ZN, one exactly at +15 %, and faster, louder ones
+    front = [_row(0, 100.0, 80.0), _row(1, 120.0, 70.0), _row(2, 115.0, 74.0), _row(3, 110.0, 76.0)]
+    # WHEN the benchmark picks with ZN's training mission time 100 s
+    row = _bench().quietest(front, 100.0)
+    # THEN it is the quietest point at most 15 % slower (the bound itself included)
+    assert row.index == 2
+
+
+def test_no_point_within_the_time_bound_is_an_error():
+    with pytest.raises(ParetoError, match="mission_time <= 57.5"):
+        _bench().quietest([_row(0, 100.0, 80.0)], 50.0)
+
+
+def test_verdict_needs_every_target():
+    bench = _bench()
+    zn = {"mission_time_s": 100.0, "completed": True, "lamax_max_dBA": 80.0, "sel_energy_mean_dBA": 62.0,
+          "exposed_area_m2": 500.0, "energy_J": 3e4, "avg_swl_dB": 97.0}
+    good = dict(zn, mission_time_s=115.0, lamax_max_dBA=77.0, sel_energy_mean_dBA=60.0)
+    assert all(bench.verdict(zn, good).values())
+    assert bench.target_ratio(zn, good) == pytest.approx(-1.0)
+    for change in ({"mission_time_s": 115.5}, {"lamax_max_dBA": 77.1}, {"sel_energy_mean_dBA": 60.1}, {"completed": False}):
+        assert not all(bench.verdict(zn, dict(good, **change)).values()), change
