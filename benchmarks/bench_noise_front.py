@@ -194,6 +194,37 @@ def print_mechanism(label: str, m: dict) -> None:
           f"in descent {100 * m['descent']:.0f} %")
 
 
+# --- the line floor ----------------------------------------------------------------------------
+
+def line_floor(mission, zn: dict, time_s: float) -> dict:
+    """Receiver objectives of an ideal flight: the straight lines between the mission's waypoints
+    at constant speed (total time ``time_s``), level, every rotor at the windless hover's rpm,
+    thrust and torque (ZN gains on configs/missions/hover.yaml). Perfect tracking at hover thrust:
+    what no gain can beat on a path that follows the lines, since steady flight needs the weight's
+    thrust and the lines fix each receiver's closest distance."""
+    import sitl
+    from sitl.acoustics.geometry import rotor_geometry
+    from sitl.acoustics.receivers import receiver_objectives
+
+    hover = sitl.simulate(REPO / "configs/missions/hover.yaml", params=zn, wind=False, acoustics=None)
+    hold = (hover.t_s > 15.0) & (hover.t_s < 35.0)
+    per_rotor = {k: np.median(getattr(hover, k)[hold], axis=0) for k in ("rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")}
+    meta = sitl.simulate(mission, params=zn, duration=0.1, acoustics=None).meta
+    wps = np.vstack([np.zeros(3), np.array(meta["waypoints_ned_m"], dtype=float)])
+    seg = np.linalg.norm(np.diff(wps, axis=0), axis=1)
+    along = np.r_[0.0, np.cumsum(seg)]
+    dt = float(meta.get("dt_s", 0.008))
+    t = np.arange(0.0, time_s + dt / 2, dt)
+    s_m = t / time_s * along[-1]
+    pos = np.column_stack([np.interp(s_m, along, wps[:, k]) for k in range(3)])
+    n = len(t)
+    rec = {"t_s": t, "position_ned_m": pos, "quaternion_wxyz": np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+           **{k: np.tile(v, (n, 1)) for k, v in per_rotor.items()}}
+    out = receiver_objectives(rec, geometry=rotor_geometry(meta), loudness=False)
+    out["hover_rpm"] = float(np.mean(per_rotor["rotor_rpm"]))
+    return out
+
+
 # --- the bound ---------------------------------------------------------------------------------
 
 def bound_space(space_path: Path | None, free: list[str]):
@@ -256,6 +287,11 @@ def run_bound(args) -> None:
     print(f"ZN: mission time {zn_mean['mission_time_s']:.2f} s, LAmax max {zn_mean['lamax_max_dBA']:.2f} dBA, "
           f"SEL energy mean {zn_mean['sel_energy_mean_dBA']:.2f} dBA, energy {zn_mean['energy_J']:.0f} J")
     print_mechanism("ZN", mechanism(zn, mission, seeds[0]))
+    floor = line_floor(mission, zn, zn_mean["mission_time_s"])
+    print(f"line floor (the waypoint lines in ZN's time, level, at the hover's {floor['hover_rpm']:.0f} rpm): "
+          f"LAmax max {floor['lamax_max_dBA']:.2f} dBA ({floor['lamax_max_dBA'] - zn_mean['lamax_max_dBA']:+.2f} dB vs ZN), "
+          f"SEL energy mean {floor['sel_energy_mean_dBA']:.2f} dBA "
+          f"({floor['sel_energy_mean_dBA'] - zn_mean['sel_energy_mean_dBA']:+.2f} dB)")
     warm = space.warm_start
 
     def cand_params(u):
