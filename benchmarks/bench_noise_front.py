@@ -5,8 +5,8 @@
     .venv/bin/python benchmarks/bench_noise_front.py --bound [--space FILE] [--free NAME ...] [--evals N]
 
 Acceptance (a run directory of `tuner run --config configs/campaigns/noise_front.yaml`):
-ZN is flown on the run's training mission on the run's flight seeds (mean mission time,
-the cost's ``mission_time``); the chosen point is the front's (front.jsonl) lowest
+ZN is flown on the run's training mission on the run's flight seeds (its mission time, the
+cost's ``mission_time``, aggregated as the run aggregates); the chosen point is the front's (front.jsonl) lowest
 ``lamax_max_dBA`` among points whose ``mission_time`` is at most 1.15 x that (tuner.pareto.pick).
 It and ZN then fly the unseen test mission in turbulence on ``--seeds`` (default 1000-1009,
 checked disjoint from the run's flight seeds); per seed and mean: mission time, completion,
@@ -135,11 +135,13 @@ def run_flight_seeds(snapshot: dict) -> list[int]:
     return [int(s) for s in seeds]
 
 
-def zn_training_time(snapshot: dict, zn: dict, workers: int) -> float:
-    """ZN's mean mission time (the cost's mission_time) on the run's training mission and flight seeds."""
+def zn_training_time(snapshot: dict, zn: dict) -> float:
+    """ZN's mission time (the cost's mission_time) on the run's training mission, aggregated over
+    the run's flight seeds as the run aggregates (tuner.robust)."""
     from tuner.backends.base import EvalRequest, EvalSetup
     from tuner.backends.evaluation import evaluate_in_process
     from tuner.cost import CostSpec
+    from tuner.robust import aggregate
 
     cost = CostSpec.from_dict(snapshot["cost_data"], source="campaign.json: cost")
     times = []
@@ -147,7 +149,7 @@ def zn_training_time(snapshot: dict, zn: dict, workers: int) -> float:
         setup = EvalSetup(mission=snapshot["mission"], cost=cost, seed=seed, wind=bool(snapshot.get("wind", True)),
                           vehicle=snapshot.get("vehicle"))
         times.append(evaluate_in_process(setup, EvalRequest(0, zn)).raw["mission_time"])
-    return float(np.mean(times))
+    return aggregate(times, snapshot.get("aggregate", "mean"))
 
 
 # --- mechanism ---------------------------------------------------------------------------------
@@ -397,7 +399,7 @@ def main(argv=None) -> int:
     if used & set(args.seeds):
         ap.error(f"--seeds {sorted(used & set(args.seeds))} were used in the search (flight seeds {sorted(used)})")
     zn = _zn_params()
-    zn_time = zn_training_time(snapshot, zn, args.workers)
+    zn_time = zn_training_time(snapshot, zn)
     rows = read_front(run / "front.jsonl")
     row = quietest(rows, zn_time)
     print(f"{run}: {len(rows)} front points; ZN's training mission time {zn_time:.2f} s (flight seeds {sorted(used)}); "
