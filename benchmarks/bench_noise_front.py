@@ -18,7 +18,9 @@ Bound (--bound): what any setting of a search space can give on the unseen missi
 optimistic bound, flown on --search-seeds, then re-flown on --seeds). One-at-a-time sweeps of
 every free parameter over its range (the others at the warm start), then CMA-ES (the tuner's
 ask/tell) minimising g = max(dLAmax / 3 dB, dSEL / 2 dB) against ZN with the mission time
-within +15 % and completion as penalties: g <= -1 meets both targets. The mechanism lines say
+within +15 % and completion as penalties: g <= -1 meets both targets; the best point (and the
+lowest-LAmax one) re-flown on --seeds against ZN. The line reference: the same objectives for
+the waypoint lines flown level at hover rpm without turbulence (line_reference). The mechanism lines say
 what sets each figure: the receiver with the max LAmax, when the vehicle passes it, how high,
 at what rotor speed; the share of the summed receiver exposure flown below 10 m, in climb
 (> 1 m/s up) and in descent (> 1 m/s down).
@@ -196,14 +198,16 @@ def print_mechanism(label: str, m: dict) -> None:
           f"in descent {100 * m['descent']:.0f} %")
 
 
-# --- the line floor ----------------------------------------------------------------------------
+# --- the line reference ----------------------------------------------------------------------------
 
-def line_floor(mission, zn: dict, time_s: float) -> dict:
+def line_reference(mission, zn: dict, time_s: float) -> dict:
     """Receiver objectives of an ideal flight: the straight lines between the mission's waypoints
     at constant speed (total time ``time_s``), level, every rotor at the windless hover's rpm,
-    thrust and torque (ZN gains on configs/missions/hover.yaml). Perfect tracking at hover thrust:
-    what no gain can beat on a path that follows the lines, since steady flight needs the weight's
-    thrust and the lines fix each receiver's closest distance."""
+    thrust and torque (ZN gains on configs/missions/hover.yaml). Perfect tracking at hover thrust,
+    no turbulence: the reference a flight on the lines is measured against (steady level flight
+    needs the weight's thrust; the lines fix each receiver's closest distance). Not a strict floor:
+    a descent needs less than hover rpm, and the jerk-limited trajectory can stay above a
+    descending line."""
     import sitl
     from sitl.acoustics.geometry import rotor_geometry
     from sitl.acoustics.receivers import receiver_objectives
@@ -289,8 +293,8 @@ def run_bound(args) -> None:
     print(f"ZN: mission time {zn_mean['mission_time_s']:.2f} s, LAmax max {zn_mean['lamax_max_dBA']:.2f} dBA, "
           f"SEL energy mean {zn_mean['sel_energy_mean_dBA']:.2f} dBA, energy {zn_mean['energy_J']:.0f} J")
     print_mechanism("ZN", mechanism(zn, mission, seeds[0]))
-    floor = line_floor(mission, zn, zn_mean["mission_time_s"])
-    print(f"line floor (the waypoint lines in ZN's time, level, at the hover's {floor['hover_rpm']:.0f} rpm): "
+    floor = line_reference(mission, zn, zn_mean["mission_time_s"])
+    print(f"line reference (the waypoint lines in ZN's time, level, at the hover's {floor['hover_rpm']:.0f} rpm): "
           f"LAmax max {floor['lamax_max_dBA']:.2f} dBA ({floor['lamax_max_dBA'] - zn_mean['lamax_max_dBA']:+.2f} dB vs ZN), "
           f"SEL energy mean {floor['sel_energy_mean_dBA']:.2f} dBA "
           f"({floor['sel_energy_mean_dBA'] - zn_mean['sel_energy_mean_dBA']:+.2f} dB)")
@@ -339,15 +343,23 @@ def run_bound(args) -> None:
         if d is not None:
             print(f"{label} within +15 % time (search seeds): dLAmax {d['lamax_max_dBA']:+.2f} dB, "
                   f"dSEL {d['sel_energy_mean_dBA']:+.2f} dB, time {100 * d['mission_time']:+.1f} %")
-    g, p, _ = best["g"]
+    g, p, d = best["g"]
     if p is None:
         print("no evaluation completed within +15 % of ZN's mission time")
         return
+    faster = line_reference(mission, zn, zn_mean["mission_time_s"] * (1.0 + d["mission_time"]))
+    print(f"line reference in the best point's time ({100 * d['mission_time']:+.1f} %): LAmax max "
+          f"{faster['lamax_max_dBA'] - zn_mean['lamax_max_dBA']:+.2f} dB, SEL energy mean "
+          f"{faster['sel_energy_mean_dBA'] - zn_mean['sel_energy_mean_dBA']:+.2f} dB vs ZN")
     print("best point for both targets (g = %.3f on the search seeds):" % g)
     print(json.dumps({k: round(float(p[k]), 6) for k in space.all_names}))
     print_mechanism("best", mechanism(p, mission, seeds[0]))
     print(f"re-flown on unseen seeds {args.seeds}:")
     compare(p, args.seeds, args.workers, "bound")
+    quiet = best["lamax_max_dBA"][1]
+    if quiet is not p:
+        print(f"the lowest-LAmax point of the search, re-flown on unseen seeds {args.seeds}:")
+        compare(quiet, args.seeds, args.workers, "quiet")
 
 
 def compare(params: dict, seeds: list[int], workers: int, label: str) -> bool:

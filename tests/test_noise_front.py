@@ -44,3 +44,23 @@ def test_verdict_needs_every_target():
     assert bench.target_ratio(zn, good) == pytest.approx(-1.0)
     for change in ({"mission_time_s": 115.5}, {"lamax_max_dBA": 77.1}, {"sel_energy_mean_dBA": 60.1}, {"completed": False}):
         assert not all(bench.verdict(zn, dict(good, **change)).values()), change
+
+
+@pytest.mark.skipif(not (ROOT / "configs" / "search_spaces" / "noise_extended.yaml").is_file(),
+                    reason="configs/search_spaces/noise_extended.yaml comes with the flight-shaping branch (wt-smooth)")
+def test_noise_front_campaign_loads():
+    from sitl.params.store import read_params_file
+    from tuner.config import load_campaign
+
+    cfg = load_campaign(ROOT / "configs" / "campaigns" / "noise_front.yaml")
+    assert cfg.objectives == ["mission_time", "energy", "lamax_max_dBA"]
+    assert cfg.optimizer == "nsga2" and cfg.budget_evaluations == 2000 and cfg.wind
+    assert "mission_time <= 1.15 * baseline" in cfg.constraints and "completed" in cfg.constraints
+    space = cfg.space()
+    assert {"MPC_XY_CRUISE", "MPC_JERK_AUTO", "MPC_ACC_HOR", "MPC_Z_V_AUTO_UP"} <= set(space.names)
+    # The warm start (the baseline of the time constraint) is the Ziegler-Nichols point.
+    warm = space.to_params(space.warm_start)
+    zn = read_params_file(ROOT / "configs" / "baselines" / "zn_paper_quad.params")
+    assert all(warm[k] == pytest.approx(v, rel=1e-5) for k, v in zn.items() if k in warm)
+    # The acceptance flies seeds the search never saw.
+    assert not set(cfg.flight_seeds) & set(_bench().seed_list("1000-1009"))

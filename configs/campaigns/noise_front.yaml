@@ -1,0 +1,30 @@
+# Issue 15: the noise front. NSGA-II over the gains and PX4's flight-shaping parameters
+# (configs/search_spaces/noise_extended.yaml), three objectives minimised on the composite
+# training mission in Dryden turbulence: mission time (s), energy (J) and the loudest pass
+# heard on the ground, the max over receivers of LAFmax (dBA; receivers within 20 m of
+# take-off and landing left out, configs/acoustics.yaml). Hard constraints: the mission is
+# completed, and no slower than +15 % of the Ziegler-Nichols baseline (the warm start,
+# evaluation #0). Every candidate flies the same two turbulence realisations (robust scoring,
+# mean over them); the acceptance re-flies the chosen point on the unseen mission and on
+# seeds never used here: benchmarks/bench_noise_front.py logs/<run>.
+# Pick a point: tuner pick logs/<run> --min lamax_max_dBA --max mission_time=SECONDS --out FILE.params
+name: noise_front
+description: 3-objective NSGA-II front (mission time, energy, max receiver LAmax), extended space, turbulence
+mission: ../missions/composite_train.yaml
+search_space: ../search_spaces/noise_extended.yaml
+cost: ../cost.yaml
+fixed_params: ../baselines/zn_paper_quad.params
+wind: true
+flight_seeds: [0, 1]
+aggregate: mean
+objectives: [mission_time, energy, lamax_max_dBA]
+constraints:
+  - completed
+  - mission_time <= 1.15 * baseline
+seed: 42
+optimizer: nsga2
+optimizer_options:
+  nsga2: {population: 40}
+budget: {evaluations: 2000}
+backend: local
+workers: 2
