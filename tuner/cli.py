@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "udpin:HOST:PORT) instead of starting a SITL process")
     p.add_argument("--save", metavar="FILE", help="save the flight record (.npz)")
     p.add_argument("--json", action="store_true", help="print cost, terms and metrics as JSON")
+    p.add_argument("--receivers", action="store_true", help="also the receiver noise objectives (lamax_max_dBA, "
+                   "sel_energy_mean_dBA, exposed_area_m2, loudness_n5_sone, sharpness_acum) in the plain summary "
+                   "(--json always reports them under metrics)")
     p.set_defaults(func=_fly)
 
     p = sub.add_parser("params", help="a vehicle's parameters over MAVLink (list, get, set, export, diff)",
@@ -264,16 +267,25 @@ def _print_summary(summary: dict, campaign) -> None:
 
 
 def _fly(args) -> int:
+    if args.backend == "mavlink" and not args.connect:
+        from tuner.backends.mavlink import prelaunch_vehicle
+
+        prelaunch_vehicle(args.seed, not args.no_wind, args.vehicle)  # it boots while this process loads
     from pathlib import Path
 
     from tuner.backends import make_backend
     from tuner.backends.base import EvalRequest, EvalSetup
-    from tuner.cost import TERMS, UNITS, CostSpec
+    from dataclasses import replace
+
+    from tuner.cost import RECEIVER_TERMS, TERMS, UNITS, CostSpec
     from tuner.errors import TunerError
     from tuner.history import json_safe
 
     cost_path = Path(args.cost) if args.cost else _repo_configs() / "cost.yaml"
     spec = CostSpec.load(cost_path)
+    # The plain summary skips them (the receiver grid and mosqito cost more than the flight; issue 10's 1-s fly).
+    if args.receivers or args.json:
+        spec = replace(spec, receivers=RECEIVER_TERMS)
     params = {}
     if args.params:
         from sitl.params.store import read_params_file

@@ -23,8 +23,9 @@ cost per ask is bounded, independent of how many points were told:
 * ``acq_candidates`` N > 0 maximises the acquisition over N scrambled-Sobol points
   of the trust region (TuRBO's own discrete maximisation, one batched posterior)
   instead of ``optimize_acqf``'s gradient restarts; several points are picked
-  greedily, each with the ones before it as ``X_pending``. With both, an ask costs
-  a small fraction of a 0.2-s flight (``benchmarks/bench_study.py``).
+  greedily, each with the ones before it as ``X_pending``. With both, an ask at 3000
+  told costs about half to three quarters of a bare evaluation, most of it the refit
+  (``benchmarks/bench_study.py``).
 * Costs above the local set's upper Tukey fence (Q3 + 1.5 IQR) are clipped to
   the fence before fitting: failure penalties (the cost's 1000-point completion
   term, infeasible runs) would otherwise dominate the GP's scale.
@@ -273,10 +274,12 @@ class BayesianOptimizer(Optimizer):
         """q of ``acq_candidates`` Sobol points in the box, each maximising qLogEI given the ones before it.
 
         With nothing pending, the first point maximises the analytic LogEI (the same quantity
-        for one point, without Monte-Carlo samples).
+        for one point, without Monte-Carlo samples), from one joint posterior over the N points:
+        LogExpectedImprovement over N one-point batches would repeat the N+train covariance per
+        batch (its marginals are the same numbers; an ask without a refit is ~30 % cheaper at N = 256).
         """
         import torch
-        from botorch.acquisition.analytic import LogExpectedImprovement
+        from botorch.acquisition.analytic import _log_ei_helper
         from botorch.acquisition.logei import qLogExpectedImprovement
 
         m = max(1, math.ceil(math.log2(self.acq_candidates)))
@@ -287,9 +290,13 @@ class BayesianOptimizer(Optimizer):
             for _ in range(q):
                 before = [torch.as_tensor(pending, dtype=torch.double)] + [c.unsqueeze(0) for c in chosen]
                 x_pending = torch.cat(before) if sum(len(b) for b in before) else None
-                acq = (LogExpectedImprovement(model, best_f=best_f) if x_pending is None else
-                       qLogExpectedImprovement(model, best_f=best_f, X_pending=x_pending))
-                value = acq(pts.unsqueeze(1))
+                if x_pending is None:  # botorch's LogExpectedImprovement.forward, on the joint marginals
+                    post = model.posterior(pts)
+                    mean = post.mean.squeeze(-1)
+                    sigma = post.variance.clamp_min(1e-12).sqrt().squeeze(-1)
+                    value = _log_ei_helper((mean - best_f) / sigma) + sigma.log()
+                else:
+                    value = qLogExpectedImprovement(model, best_f=best_f, X_pending=x_pending)(pts.unsqueeze(1))
                 for c in chosen:
                     value[(pts == c).all(dim=1)] = -math.inf
                 chosen.append(pts[int(torch.argmax(value))])
