@@ -46,8 +46,6 @@ def test_verdict_needs_every_target():
         assert not all(bench.verdict(zn, dict(good, **change)).values()), change
 
 
-@pytest.mark.skipif(not (ROOT / "configs" / "search_spaces" / "noise_extended.yaml").is_file(),
-                    reason="configs/search_spaces/noise_extended.yaml comes with the flight-shaping branch (wt-smooth)")
 def test_noise_front_campaign_loads():
     from sitl.params.store import read_params_file
     from tuner.config import load_campaign
