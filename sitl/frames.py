@@ -108,6 +108,13 @@ def quat_from_euler(roll, pitch, yaw):
 
 
 @njit(cache=True)
+def quat_to_yaw(q):
+    """Heading (rad) of the z-y-x sequence, without roll and pitch."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@njit(cache=True)
 def quat_to_euler(q):
     """(roll, pitch, yaw) in rad, z-y-x sequence."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -118,8 +125,7 @@ def quat_to_euler(q):
     elif s < -1.0:
         s = -1.0
     pitch = math.asin(s)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
+    return roll, pitch, quat_to_yaw(q)
 
 
 @njit(cache=True)

@@ -27,7 +27,7 @@ from sitl.control.rate_control import rate_control
 from sitl.control.trajectory_smoothing import GOAL_SIZE, limit_yaw_rate, reset_trajectory, smooth_setpoints
 from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
                                     END_STALLED, MODE_IDLE, MODE_MISSION)
-from sitl.frames import quat_to_dcm, quat_to_euler
+from sitl.frames import quat_to_dcm, quat_to_euler, quat_to_yaw
 from sitl.units import rad_s_to_rpm
 from sitl.vehicle.dynamics import STATE_SIZE, rk4_step
 from sitl.vehicle.motors import motor_lag, rotor_speed_command
@@ -48,8 +48,7 @@ def _reset_controllers(st):
 @njit(cache=True)
 def _level_on_ground(pos, vel, quat, rate):
     """Ground contact: stop, keep only the heading (landing gear holds the vehicle level)."""
-    qw, qx, qy, qz = quat[0], quat[1], quat[2], quat[3]
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    yaw = quat_to_yaw(quat)
     pos[2] = 0.0
     for i in range(3):
         vel[i] = 0.0
@@ -116,8 +115,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
             reset_trajectory(st.traj, pos, vel)
             for i in range(3):
                 pos_sp[i] = wp[1, i]
-            nav.yaw_cmd_rad = math.atan2(2.0 * (quat[0] * quat[3] + quat[1] * quat[2]),
-                                         1.0 - 2.0 * (quat[2] * quat[2] + quat[3] * quat[3]))
+            nav.yaw_cmd_rad = quat_to_yaw(quat)
         yaw_sp = nav.yaw_cmd_rad
 
         # --- numerical derivatives for the D terms (PX4 filters them too)
