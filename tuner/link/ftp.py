@@ -63,9 +63,6 @@ def fast_ftp_replies(data: bytes, system_id: int) -> list | None:
     """:func:`fast_ftp_reply` of every frame of a datagram (the vehicle sends a burst several frames to
     a datagram); None if any frame is something else (the datagram is left to pymavlink's parser)."""
     n = len(data)
-    if n >= 2 and n == 12 + data[1]:
-        reply = fast_ftp_reply(data, system_id)
-        return None if reply is None else [reply]
     out = []
     pos = 0
     while pos < n:
