@@ -45,7 +45,7 @@ class ServerConfig:
         return self.port + self.instance
 
 
-def boot_heartbeat(system_id: int = 1):
+def boot_heartbeat():
     return M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_PX4, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                                        0, M.MAV_STATE_BOOT, 3)
 
