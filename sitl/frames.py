@@ -17,28 +17,22 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, _nrt=False)
 def quat_mul(a, b):
-    """Hamilton product a*b of two [w, x, y, z] quaternions (returns a new array)."""
-    out = np.empty(4)
-    out[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
-    out[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2]
-    out[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1]
-    out[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]
-    return out
+    """Hamilton product a*b of two [w, x, y, z] quaternions (arrays or 4-tuples), as a 4-tuple."""
+    return (a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_conj(q):
-    out = np.empty(4)
-    out[0] = q[0]
-    out[1] = -q[1]
-    out[2] = -q[2]
-    out[3] = -q[3]
-    return out
+    """Conjugate of a [w, x, y, z] quaternion, as a 4-tuple."""
+    return q[0], -q[1], -q[2], -q[3]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_to_dcm(q, out):
     """Rotation matrix body -> world of unit quaternion q, written into out (3x3)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -53,21 +47,16 @@ def quat_to_dcm(q, out):
     out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_body_z(q):
-    """Third column of the body->world DCM: the body z axis in world coordinates."""
+    """Third column of the body->world DCM: the body z axis in world coordinates, as a 3-tuple."""
     w, x, y, z = q[0], q[1], q[2], q[3]
-    out = np.empty(3)
-    out[0] = 2.0 * (x * z + w * y)
-    out[1] = 2.0 * (y * z - w * x)
-    out[2] = 1.0 - 2.0 * (x * x + y * y)
-    return out
+    return 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_from_two_vectors(src, dst):
-    """Shortest rotation taking unit vector src onto unit vector dst."""
-    out = np.empty(4)
+    """Shortest rotation taking unit vector src onto unit vector dst, as a 4-tuple."""
     cr0 = src[1] * dst[2] - src[2] * dst[1]
     cr1 = src[2] * dst[0] - src[0] * dst[2]
     cr2 = src[0] * dst[1] - src[1] * dst[0]
@@ -79,19 +68,10 @@ def quat_from_two_vectors(src, dst):
         else:
             a0, a1, a2 = src[2], 0.0, -src[0]
         n = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-        out[0] = 0.0
-        out[1] = a0 / n
-        out[2] = a1 / n
-        out[3] = a2 / n
-        return out
-    out[0] = 1.0 + dt
-    out[1] = cr0
-    out[2] = cr1
-    out[3] = cr2
-    n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
-    for i in range(4):
-        out[i] /= n
-    return out
+        return 0.0, a0 / n, a1 / n, a2 / n
+    w = 1.0 + dt
+    n = math.sqrt(w ** 2 + cr0 ** 2 + cr1 ** 2 + cr2 ** 2)
+    return w / n, cr0 / n, cr1 / n, cr2 / n
 
 
 @njit(cache=True)
@@ -107,14 +87,14 @@ def quat_from_euler(roll, pitch, yaw):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_to_yaw(q):
     """Heading (rad) of the z-y-x sequence, without roll and pitch."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def quat_to_euler(q):
     """(roll, pitch, yaw) in rad, z-y-x sequence."""
     w, x, y, z = q[0], q[1], q[2], q[3]

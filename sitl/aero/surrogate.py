@@ -250,7 +250,7 @@ def surrogate_thrust_torque_power(s, rpm, v_axial_m_s):
     return surrogate_thrust_torque_power_into(s, rpm, v_axial_m_s, work)
 
 
-@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy", _nrt=False)
 def _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def):
     """The full network on the n_def deferred points (their clamped inputs in the scratch), loads written out."""
     nb = BATCH_BLOCK
@@ -273,7 +273,7 @@ def _flush_full_network(s, rpm, thrust_N, torque_Nm, power_W, fw, iw, n_def):
             power_W[i] = p if spinning else 0.0
 
 
-@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy", _nrt=False)
 def surrogate_loads_batch_into(s, rpm, v_axial_m_s, thrust_N, torque_Nm, power_W, work):
     """Thrust (N), torque (N m), power (W) of rotors at rpm[i], v_axial_m_s[i] (m/s, climb +), written to the outputs.
 

@@ -130,7 +130,7 @@ def _dense_layer(wt, b, a_in, n_in, a_out, n_out, m, relu):
                 a_out[j, p] = z if z > 0.0 else 0.0
 
 
-@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy", _nrt=False)
 def _dense_block(s, x0, x1, m, a1, a2, a3, y):
     """Full network on m points, structure of arrays (contiguous loops over points vectorise).
 

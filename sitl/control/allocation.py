@@ -50,7 +50,24 @@ def allocation_matrix(effectiveness: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
+def _low_high(u):
+    """Least and greatest entry of u, NaN if u holds one (as ndarray.min/max; no error path, so no NRT)."""
+    lo = hi = u[0]
+    if math.isnan(lo):
+        return lo, lo
+    for i in range(1, u.shape[0]):
+        v = u[i]
+        if math.isnan(v):
+            return v, v
+        if v < lo:
+            lo = v
+        if v > hi:
+            hi = v
+    return lo, hi
+
+
+@njit(cache=True, _nrt=False)
 def allocate(torque_sp, thrust_sp, mix, u, sat_pos, sat_neg):
     """Motor commands u (n,) in [0, 1] from normalised torque (3,) and collective thrust.
 
@@ -60,20 +77,16 @@ def allocate(torque_sp, thrust_sp, mix, u, sat_pos, sat_neg):
     the allocator could not increase/decrease that torque (for rate-loop anti-windup).
     """
     n = mix.shape[0]
-    rp = np.empty(n)
-    yw = np.empty(n)
     for i in range(n):
-        rp[i] = mix[i, 0] * torque_sp[0] + mix[i, 1] * torque_sp[1]
-        yw[i] = mix[i, 2] * torque_sp[2]
-        u[i] = rp[i] + mix[i, 3] * thrust_sp
-    lo, hi = u.min(), u.max()
+        u[i] = (mix[i, 0] * torque_sp[0] + mix[i, 1] * torque_sp[1]) + mix[i, 3] * thrust_sp
+    lo, hi = _low_high(u)
     if hi - lo > 1.0:
         # Not even roll/pitch fit: scale them into the range, keep the spread centred.
         k = 1.0 / (hi - lo)
         c = 0.5 * (hi + lo)
         for i in range(n):
             u[i] = (u[i] - c) * k + c
-        lo, hi = u.min(), u.max()
+        lo, hi = _low_high(u)
     if hi > 1.0:
         for i in range(n):
             u[i] -= hi - 1.0
@@ -83,13 +96,14 @@ def allocate(torque_sp, thrust_sp, mix, u, sat_pos, sat_neg):
     # Add as much yaw as fits.
     k = 1.0
     for i in range(n):
-        if yw[i] > 1e-12:
-            k = min(k, (1.0 - u[i]) / yw[i])
-        elif yw[i] < -1e-12:
-            k = min(k, -u[i] / yw[i])
+        yw = mix[i, 2] * torque_sp[2]
+        if yw > 1e-12:
+            k = min(k, (1.0 - u[i]) / yw)
+        elif yw < -1e-12:
+            k = min(k, -u[i] / yw)
     k = max(k, 0.0)
     for i in range(n):
-        u[i] = min(max(u[i] + k * yw[i], 0.0), 1.0)
+        u[i] = min(max(u[i] + k * (mix[i, 2] * torque_sp[2]), 0.0), 1.0)
     for j in range(3):
         sat_pos[j] = False
         sat_neg[j] = False

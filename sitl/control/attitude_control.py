@@ -20,7 +20,7 @@ class AttitudeGains(NamedTuple):
     rate_max: np.ndarray  # (3,) rate setpoint limits, rad/s
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def attitude_control(q, q_sp, gains, rate_sp):
     """Write the body-rate setpoint (3,) for attitude q toward q_sp (both [w,x,y,z], body->NED)."""
     e_z = quat_body_z(q)
@@ -28,21 +28,15 @@ def attitude_control(q, q_sp, gains, rate_sp):
     qd_red = quat_from_two_vectors(e_z, e_z_d)
     if abs(qd_red[1]) > 1.0 - 1e-5 or abs(qd_red[2]) > 1.0 - 1e-5:
         # Thrust directions opposite: the reduced attitude is undefined, use the full one.
-        qd_red = q_sp.copy()
+        qd_red = (q_sp[0], q_sp[1], q_sp[2], q_sp[3])
     else:
         qd_red = quat_mul(qd_red, q)
     q_mix = quat_mul(quat_conj(qd_red), q_sp)
-    if q_mix[0] < 0.0:
-        for i in range(4):
-            q_mix[i] = -q_mix[i]
-    w = min(max(q_mix[0], -1.0), 1.0)
-    z = min(max(q_mix[3], -1.0), 1.0)
+    mix_w, mix_z = (-q_mix[0], -q_mix[3]) if q_mix[0] < 0.0 else (q_mix[0], q_mix[3])
+    w = min(max(mix_w, -1.0), 1.0)
+    z = min(max(mix_z, -1.0), 1.0)
     yw = gains.yaw_weight
-    qy = np.empty(4)
-    qy[0] = math.cos(yw * math.acos(w))
-    qy[1] = 0.0
-    qy[2] = 0.0
-    qy[3] = math.sin(yw * math.asin(z))
+    qy = (math.cos(yw * math.acos(w)), 0.0, 0.0, math.sin(yw * math.asin(z)))
     qd = quat_mul(qd_red, qy)
     qe = quat_mul(quat_conj(q), qd)
     sgn = 1.0 if qe[0] >= 0.0 else -1.0

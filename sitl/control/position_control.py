@@ -33,7 +33,7 @@ class ThrustLimits(NamedTuple):
     tilt_max_rad: float
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _constrain_xy(v0x, v0y, v1x, v1y, vmax):
     """Add v1 to v0 but keep |v| <= vmax, giving v0 priority (PX4 constrainXY)."""
     sx, sy = v0x + v1x, v0y + v1y
@@ -52,7 +52,7 @@ def _constrain_xy(v0x, v0y, v1x, v1y, vmax):
     return v0x + s * v1x, v0y + s * v1y
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def position_control(pos_sp, vel_ff, pos, gain_p, vel_max_xy, vel_max_up, vel_max_dn, vel_sp):
     """Velocity setpoint from position error (P) plus feed-forward, speed-limited.
 
@@ -70,23 +70,19 @@ def position_control(pos_sp, vel_ff, pos, gain_p, vel_max_xy, vel_max_up, vel_ma
     vel_sp[2] = min(max(vz, -vel_max_up), vel_max_dn)
 
 
-@njit(cache=True)
-def _limit_tilt(bz, tilt_max_rad):
-    """Limit the angle between the desired body z axis bz (unit, NED) and world down."""
-    cos_t = bz[2]
-    if cos_t >= math.cos(tilt_max_rad):
-        return
-    h = math.sqrt(bz[0] * bz[0] + bz[1] * bz[1])
+@njit(cache=True, _nrt=False)
+def _limit_tilt(bx, by, bz, tilt_max_rad):
+    """Limit the angle between the desired body z axis (bx, by, bz) (unit, NED) and world down; returns it."""
+    if bz >= math.cos(tilt_max_rad):
+        return bx, by, bz
+    h = math.sqrt(bx * bx + by * by)
     if h < 1e-12:
-        bz[0], bz[1], bz[2] = 0.0, 0.0, 1.0
-        return
+        return 0.0, 0.0, 1.0
     s = math.sin(tilt_max_rad)
-    bz[0] = bz[0] / h * s
-    bz[1] = bz[1] / h * s
-    bz[2] = math.cos(tilt_max_rad)
+    return bx / h * s, by / h * s, math.cos(tilt_max_rad)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt, acc_sp, thr_sp):
     """PID velocity control plus acceleration feed-forward to a normalised NED thrust vector (PX4 _velocityControl).
 
@@ -108,11 +104,9 @@ def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt
 
     # --- acceleration -> thrust (PX4 _accelerationControl), hover-thrust feed-forward
     # Desired body z axis (NED): opposite to the specific force the thrust must supply.
-    bz = np.empty(3)
     bx_, by_, bzz = -acc_sp[0], -acc_sp[1], g
     n = math.sqrt(bx_ * bx_ + by_ * by_ + bzz * bzz)
-    bz[0], bz[1], bz[2] = bx_ / n, by_ / n, bzz / n
-    _limit_tilt(bz, tilt_max_rad)
+    bz = _limit_tilt(bx_ / n, by_ / n, bzz / n, tilt_max_rad)
     # Thrust along world down (negative = up), projected onto the body axis.
     thrust_ned_z = acc_sp[2] * (hover_thrust / g) - hover_thrust
     collective = min(thrust_ned_z / bz[2], -thr_min)  # negative: thrust acts along -body z
@@ -157,7 +151,7 @@ def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt
         vel_int[1] *= int_lim_xy / ni
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def thrust_to_attitude(thr_sp, yaw_sp, q_sp):
     """Attitude setpoint whose body z axis opposes thr_sp, with heading yaw_sp.
 
@@ -189,7 +183,7 @@ def thrust_to_attitude(thr_sp, yaw_sp, q_sp):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dcm_cols_to_quat(r00, r10, r20, r01, r11, r21, r02, r12, r22, q):
     tr = r00 + r11 + r22
     if tr > 0.0:

@@ -67,7 +67,7 @@ def new_trajectory_state() -> TrajectoryState:
     return TrajectoryState(np.zeros((3, AXIS_COLUMNS)), np.zeros(2))
 
 
-@njit(cache=True, error_model='numpy')
+@njit(cache=True, error_model='numpy', _nrt=False)
 def reset_trajectory(tr, pos, vel):
     """Start the trajectory at the vehicle: at rest in acceleration, its velocity and position (NED)."""
     axes = tr.axes
@@ -230,7 +230,7 @@ def _synchronise(axes, vn, ve, vd):
 
 # --- speed limits from the path (PX4 TrajectoryConstraints / TrajMath) ------------------------------
 
-@njit(cache=True, error_model='numpy')
+@njit(cache=True, error_model='numpy', _nrt=False)
 def max_speed_from_distance(jerk, accel, distance, final_speed):
     """Largest speed from which the vehicle can still slow to final_speed within distance (m/s).
 
@@ -346,7 +346,7 @@ def _stretch(err, vel_traj_dot, err_max):
     return 1.0
 
 
-@njit(cache=True, error_model='numpy')
+@njit(cache=True, error_model='numpy', _nrt=False)
 def smooth_setpoints(tr, pos, wp, vel_ff, goal, lim, dt, pos_sp, vel_sp, acc_sp):
     """One step of the trajectory towards the navigator's goal; writes pos_sp, vel_sp, acc_sp (3,) NED.
 
@@ -425,7 +425,7 @@ def smooth_setpoints(tr, pos, wp, vel_ff, goal, lim, dt, pos_sp, vel_sp, acc_sp)
         acc_sp[i] = axes[i, AX_A]
 
 
-@njit(cache=True, error_model='numpy')
+@njit(cache=True, error_model='numpy', _nrt=False)
 def limit_yaw_rate(yaw_prev, yaw_target, rate_max, dt):
     """The yaw setpoint moved from yaw_prev towards yaw_target by at most rate_max * dt (rad, wrapped)."""
     step = rate_max * dt

@@ -9,6 +9,14 @@ the tuner's in-process backend all call :func:`run_steps`; there is no other cop
 The steps stay in one loop body, marked by section comments: moved into functions of their own
 (inlined or not) each costs numba array hand-over work per step, measured
 +8 % per flight for ground/crash and stall alone (issue 9 report), so the loop keeps them inline.
+
+The loop and every function it calls are compiled without numba's reference counting (``_nrt=False``):
+the atomic increments and decrements numba emits for arrays handed between functions, and the
+small arrays the controllers allocated, were half of the step time (perf: NRT_incref/NRT_decref
+50 % of the samples; 4.7 -> 1.9 us/step). So nothing on the step path allocates: scratch comes
+from :func:`kernel_scratch`, once per vehicle, and small results are tuples. Each function says
+``_nrt=False`` itself, rather than inheriting it from this loop, so the machine code does not
+depend on which caller compiled a function first.
 """
 from __future__ import annotations
 
@@ -38,14 +46,14 @@ from sitl.wind.rotor_gust import rotor_turbulence_thrust_N
 _STILL_RADIUS_M = 0.1  # "has not moved": stays within this radius
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _reset_controllers(st):
     for i in range(3):
         st.vel_int[i] = 0.0
         st.rate_ctl.integral[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _level_on_ground(pos, vel, quat, rate):
     """Ground contact: stop, keep only the heading (landing gear holds the vehicle level)."""
     yaw = quat_to_yaw(quat)
@@ -61,7 +69,16 @@ def _level_on_ground(pos, vel, quat, rate):
 
 
 @njit(cache=True)
-def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
+def kernel_scratch():
+    """Per-step scratch of run_steps, allocated once per vehicle (the loop itself runs without the NRT)."""
+    return (np.empty((3, 3)), np.empty(GOAL_SIZE), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+            np.empty(3), np.empty(3), np.empty(4), np.empty(3), np.zeros(3), np.empty(3), np.empty(3), np.empty(4),
+            np.empty(4), np.empty(4), np.empty(4), np.empty((3, 3)), np.zeros(3), surrogate_batch_work(), np.empty(4),
+            np.zeros(3))
+
+
+@njit(cache=True, _nrt=False)
+def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
     noise: (n_steps, 3) standard normals for the turbulence of these steps.
@@ -71,29 +88,12 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
     x, pos, vel, quat, rate = st.x, st.pos, st.vel, st.quat, st.rate
     nav = st.nav
     dt = fp.dt_s
-    wp = np.empty((3, 3))
-    goal = np.empty(GOAL_SIZE)
-    pos_sp = np.empty(3)
-    vel_ff = np.empty(3)
-    vel_traj = np.empty(3)
-    acc_traj = np.empty(3)
-    vel_sp = np.empty(3)
-    acc_sp = np.empty(3)
-    thr_sp = np.empty(3)
-    q_sp = np.empty(4)
-    rate_sp = np.empty(3)
-    torque_sp = np.zeros(3)
-    moment = np.empty(3)
-    h_rotor = np.empty(3)
-    thrust_i = np.empty(4)
-    torque_i = np.empty(4)
-    rpm_i = np.empty(4)
-    power_i = np.empty(4)
-    rbody = np.empty((3, 3))
-    turb = np.zeros(3)
-    aero_work = surrogate_batch_work()
-    v_axial_i = np.empty(4)
-    wind_mean = np.zeros(3)
+    (wp, goal, pos_sp, vel_ff, vel_traj, acc_traj, vel_sp, acc_sp, thr_sp, q_sp, rate_sp, torque_sp, moment, h_rotor,
+     thrust_i, torque_i, rpm_i, power_i, rbody, turb, aero_work, v_axial_i, wind_mean) = scratch
+    for i in range(3):
+        torque_sp[i] = 0.0
+        turb[i] = 0.0
+        wind_mean[i] = 0.0
     wind_dir_n = -math.cos(fp.wind_from_rad)
     wind_dir_e = -math.sin(fp.wind_from_rad)
 
@@ -146,8 +146,8 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0):
                 thr_sp[i] = 0.0
                 rate_sp[i] = 0.0
                 torque_sp[i] = 0.0
-            q_sp[:] = quat
             for i in range(4):
+                q_sp[i] = quat[i]
                 st.u[i] = 0.0
         if disarm:
             nav.armed = False

@@ -100,6 +100,8 @@ class Simulation:
         self._pending_noise = np.zeros((0, 3))
         self._rows = 0
         self._buf = allocate_buffers(1024)
+        from sitl.sim.kernel import kernel_scratch
+        self._scratch = kernel_scratch()
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
@@ -166,7 +168,7 @@ class Simulation:
         if short > 0:
             self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
         done = _kernel()(n_steps, self.state, self.fp, self.bp, self._mission_array, self.surrogate,
-                         self._pending_noise[:n_steps], self._buf, self._rows)
+                         self._pending_noise[:n_steps], self._buf, self._rows, self._scratch)
         self._pending_noise = self._pending_noise[done:]
         self._rows += done
         return done
