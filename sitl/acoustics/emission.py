@@ -202,6 +202,7 @@ def _rotor_points(cos_zeta, rpm, thrust, torque, with_tones, out, table, zstep, 
 
 
 _BLOCK_STEPS = 256  # steps per pass of _source_kernel (its scratch stays in cache)
+_SUM_FIXED = 2.0 ** -60  # a term below this share of a sum leaves its float64 value unchanged
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -262,9 +263,15 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
                     total[p] = term[p]
                 for k in range(1, tones.BESSEL_FIXED_TERMS + 1):
                     c = -0.25 * (tones.INV[k] * tones.INV[mb + k])
+                    moving = 0  # points of the series whose sum this term may still change
                     for p in range(mp):
                         term[p] *= c * (x_p[p] * x_p[p])
                         total[p] += term[p]
+                        moving += (abs(term[p]) > _SUM_FIXED * abs(total[p])) & (x_p[p] <= tones.BESSEL_FIXED_X_MAX)
+                    # Past the series' peak (k (mB + k) > x^2 / 4 for every x used) each later term is
+                    # smaller still: below 2^-60 of the sum it rounds away, so stopping gives the same bits.
+                    if moving == 0 and k * (mb + k) > 0.25 * tones.BESSEL_FIXED_X_MAX ** 2:
+                        break
                 for p in range(mp):
                     r = rf[p]
                     cz = cz_p[p]

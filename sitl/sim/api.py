@@ -36,7 +36,7 @@ def simulate(mission, params=None, seed: int = 0, duration: float | None = None,
     except SitlError as exc:
         raise SitlError(f"duration {limit:g} s: {exc}") from None
     sim.run(limit)
-    rec = sim.record()
+    rec = sim.record(copy=False)  # this vehicle flies no more
     rec.meta["time_limit_s"] = limit
     if acoustics:
         add_acoustics(rec, maps=(acoustics == "maps"))

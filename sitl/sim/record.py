@@ -91,10 +91,11 @@ class RecordBuffers(NamedTuple):
 
 
 def allocate_buffers(n_rows: int) -> RecordBuffers:
+    # Uninitialised: rows count only once the kernel has written them (Simulation exposes rows < its count).
     arrays = {}
     for name, (cols, _) in FIELDS.items():
         shape = (n_rows,) if cols == 0 else (n_rows, cols)
-        arrays[name] = np.full(shape, np.nan)
+        arrays[name] = np.empty(shape)
     return RecordBuffers(**arrays)
 
 
@@ -126,8 +127,10 @@ class FlightRecord:
         return int(self.arrays["t_s"].shape[0])
 
     @classmethod
-    def from_buffers(cls, buf: RecordBuffers, n: int, meta: dict) -> "FlightRecord":
-        return cls({name: getattr(buf, name)[:n].copy() for name in FIELDS}, dict(meta))
+    def from_buffers(cls, buf: RecordBuffers, n: int, meta: dict, copy: bool = True) -> "FlightRecord":
+        """The first n rows of buf; copy=False hands over views (for a vehicle that flies no more)."""
+        return cls({name: (getattr(buf, name)[:n].copy() if copy else getattr(buf, name)[:n]) for name in FIELDS},
+                   dict(meta))
 
     def slice(self, start: int, stop: int | None = None) -> "FlightRecord":
         return FlightRecord({k: v[start:stop] for k, v in self.arrays.items()}, dict(self.meta))

@@ -99,7 +99,7 @@ class Simulation:
         self.state.wind_filter[:] = new_dryden_state(self._rng)
         self._pending_noise = np.zeros((0, 3))
         self._rows = 0
-        self._buf = allocate_buffers(1024)
+        self._buf = allocate_buffers(0)  # sized by the first step() or reserve()
         from sitl.sim.kernel import kernel_scratch
         self._scratch = kernel_scratch()
 
@@ -138,6 +138,11 @@ class Simulation:
             raise SitlError(f"{n_steps} steps of {self.dt_s:g} s need a {record_bytes(self._rows + n_steps) / 1e9:.3g} GB "
                             f"flight record, over the {record_bytes(self.max_record_rows) / 1e9:.3g} GB limit "
                             f"({self.max_record_rows * self.dt_s:.0f} s at this SIM_DT)")
+
+    def reserve(self, n_steps: int) -> None:
+        """Room for n_steps more record rows, in one allocation now (a caller that will fly them all)."""
+        self.check_record_room(n_steps)
+        self._reserve(self._rows + n_steps)
 
     def step(self, n_steps: int) -> int:
         """Run up to n_steps control steps; returns how many ran (fewer if the flight ended).
@@ -218,9 +223,13 @@ class Simulation:
         a.flags.writeable = False
         return a
 
-    def record(self, start: int = 0) -> FlightRecord:
-        """The flight record so far (a copy), from row ``start``."""
-        rec = FlightRecord.from_buffers(self._buf, self._rows, self.meta())
+    def record(self, start: int = 0, copy: bool = True) -> FlightRecord:
+        """The flight record so far (a copy), from row ``start``.
+
+        copy=False: views of the vehicle's buffers, for a caller done with this vehicle (the
+        next step() or reset() may overwrite or replace them).
+        """
+        rec = FlightRecord.from_buffers(self._buf, self._rows, self.meta(), copy=copy)
         return rec if start == 0 else rec.slice(start)
 
     def meta(self) -> dict:

@@ -42,6 +42,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     sim.set_mode(MODE_MISSION)
     dt = sim.dt_s
     n_total = int(round(m.time_limit_s / dt))
+    sim.reserve(n_total)  # flown in chunks, recorded in one allocation
     monitor = None
     chunk = n_total
     if abort is not None and abort.enabled:
@@ -62,7 +63,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
                 break
         if ran == 0 or sim.ended:
             break
-    return _conclude(sim.record(), monitor, cut, m.time_limit_s)
+    return _conclude(sim.record(copy=False), monitor, cut, m.time_limit_s)  # this vehicle flies no more
 
 
 # The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only these.
