@@ -64,6 +64,10 @@ def main() -> None:
               f"whole command incl. start-up, replay and run.rrd {total_s:.1f} s  (target <= 60 s)")
         print(f"  first (ZN warm start) cost {summary['first']['cost']:.2f}, best cost {summary['best']['cost']:.2f} "
               f"(#{summary['best']['index']}), {summary['aborted_evaluations']} aborted")
+        one, many = side_by_side_rate(cfg, args.workers)
+        print(f"  this machine's parallel ceiling: bare evaluations (no campaign) in 1 process {one:.1f}/s, in "
+              f"{args.workers} processes side by side {many:.1f}/s = {many / one:.2f}x (a 2-core machine that scaled "
+              f"would give {args.workers:.0f}x); the campaign reached {summary['evaluations_per_s'] / many:.0%} of it")
         compare_batches(cfg, args.workers)
         best_params = summary["best"]["params"]
         zn = read_params_file(REPO / "configs/baselines/zn_paper_quad.params")
@@ -88,6 +92,40 @@ def main() -> None:
                 print(f"    {k:>22}: {v:9.2f} -> {unseen['gwo_terms'][k]:9.2f}")
         if args.out:
             (run_dir / "bench_costs.json").write_text(json.dumps(rows, indent=1))
+
+
+def _rate_worker(setup, req, n, barrier, out):
+    from tuner.backends.evaluation import evaluate_in_process
+
+    evaluate_in_process(setup, req)  # kernels loaded before the clock starts
+    barrier.wait()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        evaluate_in_process(setup, req)
+    out.put(time.perf_counter() - t0)
+
+
+def side_by_side_rate(cfg, workers: int, n: int = 20) -> tuple[float, float]:
+    """Bare evaluations per second (warm-start gains, no campaign, no hand-off) in 1 process and in
+    ``workers`` processes at once: what the machine itself gives, the ceiling of any campaign on it."""
+    import multiprocessing as mp
+
+    from tuner.backends.base import EvalRequest
+
+    space = cfg.space()
+    req = EvalRequest(0, {**cfg.fixed_params, **space.to_params(space.warm_start)})
+    rates = []
+    for k in (1, workers):
+        ctx = mp.get_context("spawn")
+        barrier, out = ctx.Barrier(k), ctx.Queue()
+        procs = [ctx.Process(target=_rate_worker, args=(cfg.eval_setup(), req, n, barrier, out)) for _ in range(k)]
+        for p in procs:
+            p.start()
+        walls = [out.get() for _ in procs]
+        for p in procs:
+            p.join()
+        rates.append(k * n / max(walls))
+    return rates[0], rates[1]
 
 
 def compare_batches(cfg, workers: int, generations: int = 6, population: int = 30) -> None:
