@@ -241,7 +241,11 @@ def main() -> None:
 
     # The campaign loop's own cost per evaluation (history line, submit, progress) at --budget: gwo's overhead
     # in 2 less gwo's ask/tell, which is negligible; the campaign start (backend, replays) is spread over it.
-    t_gwo = res["timing"].get("gwo") or next(iter(res["timing"].values()))
+    timed = {k: v for k, v in res["timing"].items() if v["time_per_iteration_s"] is not None}
+    if not timed:
+        print("4. full study: not projected (no campaign in 1-2 logged iteration times; include gwo)")
+        return
+    t_gwo = timed.get("gwo") or next(iter(timed.values()))
     loop = max(0.0, t_gwo["time_per_iteration_s"] - t_gwo["bare_simulation_s"])
     loop_bare = t_gwo["bare_simulation_s"]
     loop_share = loop / loop_bare  # as a share of a bare evaluation measured in 2 (same load as those campaigns)
@@ -264,6 +268,14 @@ def main() -> None:
     print(f"  lower bound, bare kernel ({1e3 * kernel:.1f} ms per mission flown x {total} / {w}): "
           f"{bound_kernel / 3600:5.2f} h; the 2-h target needs <= {1e3 * 7200 * w / total:.1f} ms per evaluation, "
           f"everything included")
+    # The bounds above assume w cores that scale; measure what this machine gives side by side.
+    from bench_campaign_local import side_by_side_rate
+    from tuner.config import load_campaign
+
+    one, many = side_by_side_rate(load_campaign(REPO / "configs/campaigns" / f"{CASE}.yaml"), w)
+    print(f"  this machine: bare {CASE} evaluations in 1 process {one:.1f}/s, {w} side by side {many:.1f}/s "
+          f"({many / one:.2f}x one): the study's evaluations alone, with no optimizer or campaign, "
+          f"take >= {total / many / 3600:.2f} h here")
 
 
 if __name__ == "__main__":

@@ -17,8 +17,9 @@ backend: local
 workers: 2              # campaigns side by side (one per core here)
 optimizer_options:      # over the test cases' own
   # A 0.2-s flight would make a refit and a gradient search per ask BO's whole cost (Table avg_time):
-  # hyperparameters refitted every 20th ask, the acquisition maximised over 256 Sobol points.
-  bo: {fit_every: 20, acq_candidates: 256}
+  # hyperparameters refitted every 40th ask (a refit, ~1.4 s at 3000 told, was most of its cost), the
+  # acquisition maximised over 256 Sobol points.
+  bo: {fit_every: 40, acq_candidates: 256}
 generalisation:
   test_case: testcase3_warm_turbulence
   mission: ../missions/unseen_test.yaml
