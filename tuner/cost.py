@@ -227,15 +227,20 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
     n = len(targets)
     out = np.zeros(n)
     prev = np.asarray(start_ned_m, dtype=float).reshape(3)
+    # Rows flown after waypoint j was reached, before j+1 was (item == j + 1), for every j from one
+    # stable sort rather than a comparison of every row per waypoint.
+    order = np.argsort(item, kind="stable")
+    counts = np.arange(1, n + 1, dtype=float)
+    lo = np.searchsorted(item[order], counts, side="left")
+    hi = np.searchsorted(item[order], counts, side="right")
     for j in range(n):
         p = targets[j]
         approach = p - prev
         prev = p
-        after = item == j + 1  # rows flown after waypoint j was reached, before j+1 was
-        if not after.any():
+        if hi[j] == lo[j]:
             continue
         nxt = targets[j + 1] - p if j + 1 < n else np.zeros(3)
-        rel = pos[after] - p
+        rel = pos[order[lo[j]:hi[j]]] - p
         excess = []
         for axes in ((0, 1), (2,)):
             a = approach[list(axes)]
