@@ -83,6 +83,11 @@ def test_fuzzing_never_crashes_or_stalls_the_vehicle(sitl):
                                 reply="AUTOPILOT_VERSION")[0] == M.MAV_RESULT_ACCEPTED
         assert sent >= 12000
         assert sitl.alive(), sitl.log()[-2000:]
+        # The vehicle still works through the flood's backlog (pymavlink parses the garbage datagrams
+        # at ~1 ms per kB: ~2 s here on an idle core, more on a loaded CI machine), and the requests
+        # above may have been answered by ACKs of their own earlier retries. A command not sent
+        # before is answered only once the backlog is behind it: then it must answer the rest promptly.
+        link.commands.command(M.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1, reply="PROTOCOL_VERSION", timeout_s=30.0)
         # And afterwards it is still a correct vehicle.
         link.commands.reset(restore_params=True, clear_mission=True)
         link.commands.quiet()
