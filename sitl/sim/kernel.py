@@ -14,7 +14,7 @@ The loop and every function it calls are compiled without numba's reference coun
 the atomic increments and decrements numba emits for arrays handed between functions, and the
 small arrays the controllers allocated, were half of the step time (perf: NRT_incref/NRT_decref
 50 % of the samples; 4.7 -> 1.9 us/step). So nothing on the step path allocates: scratch comes
-from :func:`kernel_scratch`, once per vehicle, and small results are tuples. Each function says
+from :class:`sitl.sim.state.StepScratch`, once per vehicle, and small results are tuples. Each function says
 ``_nrt=False`` itself, rather than inheriting it from this loop, so the machine code does not
 depend on which caller compiled a function first.
 """
@@ -22,17 +22,15 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from sitl.aero.surrogate import surrogate_loads_batch_into
-from sitl.aero.surrogate_network import surrogate_batch_work
 from sitl.control.allocation import allocate
 from sitl.control.attitude_control import attitude_control
 from sitl.control.navigator import navigate
 from sitl.control.position_control import position_control, thrust_to_attitude, velocity_control
 from sitl.control.rate_control import rate_control
-from sitl.control.trajectory_smoothing import GOAL_SIZE, limit_yaw_rate, reset_trajectory, smooth_setpoints
+from sitl.control.trajectory_smoothing import limit_yaw_rate, reset_trajectory, smooth_setpoints
 from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
                                     END_STALLED, MODE_IDLE, MODE_MISSION)
 from sitl.frames import quat_to_dcm, quat_to_euler, quat_to_yaw
@@ -68,20 +66,12 @@ def _level_on_ground(pos, vel, quat, rate):
         rate[i] = 0.0
 
 
-@njit(cache=True)
-def kernel_scratch():
-    """Per-step scratch of run_steps, allocated once per vehicle (the loop itself runs without the NRT)."""
-    return (np.empty((3, 3)), np.empty(GOAL_SIZE), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
-            np.empty(3), np.empty(3), np.empty(4), np.empty(3), np.zeros(3), np.empty(3), np.empty(3), np.empty(4),
-            np.empty(4), np.empty(4), np.empty(4), np.empty((3, 3)), np.zeros(3), surrogate_batch_work(), np.empty(4),
-            np.zeros(3))
-
-
 @njit(cache=True, _nrt=False)
 def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
-    noise: (n_steps, 3) standard normals for the turbulence of these steps.
+    noise: (n_steps, 3) standard normals for the turbulence of these steps; scratch:
+    sitl.sim.state.StepScratch.
     Returns the number of steps taken (fewer when the flight ends and
     nav.stop_on_end is set: mission complete, crash or stall).
     """

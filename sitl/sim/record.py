@@ -129,8 +129,8 @@ class FlightRecord:
     @classmethod
     def from_buffers(cls, buf: RecordBuffers, n: int, meta: dict, copy: bool = True) -> "FlightRecord":
         """The first n rows of buf; copy=False hands over views (for a vehicle that flies no more)."""
-        return cls({name: (getattr(buf, name)[:n].copy() if copy else getattr(buf, name)[:n]) for name in FIELDS},
-                   dict(meta))
+        rows = {name: getattr(buf, name)[:n] for name in FIELDS}
+        return cls({k: v.copy() for k, v in rows.items()} if copy else rows, dict(meta))
 
     def slice(self, start: int, stop: int | None = None) -> "FlightRecord":
         return FlightRecord({k: v[start:stop] for k, v in self.arrays.items()}, dict(self.meta))

@@ -17,7 +17,7 @@ from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_T
 from sitl.mission.mission import Mission, load_mission
 from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
-from sitl.sim.state import new_state
+from sitl.sim.state import new_scratch, new_state
 from sitl.errors import SitlError
 from sitl.sim.record import (FIELDS, GROW_ROWS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers, grow_buffers,
                              max_rows, record_bytes)
@@ -100,8 +100,7 @@ class Simulation:
         self._pending_noise = np.zeros((0, 3))
         self._rows = 0
         self._buf = allocate_buffers(0)  # sized by the first step() or reserve()
-        from sitl.sim.kernel import kernel_scratch
-        self._scratch = kernel_scratch()
+        self._scratch = new_scratch()
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)

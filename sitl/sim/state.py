@@ -11,9 +11,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sitl.aero.surrogate_network import surrogate_batch_work
 from sitl.control.nav_state import new_nav
 from sitl.control.rate_control import RateState
-from sitl.control.trajectory_smoothing import TrajectoryState, new_trajectory_state
+from sitl.control.trajectory_smoothing import GOAL_SIZE, TrajectoryState, new_trajectory_state
 from sitl.vehicle.dynamics import POS, QUAT, RATE, STATE_SIZE, VEL
 
 
@@ -49,4 +50,44 @@ def new_state(wind_filter_size: int) -> SimState:
         wind_filter=np.zeros(wind_filter_size), wind_ned=np.zeros(3), nav=new_nav(),
         traj=new_trajectory_state(),
         work=np.zeros((5, STATE_SIZE)),
+    )
+
+
+class StepScratch(NamedTuple):
+    """The step loop's per-step arrays, allocated once per vehicle: the loop runs without numba's
+    runtime and allocates nothing (sitl.sim.kernel). run_steps unpacks them in this order, under these names;
+    nothing in them carries over from one call to the next."""
+
+    wp: np.ndarray  # (3, 3) previous, current and next waypoint, NED m
+    goal: np.ndarray  # (GOAL_SIZE,) the navigator's goal for the trajectory
+    pos_sp: np.ndarray  # (3,) position setpoint, NED m
+    vel_ff: np.ndarray  # (3,) the navigator's velocity feed-forward, NED m/s
+    vel_traj: np.ndarray  # (3,) trajectory velocity, NED m/s
+    acc_traj: np.ndarray  # (3,) trajectory acceleration, NED m/s^2
+    vel_sp: np.ndarray  # (3,) velocity setpoint, NED m/s
+    acc_sp: np.ndarray  # (3,) acceleration setpoint, NED m/s^2
+    thr_sp: np.ndarray  # (3,) thrust setpoint, normalised NED
+    q_sp: np.ndarray  # (4,) attitude setpoint [w, x, y, z]
+    rate_sp: np.ndarray  # (3,) body-rate setpoint, rad/s
+    torque_sp: np.ndarray  # (3,) normalised torque setpoint
+    moment: np.ndarray  # (3,) rotor moment, body FRD N m
+    h_rotor: np.ndarray  # (3,) rotor angular momentum, body FRD
+    thrust_i: np.ndarray  # (4,) rotor thrusts, N
+    torque_i: np.ndarray  # (4,) rotor torques, N m
+    rpm_i: np.ndarray  # (4,) rotor speeds, rpm
+    power_i: np.ndarray  # (4,) rotor powers, W
+    rbody: np.ndarray  # (3, 3) body -> NED rotation
+    turb: np.ndarray  # (3,) turbulence, NED m/s
+    aero_work: tuple  # sitl.aero.surrogate_network.surrogate_batch_work()
+    v_axial_i: np.ndarray  # (4,) rotor axial inflow, m/s
+    wind_mean: np.ndarray  # (3,) mean wind, NED m/s
+
+
+def new_scratch() -> StepScratch:
+    return StepScratch(
+        wp=np.empty((3, 3)), goal=np.empty(GOAL_SIZE), pos_sp=np.empty(3), vel_ff=np.empty(3), vel_traj=np.empty(3),
+        acc_traj=np.empty(3), vel_sp=np.empty(3), acc_sp=np.empty(3), thr_sp=np.empty(3), q_sp=np.empty(4),
+        rate_sp=np.empty(3), torque_sp=np.empty(3), moment=np.empty(3), h_rotor=np.empty(3), thrust_i=np.empty(4),
+        torque_i=np.empty(4), rpm_i=np.empty(4), power_i=np.empty(4), rbody=np.empty((3, 3)), turb=np.empty(3),
+        aero_work=surrogate_batch_work(), v_axial_i=np.empty(4), wind_mean=np.empty(3),
     )
