@@ -120,7 +120,8 @@ class ObjectiveSpec:
 
     def receiver_terms(self) -> tuple[str, ...]:
         """The receiver terms the cost must compute for these objectives and constraints."""
-        return tuple(k for k in RECEIVER_TERMS if k in self.names())
+        names = self.names()
+        return tuple(k for k in RECEIVER_TERMS if k in names)
 
 
 class Tracker:
@@ -137,18 +138,19 @@ class Tracker:
         self.constraints: list = []
         self.reference: np.ndarray | None = None
         self._front = np.empty((0, len(spec.objectives)))
+        self._hypervolume = 0.0  # of _front: it changes only when the front does
+        self._names = spec.names()  # parsed once, not per evaluation
 
     def values(self, res) -> dict[str, float]:
-        return objective_values(res.cost if res.ok else math.nan, res.raw, res.metrics, self.spec.names())
+        return objective_values(res.cost if res.ok else math.nan, res.raw, res.metrics, self._names)
 
     def vector(self, entry: dict) -> np.ndarray:
         o = entry.get("objectives") or {}
         return np.array([math.nan if o.get(k) is None else float(o[k]) for k in self.spec.objectives])
 
-    def _set_baseline(self, entry: dict) -> None:
+    def _set_baseline(self, values: dict[str, float]) -> None:
         from tuner.pareto import Constraint, ParetoError
 
-        values = {k: (math.nan if v is None else float(v)) for k, v in (entry.get("objectives") or {}).items()}
         self.baseline = values
         try:
             self.constraints = [Constraint.parse(t, CONSTRAINT_NAMES).resolve(values) for t in self.spec.constraints]
@@ -177,16 +179,17 @@ class Tracker:
         """Give ``entry`` (with ``objectives`` set) its ``violation`` and the run's ``hypervolume`` after it."""
         from tuner.pareto import first_front, hypervolume
 
+        values = {k: (math.nan if v is None else float(v)) for k, v in (entry.get("objectives") or {}).items()}
         if self.baseline is None:
-            self._set_baseline(entry)
-        values = {k: (math.nan if v is None else float(v)) for k, v in entry["objectives"].items()}
+            self._set_baseline(values)
         v = self.violation(values) if entry.get("ok") else math.inf
         entry["violation"] = v if math.isfinite(v) else None
         f = self.vector(entry)
         if entry.get("ok") and v == 0.0 and np.isfinite(f).all():
             F = np.vstack([self._front, f])
             self._front = F[first_front(F)]
-        entry["hypervolume"] = hypervolume(self._front, self.reference) if len(self._front) else 0.0
+            self._hypervolume = hypervolume(self._front, self.reference)
+        entry["hypervolume"] = self._hypervolume
 
     def replay(self, history: list[dict]) -> None:
         """Annotate the tracker (not the entries) with a resumed run's history, baseline first."""
