@@ -240,11 +240,10 @@ def _log_ground_spl(stream, spl) -> None:
 def _log_front(stream, history: list[dict], objectives: dict) -> None:
     import rerun as rr
 
-    from tuner.objectives import front_of
+    from tuner.objectives import feasible as is_feasible, front_of
 
     names = objectives["names"]
-    feasible = [e for e in history if e.get("ok") and e.get("violation") == 0
-                and all((e.get("objectives") or {}).get(k) is not None for k in names)]
+    feasible = [e for e in history if is_feasible(e, names)]
     if feasible:
         on = {e["index"] for e in front_of(history, names)}
         F = np.array([[float(e["objectives"][k]) for k in names[:3]] for e in feasible])

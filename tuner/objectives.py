@@ -212,7 +212,8 @@ def generation_of(opt, candidate_id: int, workers: int) -> int:
     return int(candidate_id) // max(1, int(getattr(opt, "population", None) or workers))
 
 
-def _feasible(e: dict, names) -> bool:
+def feasible(e: dict, names) -> bool:
+    """A history entry that flew, meets every constraint and has every objective in ``names`` finite."""
     o = e.get("objectives") or {}
     return bool(e.get("ok")) and e.get("violation") == 0 and all(
         o.get(k) is not None and math.isfinite(float(o[k])) for k in names)
@@ -222,7 +223,7 @@ def front_of(history: list[dict], names) -> list[dict]:
     """The history entries on the front: feasible and dominated by no feasible entry, in index order."""
     from tuner.pareto import first_front
 
-    ok = sorted((e for e in history if _feasible(e, names)), key=lambda e: e["index"])
+    ok = sorted((e for e in history if feasible(e, names)), key=lambda e: e["index"])
     if not ok:
         return []
     F = np.array([[float(e["objectives"][k]) for k in names] for e in ok])
@@ -237,7 +238,7 @@ def hypervolume_per_generation(history: list[dict], names, reference) -> list[di
     for g in sorted({int(e.get("generation", 0)) for e in history}):
         gen = [e for e in history if int(e.get("generation", 0)) == g]
         n += len(gen)
-        new = [[float(e["objectives"][k]) for k in names] for e in gen if _feasible(e, names)]
+        new = [[float(e["objectives"][k]) for k in names] for e in gen if feasible(e, names)]
         if new:
             F = np.vstack([front, new])
             front = F[first_front(F)]

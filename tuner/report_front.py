@@ -22,15 +22,14 @@ from tuner.cost import RECEIVER_TERMS
 
 def plot_front(run, out: Path) -> list[str]:
     """The two figures of a multi-objective run (module docstring); the files written."""
-    from tuner.objectives import front_of
+    from tuner.objectives import feasible, front_of
     from tuner.report import _plt
 
     names = (run.summary.get("objectives") or {}).get("names") or run.config.get("objectives") or []
     if len(names) < 2:
         return []
     plt = _plt()
-    rows = [e for e in run.history if e.get("ok") and e.get("violation") == 0
-            and all((e.get("objectives") or {}).get(k) is not None for k in names)]
+    rows = [e for e in run.history if feasible(e, names)]
     front = front_of(run.history, names)
     base = next((e for e in run.history if e["index"] == 0 and e.get("objectives")), None)
     pairs = list(combinations(names, 2))
