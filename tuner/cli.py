@@ -268,7 +268,7 @@ def _print_summary(summary: dict, campaign) -> None:
 
 def _fly(args) -> int:
     if args.backend == "mavlink" and not args.connect:
-        from tuner.backends.mavlink import prelaunch_vehicle
+        from tuner.backends.sitl_process import prelaunch_vehicle
 
         prelaunch_vehicle(args.seed, not args.no_wind, args.vehicle)  # it boots while this process loads
     from pathlib import Path

@@ -128,6 +128,8 @@ class MavlinkBackend(Backend):
             self._started = True
 
     def _sitl_args(self) -> list[str]:
+        from tuner.backends.sitl_process import vehicle_args
+
         return vehicle_args(self.setup.seed, self.setup.wind, self.setup.vehicle)
 
     def close(self) -> None:
@@ -327,25 +329,6 @@ class _Vehicle:
             self.link = None
         if self.process is not None:
             self.process.close()
-
-
-def vehicle_args(seed: int, wind: bool, vehicle: str | None) -> list[str]:
-    """``sitl`` arguments of a vehicle process that flies a setup with this seed, wind and airframe."""
-    # The tuner turns the SWL telemetry off anyway: the vehicle need not load the acoustic model.
-    args = ["--seed", str(int(seed)), "--no-acoustic-telemetry"]
-    if not wind:
-        args.append("--no-wind")
-    if vehicle:
-        args += ["--vehicle", str(vehicle)]
-    return args
-
-
-def prelaunch_vehicle(seed: int, wind: bool, vehicle: str | None) -> None:
-    """Start the vehicle process a one-worker backend for this setup will fly, now: it boots while the
-    tuner loads its own side (``tuner fly``), and the backend takes it over."""
-    from tuner.backends.sitl_process import prelaunch
-
-    prelaunch(vehicle_args(seed, wind, vehicle))
 
 
 def _warm_scoring(setup: EvalSetup) -> None:

@@ -228,5 +228,24 @@ def _child_main(argv: list[str]) -> int:
     return main(argv[1:])
 
 
+
+def vehicle_args(seed: int, wind: bool, vehicle: str | None) -> list[str]:
+    """``sitl`` arguments of a vehicle process that flies a setup with this seed, wind and airframe."""
+    # The tuner turns the SWL telemetry off anyway: the vehicle need not load the acoustic model.
+    args = ["--seed", str(int(seed)), "--no-acoustic-telemetry"]
+    if not wind:
+        args.append("--no-wind")
+    if vehicle:
+        args += ["--vehicle", str(vehicle)]
+    return args
+
+
+def prelaunch_vehicle(seed: int, wind: bool, vehicle: str | None) -> None:
+    """Start the vehicle process a one-worker backend for this setup will fly, now: it boots while the
+    tuner loads its own side (``tuner fly``), and the backend takes it over. Here, not in
+    tuner.backends.mavlink, so that it starts before the tuner imports numpy and its backends."""
+    prelaunch(vehicle_args(seed, wind, vehicle))
+
+
 if __name__ == "__main__":
     sys.exit(_child_main(sys.argv[1:]))
