@@ -100,9 +100,13 @@ class Commands:
         for message, rate_hz in rates.items():
             self.set_message_rate(message, rate_hz)
 
-    def quiet(self, keep=("HEARTBEAT",)) -> None:
-        """Turn off every stream except ``keep`` (events such as MISSION_ITEM_REACHED still come)."""
-        self.set_message_rates({s.msg_id: 0 for s in STREAMS.values() if s.name not in keep and s.default_hz > 0})
+    def quiet(self, keep=("HEARTBEAT",), rates: dict | None = None) -> None:
+        """Turn off every stream except ``keep`` and those ``rates`` sets ({name: Hz}), in one batch
+        (events such as MISSION_ITEM_REACHED still come)."""
+        wanted = {STREAM_BY_NAME[name].msg_id: hz for name, hz in (rates or {}).items()}
+        off = {s.msg_id: 0 for s in STREAMS.values()
+               if s.name not in keep and s.default_hz > 0 and s.msg_id not in wanted}
+        self.set_message_rates({**off, **wanted})
 
     def arm(self, force: bool = False) -> None:
         self.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1, FORCE_MAGIC if force else 0)
