@@ -140,18 +140,18 @@ def run_flight_seeds(snapshot: dict) -> list[int]:
 def zn_training_time(snapshot: dict, zn: dict) -> float:
     """ZN's mission time (the cost's mission_time) on the run's training mission, aggregated over
     the run's flight seeds as the run aggregates (tuner.robust)."""
-    from tuner.backends.base import EvalRequest, EvalSetup
+    from dataclasses import replace
+
+    from tuner.backends.base import EvalRequest
     from tuner.backends.evaluation import evaluate_in_process
-    from tuner.cost import CostSpec
+    from tuner.config import CampaignConfig
     from tuner.robust import aggregate
 
-    cost = CostSpec.from_dict(snapshot["cost_data"], source="campaign.json: cost")
-    times = []
-    for seed in run_flight_seeds(snapshot):
-        setup = EvalSetup(mission=snapshot["mission"], cost=cost, seed=seed, wind=bool(snapshot.get("wind", True)),
-                          vehicle=snapshot.get("vehicle"))
-        times.append(evaluate_in_process(setup, EvalRequest(0, zn)).raw["mission_time"])
-    return aggregate(times, snapshot.get("aggregate", "mean"))
+    cfg = CampaignConfig.from_snapshot(snapshot, "campaign.json")
+    run_setup = cfg.eval_setup()  # the run's mission, cost, wind, airframe and fixed parameters
+    times = [evaluate_in_process(replace(run_setup, seed=seed), EvalRequest(0, zn)).raw["mission_time"]
+             for seed in run_flight_seeds(snapshot)]
+    return aggregate(times, cfg.aggregate)
 
 
 # --- mechanism ---------------------------------------------------------------------------------
