@@ -114,11 +114,12 @@ def side_by_side_rate(cfg, workers: int, n: int = 20) -> tuple[float, float]:
 
     space = cfg.space()
     req = EvalRequest(0, {**cfg.fixed_params, **space.to_params(space.warm_start)})
+    setup = cfg.eval_setup()
     rates = []
     for k in (1, workers):
         ctx = mp.get_context("spawn")
         barrier, out = ctx.Barrier(k), ctx.Queue()
-        procs = [ctx.Process(target=_rate_worker, args=(cfg.eval_setup(), req, n, barrier, out)) for _ in range(k)]
+        procs = [ctx.Process(target=_rate_worker, args=(setup, req, n, barrier, out)) for _ in range(k)]
         for p in procs:
             p.start()
         walls = [out.get() for _ in procs]

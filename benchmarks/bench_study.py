@@ -245,7 +245,8 @@ def main() -> None:
     if not timed:
         print("4. full study: not projected (no campaign in 1-2 logged iteration times; include gwo)")
         return
-    t_gwo = timed.get("gwo") or next(iter(timed.values()))
+    # gwo's own ask/tell is negligible; without it, the least costly optimizer's (its ask/tell is in per_eval too)
+    t_gwo = timed.get("gwo") or min(timed.values(), key=lambda v: v["time_per_iteration_s"] - v["bare_simulation_s"])
     loop = max(0.0, t_gwo["time_per_iteration_s"] - t_gwo["bare_simulation_s"])
     loop_bare = t_gwo["bare_simulation_s"]
     loop_share = loop / loop_bare  # as a share of a bare evaluation measured in 2 (same load as those campaigns)

@@ -331,7 +331,8 @@ def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_rea
         noise_model = "source_swl"
     else:
         raw["noise"] = 0.0
-        noise_model = noise_model if spec.acoustics else "off"
+        if not spec.acoustics:
+            noise_model = "off"
     # C_nm
     disp = float(np.linalg.norm(pos - start, axis=1).max()) if n else 0.0
     raw["no_movement"] = spec.no_movement_penalty if disp < spec.no_movement_threshold_m else 0.0
