@@ -21,7 +21,10 @@ from __future__ import annotations
 
 import struct
 
+import numpy as np
+
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.ftp_frames import frame_burst
 from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, FTP_HEADER, ERR_FILE_NOT_FOUND, ERR_FILE_PROTECTED,
                                    ERR_INVALID_SESSION, ERR_NO_SESSIONS, ERR_UNKNOWN_COMMAND, OP_ACK,
                                    OP_BURST, OP_CRC32, OP_CREATE, OP_LIST, OP_MKDIR, OP_NAK, OP_NONE,
@@ -99,14 +102,19 @@ class VirtualFiles:
 
 class FtpService:
     def __init__(self, files: VirtualFiles, send, system_id: int = 1, component_id: int = 1,
-                 burst_packets: int = 128, send_many=None):
+                 burst_packets: int = 128, send_many=None, framed=None):
         self.files = files
         self.send = send
         self.send_many = send_many  # a burst's packets in one call: the transport packs them into few datagrams
+        # The transport's pre-framed path (UdpTransport.frame_ids / send_framed): a burst framed in one
+        # compiled call (sitl.mavlink.ftp_frames) wherever the peer's link is unsigned.
+        self.framed = framed
         self.system_id = system_id
         self.component_id = component_id
         self.burst_packets = burst_packets
         self._template = mavlink.MAVLink_file_transfer_protocol_message(0, 0, 0, [0] * 251)
+        self._frames = np.empty(burst_packets * (12 + 254), np.uint8)  # a burst's frames, reused
+        self._ends = np.empty(burst_packets, np.int64)
 
     def _state(self, peer) -> dict:
         st = peer.state.get("ftp")
@@ -203,9 +211,17 @@ class FtpService:
         return self._ack(seq, session, OP_LIST, offset=offset, data=out)
 
     def _burst(self, peer, seq, session, content: bytes, offset: int) -> None:
-        # pack_ftp's layout inline, unpadded (MAVLink 2 drops trailing zeros anyway): a flight
-        # record is ~12 000 of these packets.
         n = min(self.burst_packets, -(-(len(content) - offset) // DATA_MAX))
+        ids = self.framed.frame_ids(peer) if self.framed is not None else None
+        if ids is not None:
+            mav_seq, src_system, src_component = ids
+            nd = frame_burst(np.frombuffer(content, np.uint8), offset, n, seq + 1, session, mav_seq, src_system,
+                             src_component, peer.system_id, peer.component_id, self.framed.datagram_bytes,
+                             self._frames, self._ends)
+            self.framed.send_framed(peer, self._frames, self._ends, nd, n)
+            return
+        # Signed, or no pre-framed path: pack_ftp's layout inline, unpadded (MAVLink 2 drops trailing
+        # zeros anyway), each packet framed (and signed) by the transport's codec.
         targets = bytes((0, peer.system_id, peer.component_id))
         head, template = FTP_HEADER.pack, self._template
         msgs = []

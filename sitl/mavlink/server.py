@@ -60,7 +60,7 @@ class VehicleServer:
         self.commands = CommandService(self.vehicle, self.telemetry, self.params, self.metadata, send,
                                        self.statustext, self._after_reset, sysid, compid)
         self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid,
-                              send_many=transport.send_many)
+                              send_many=transport.send_many, framed=transport)
         self.logs = LogService(self.records, send, sysid, compid)
         self._routes = {}
         for t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):

@@ -214,6 +214,26 @@ class UdpTransport:
         if datagram:
             self._sendto(datagram, peer)
 
+    datagram_bytes = DATAGRAM_BYTES
+
+    def frame_ids(self, peer: Peer) -> tuple[int, int, int] | None:
+        """(next seq, system id, component id) of frames to ``peer`` framed outside its codec
+        (:mod:`sitl.mavlink.ftp_frames`), or None where its link is signed."""
+        mav = peer.codec
+        if mav.signing.sign_outgoing:
+            return None
+        return mav.seq, mav.srcSystem, mav.srcComponent
+
+    def send_framed(self, peer: Peer, frames, ends, n_datagrams: int, n_frames: int) -> None:
+        """Send the datagrams ``frames[ends[i-1]:ends[i]]``: ``n_frames`` unsigned frames numbered
+        from :meth:`frame_ids`'s seq, which moves past them."""
+        view = memoryview(frames)
+        start = 0
+        for end in ends[:n_datagrams].tolist():
+            self._sendto(view[start:end], peer)
+            start = end
+        peer.codec.seq = (peer.codec.seq + n_frames) & 0xFF
+
     def _send_one(self, msg, peer: Peer) -> bool:
         mav = peer.codec
         try:

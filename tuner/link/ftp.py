@@ -9,18 +9,22 @@ received and closes the session. Silence is judged by the link's round-trip esti
 (:mod:`sitl.mavlink.rtt`), giving up by the link's clock. Any mismatch raises
 :class:`FtpError`; nothing unverified is returned.
 
-Burst packets from the vehicle are decoded on a fast path (plain MAVLink 2 frame, CRC
-checked with fastcrc's X.25) because a flight record is tens of thousands of packets;
-signed links go through pymavlink's full parser.
+Burst packets from the vehicle are decoded on fast paths because a flight record is tens of
+thousands of packets: the plain data packets at the head of a datagram are checked and stored
+in one compiled call (:func:`sitl.mavlink.ftp_frames.store_burst_data`), any other frame is
+decoded on its own (plain MAVLink 2 frame, CRC checked with fastcrc's X.25); signed links go
+through pymavlink's full parser.
 """
 from __future__ import annotations
 
 import struct
 from collections import deque
 
-from sitl.mavlink.dialect import mavlink
+import numpy as np
 from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C (pymavlink uses it too when present)
 
+from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.ftp_frames import store_burst_data
 from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, FTP_HEADER, NAK_TEXT, OP_ACK, OP_BURST,
                                    OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp,
                                    unpack_ftp)
@@ -31,6 +35,9 @@ _FTP_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL  # < 256: one byte of th
 _FTP_CRC_EXTRA = bytes((mavlink.MAVLink_file_transfer_protocol_message.crc_extra,))
 _PAYLOAD_LEN = 254  # target_network, target_system, target_component, then the 251-byte FTP payload
 _MIN_FRAME = 10 + 1 + 2  # header, one payload byte (MAVLink 2 cuts trailing zeros), CRC
+
+
+STORED = -1  # in a reply's first place: data packets the compiled scan stored (see Ftp._replies)
 
 
 class FtpError(RuntimeError):
@@ -86,6 +93,7 @@ class Ftp:
         self.read_window = max(1, read_window)  # ReadFile requests in flight while filling gaps
         self._seq = 0
         self._pending: deque = deque()  # replies unpacked from a datagram, not read yet
+        self._scan_info = np.zeros(3, np.int64)  # store_burst_data's frames, stored, highest chunk
 
     # --- plumbing ------------------------------------------------------------------
     def _send(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size: int | None = None) -> int:
@@ -98,19 +106,32 @@ class Ftp:
                                                                  list(payload)))
         return self._seq
 
-    def _replies(self, timeout_s: float):
+    def _replies(self, timeout_s: float, scan=None):
         """FTP replies from the vehicle, unpacked (:func:`~sitl.mavlink.protocol.unpack_ftp`), until
         ``timeout_s`` passes without one.
 
-        A consumer that stops early leaves the rest of a datagram's replies for the next call.
+        ``scan`` = (session, buf, have) of a burst read (numpy views of the file's buffers): the
+        plain data packets at the head of each datagram are stored there in one compiled call,
+        and yield one ``(STORED, frames, chunks stored, highest chunk seen)`` instead of a reply
+        each. A consumer that stops early leaves the rest of a datagram's replies for the next call.
         """
         link = self.link
         fast = not link.signing
         system_id = link.system_id
         pending = self._pending
+        info = self._scan_info
         while pending:
             yield pending.popleft()
         for data in link.datagrams(timeout_s):
+            start = 0
+            if scan is not None and fast:
+                start = store_burst_data(np.frombuffer(data, np.uint8), 0, system_id, scan[0], scan[1], scan[2],
+                                         info)
+                if info[0]:
+                    yield STORED, int(info[0]), int(info[1]), int(info[2])
+                if start >= len(data):
+                    continue
+                data = data[start:]
             replies = fast_ftp_replies(data, system_id) if fast else None
             if replies is None:
                 replies = [unpack_ftp(bytes(msg.payload)) for msg in link.parse(data)
@@ -205,6 +226,7 @@ class Ftp:
         silence = _Silence(self, path, n_chunks)
         asked_at = None  # a burst asked for with none in flight: its first packet times the link
         last_k = -1  # highest chunk seen
+        scan = (session, np.frombuffer(buf, np.uint8), np.frombuffer(have, np.uint8))
         while missing:
             while outstanding < (self.pipeline if burst_len else 1):
                 start = have.find(0, next_req)
@@ -221,7 +243,18 @@ class Ftp:
             if outstanding == 0:
                 return missing  # every chunk asked for once
             completed = got = False
-            for _seq, _sess, opcode, psize, req_op, burst_done, offset, data in self._replies(silence.wait_s()):
+            for reply in self._replies(silence.wait_s(), scan):
+                if reply[0] == STORED:
+                    got = True
+                    if asked_at is not None:
+                        self.link.rtt.sample(self.link.clock() - asked_at)
+                        asked_at = None
+                    last_k = max(last_k, reply[3])
+                    missing -= reply[2]
+                    if not missing:
+                        break
+                    continue
+                _seq, _sess, opcode, psize, req_op, burst_done, offset, data = reply
                 if req_op != OP_BURST:
                     continue
                 got = True

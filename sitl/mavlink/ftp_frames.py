@@ -1,0 +1,177 @@
+"""MAVLink FTP burst data packets, framed and checked in compiled code, a burst or a datagram per call.
+
+A flight record is ~15 000 FILE_TRANSFER_PROTOCOL data packets. Framed one at a time in Python
+(pymavlink-style header, CRC, trailing-zero cut) they cost the vehicle ~10 us each, and checking
+and storing them cost the tuner as much again: most of a MAVLink evaluation's CPU (issue 10).
+Here the vehicle frames a whole burst into datagrams in one call, and the client checks and
+stores the plain data packets at the head of a datagram in one call, leaving anything else
+(a burst's last packet, a NAK, another message) to the per-packet code.
+
+Unsigned MAVLink 2 only: a signed link takes the per-packet path (a signature needs SHA-256 of
+each frame). Self-contained (no jitted code of other modules), so numba's own per-file cache
+stamp keeps its machine code in step with this file.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+FTP_MSG_ID = 110  # FILE_TRANSFER_PROTOCOL
+FTP_CRC_EXTRA = 84
+_DATA_MAX = 239  # sitl.mavlink.protocol.DATA_MAX
+_OP_ACK = 128  # sitl.mavlink.protocol.OP_ACK
+_OP_BURST = 15  # sitl.mavlink.protocol.OP_BURST (BurstReadFile)
+_HEAD = 10  # MAVLink 2 header bytes
+_FTP_AT = 3  # the FTP payload's place in the message: after target network, system, component
+_PAYLOAD_LEN = 254
+
+
+def _crc_table() -> np.ndarray:
+    """CRC-16/MCRF4XX (X.25, reflected polynomial 0x8408) of each byte value, for one lookup per byte."""
+    table = np.empty(256, np.int64)
+    for b in range(256):
+        crc = b
+        for _ in range(8):
+            crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
+        table[b] = crc
+    return table
+
+
+_CRC_TABLE = _crc_table()
+
+
+@njit(cache=True, nogil=True)
+def _crc_x25(buf, start, end, crc):
+    """MAVLink's CRC-16/MCRF4XX (X.25) of buf[start:end], continued from ``crc``."""
+    for i in range(start, end):
+        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ buf[i]) & 0xFF]
+    return crc
+
+
+@njit(cache=True, nogil=True)
+def _crc_byte(crc, byte):
+    return (crc >> 8) ^ _CRC_TABLE[(crc ^ byte) & 0xFF]
+
+
+@njit(cache=True, nogil=True)
+def frame_burst(content, offset, n, ftp_seq0, session, mav_seq0, src_system, src_component, target_system,
+                target_component, datagram_max, out, ends):
+    """Frame ``n`` BurstReadFile data packets of ``content`` (uint8) from byte ``offset`` into ``out``.
+
+    Packet k carries FTP seq ``ftp_seq0 + k``, MAVLink seq ``mav_seq0 + k`` and the chunk at
+    ``offset + 239 k``; the last one has burst_complete set. Frames are laid out whole in
+    datagrams of at most ``datagram_max`` bytes; ``ends`` gets each datagram's end in ``out``
+    (out: >= 266 n bytes, ends: >= n). Returns the number of datagrams. Byte for byte what
+    sitl.mavlink.wire.encode_v2 makes of the same packets, unsigned.
+    """
+    pos = 0
+    start = 0
+    nd = 0
+    size = len(content)
+    for k in range(n):
+        c = min(_DATA_MAX, size - offset)
+        seq = (ftp_seq0 + k) & 0xFFFF
+        p = pos + _HEAD
+        # The whole payload first (out has room for it), then MAVLink 2 cuts its trailing
+        # zero bytes; the header's opcode (ACK) is never zero, so the cut stops inside the data.
+        out[p] = 0
+        out[p + 1] = target_system
+        out[p + 2] = target_component
+        out[p + 3] = seq & 0xFF
+        out[p + 4] = seq >> 8
+        out[p + 5] = session
+        out[p + 6] = _OP_ACK
+        out[p + 7] = c
+        out[p + 8] = _OP_BURST
+        out[p + 9] = 1 if k == n - 1 else 0
+        out[p + 10] = 0
+        for i in range(4):
+            out[p + 11 + i] = (offset >> (8 * i)) & 0xFF
+        for i in range(c):
+            out[p + _FTP_AT + 12 + i] = content[offset + i]
+        plen = _FTP_AT + 12 + c
+        while plen > 1 and out[p + plen - 1] == 0:
+            plen -= 1
+        flen = _HEAD + plen + 2
+        if pos > start and pos + flen - start > datagram_max:
+            # This frame opens the next datagram.
+            ends[nd] = pos
+            nd += 1
+            start = pos
+        out[pos] = 0xFD
+        out[pos + 1] = plen
+        out[pos + 2] = 0
+        out[pos + 3] = 0
+        out[pos + 4] = (mav_seq0 + k) & 0xFF
+        out[pos + 5] = src_system
+        out[pos + 6] = src_component
+        out[pos + 7] = FTP_MSG_ID
+        out[pos + 8] = 0
+        out[pos + 9] = 0
+        crc = _crc_byte(_crc_x25(out, pos + 1, p + plen, 0xFFFF), FTP_CRC_EXTRA)
+        out[p + plen] = crc & 0xFF
+        out[p + plen + 1] = crc >> 8
+        pos += flen
+        offset += _DATA_MAX
+    ends[nd] = pos
+    return nd + 1
+
+
+@njit(cache=True, nogil=True)
+def _payload_byte(data, pos, plen, i):
+    return data[pos + _HEAD + i] if i < plen else 0  # MAVLink 2 cut trailing zeros: they read as zero
+
+
+@njit(cache=True, nogil=True)
+def store_burst_data(data, start, system_id, session, buf, have, info):
+    """Check and store the plain BurstReadFile data packets at the head of ``data[start:]`` (one datagram).
+
+    A plain data packet: an unsigned MAVLink 2 FILE_TRANSFER_PROTOCOL frame with a valid CRC, for
+    ``system_id`` (or 0), an ACK of BurstReadFile in ``session``, burst not complete. Its chunk
+    is stored in ``buf`` and marked in ``have`` as :func:`tuner.link.ftp._store_chunk` does (a whole
+    239-byte chunk at a chunk boundary, not held yet). Stops at the first frame that is not one.
+    ``info`` gets: frames consumed, chunks stored, highest chunk index seen (-1 if none).
+    Returns the byte position where the scan stopped (len(data) if all were consumed).
+    """
+    n = len(data)
+    size = len(buf)
+    n_chunks = len(have)
+    pos = start
+    frames = 0
+    stored = 0
+    max_k = -1
+    while pos + _HEAD + 3 <= n:
+        plen = data[pos + 1]
+        flen = _HEAD + plen + 2
+        if data[pos] != 0xFD or data[pos + 2] != 0 or pos + flen > n or data[pos + 7] != FTP_MSG_ID \
+                or data[pos + 8] != 0 or data[pos + 9] != 0:
+            break
+        crc = _crc_byte(_crc_x25(data, pos + 1, pos + _HEAD + plen, 0xFFFF), FTP_CRC_EXTRA)
+        if crc != (data[pos + flen - 2] | (data[pos + flen - 1] << 8)):
+            break
+        target = _payload_byte(data, pos, plen, 1)
+        if target != 0 and target != system_id:
+            break
+        sess = _payload_byte(data, pos, plen, _FTP_AT + 2)
+        opcode = _payload_byte(data, pos, plen, _FTP_AT + 3)
+        psize = min(_payload_byte(data, pos, plen, _FTP_AT + 4), _DATA_MAX)
+        req_op = _payload_byte(data, pos, plen, _FTP_AT + 5)
+        done = _payload_byte(data, pos, plen, _FTP_AT + 6)
+        if sess != session or opcode != _OP_ACK or req_op != _OP_BURST or done != 0:
+            break
+        offset = 0
+        for i in range(4):
+            offset |= np.int64(_payload_byte(data, pos, plen, _FTP_AT + 8 + i)) << (8 * i)
+        k = offset // _DATA_MAX
+        max_k = max(max_k, k)
+        if offset % _DATA_MAX == 0 and k < n_chunks and have[k] == 0 and psize == min(_DATA_MAX, size - offset):
+            for i in range(psize):
+                buf[offset + i] = _payload_byte(data, pos, plen, _FTP_AT + 12 + i)
+            have[k] = 1
+            stored += 1
+        frames += 1
+        pos += flen
+    info[0] = frames
+    info[1] = stored
+    info[2] = max_k
+    return pos
