@@ -421,9 +421,9 @@ def test_guided_takeoff_loiter_rtl_and_land(restore):
     record = link.records.fetch()
     assert record.meta["record_closed_by"] == "landed" and -record.position_ned_m[:, 2].max() < 0.05
     assert -record.position_ned_m[:, 2].min() > 55.0  # RTL went up to its return altitude (60 m)
+    before = link.records.last_number()  # before arming: at max speed the flight may be over before land's ACK
     link.commands.arm()
     link.commands.takeoff(4.0)
     link.commands.land()
-    before = link.records.last_number()
     link.records.wait_new(before, timeout_s=60)
     assert link.commands.request_message("EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND

@@ -11,8 +11,9 @@ The clock (``speedup``):
 - a number X: simulated time runs at X times the wall clock, always (1 = real time);
 - ``None`` ("max"): while the vehicle is *busy* -- armed in MISSION, TAKEOFF, LAND or RTL,
   or falling -- it steps as fast as the CPU allows, ``chunk_steps`` control steps between
-  two socket polls; airborne and holding (LOITER, also after a finished mission) it runs at
-  real time; on the ground and not busy the clock holds. Holding costs no CPU and keeps an
+  two socket polls (1000: 8 s at the default SIM_DT, a few ms of wall time; each chunk
+  costs ~0.4 ms of Python around the kernel, 30 ms per evaluation at 250); airborne and
+  holding (LOITER, also after a finished mission) it runs at real time; on the ground and not busy the clock holds. Holding costs no CPU and keeps an
   idle server's record empty, and it makes an evaluation deterministic: after a reset the
   vehicle waits, with time at 0, for parameters, mission, arming and mission start, and then
   flies exactly the steps ``sitl.simulate`` would.
@@ -106,7 +107,7 @@ class SimRunner:
     """One simulated PX4-like quadrotor; see the module docstring for the clock."""
 
     def __init__(self, sim, *, home=DEFAULT_HOME, speedup: float | None = None, records: RecordStore | None = None,
-                 chunk_steps: int = 250, record_limit_s: float = 900.0, record_max_bytes: int = 256_000_000,
+                 chunk_steps: int = 1000, record_limit_s: float = 900.0, record_max_bytes: int = 256_000_000,
                  wall=time.monotonic):
         self.pending_events: list[Event] = []  # from commands, reported by the next advance()
         self.sim = sim
