@@ -111,3 +111,14 @@ def test_scan_leaves_what_is_not_a_plain_data_packet(damage):
         assert (f, s) == (1, 0) and not have.any()
         return
     assert (stop, f, s) == (0, 0, 0) and not have.any()
+
+
+def test_crc_matches_mavlink_x25_at_every_length_and_start():
+    from fastcrc.crc16 import mcrf4xx
+
+    from sitl.mavlink.ftp_frames import _crc_x25
+
+    data = np.random.default_rng(3).integers(0, 256, 300, dtype=np.uint8)
+    for start in (0, 1, 3):
+        for n in list(range(12)) + [263, 296]:
+            assert _crc_x25(data, start, start + n, 0xFFFF) == mcrf4xx(data[start:start + n].tobytes()), (start, n)

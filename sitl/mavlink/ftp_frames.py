@@ -26,31 +26,42 @@ _FTP_AT = 3  # the FTP payload's place in the message: after target network, sys
 _PAYLOAD_LEN = 254
 
 
-def _crc_table() -> np.ndarray:
-    """CRC-16/MCRF4XX (X.25, reflected polynomial 0x8408) of each byte value, for one lookup per byte."""
-    table = np.empty(256, np.int64)
+def _crc_tables() -> np.ndarray:
+    """CRC-16/MCRF4XX (X.25, reflected polynomial 0x8408) tables for four bytes a lookup round:
+    row 0 is the classic byte table, row k the effect of a byte k places before the end."""
+    t = np.empty((4, 256), np.int64)
     for b in range(256):
         crc = b
         for _ in range(8):
             crc = (crc >> 1) ^ 0x8408 if crc & 1 else crc >> 1
-        table[b] = crc
-    return table
+        t[0, b] = crc
+    for k in range(1, 4):
+        t[k] = (t[k - 1] >> 8) ^ t[0, t[k - 1] & 0xFF]
+    return t
 
 
-_CRC_TABLE = _crc_table()
+_CRC_T = _crc_tables()
 
 
 @njit(cache=True, nogil=True)
 def _crc_x25(buf, start, end, crc):
-    """MAVLink's CRC-16/MCRF4XX (X.25) of buf[start:end], continued from ``crc``."""
-    for i in range(start, end):
-        crc = (crc >> 8) ^ _CRC_TABLE[(crc ^ buf[i]) & 0xFF]
+    """MAVLink's CRC-16/MCRF4XX (X.25) of buf[start:end], continued from ``crc``: four bytes per
+    round (slicing-by-4), a quarter of the byte loop's serial chain of table lookups."""
+    t0, t1, t2, t3 = _CRC_T[0], _CRC_T[1], _CRC_T[2], _CRC_T[3]
+    i = start
+    while i + 4 <= end:
+        x = crc ^ (buf[i] | (np.int64(buf[i + 1]) << 8))
+        crc = t3[x & 0xFF] ^ t2[x >> 8] ^ t1[buf[i + 2]] ^ t0[buf[i + 3]]
+        i += 4
+    while i < end:
+        crc = (crc >> 8) ^ t0[(crc ^ buf[i]) & 0xFF]
+        i += 1
     return crc
 
 
 @njit(cache=True, nogil=True)
 def _crc_byte(crc, byte):
-    return (crc >> 8) ^ _CRC_TABLE[(crc ^ byte) & 0xFF]
+    return (crc >> 8) ^ _CRC_T[0, (crc ^ byte) & 0xFF]
 
 
 @njit(cache=True, nogil=True)
