@@ -26,7 +26,7 @@ def configure() -> None:
     for p in sorted(root.rglob("*.py")):
         rel = p.relative_to(root)
         if rel.parts[0] == "mavlink" or rel.name == "cli.py":
-            continue  # no cross-module jitted code there (mavlink/ftp_frames.py is self-contained: numba's
+            continue  # no cross-module jitted code there (mavlink/fast_frames.py is self-contained: numba's
             # own per-file stamp covers it): editing them must not force a kernel recompile
         try:
             h.update(rel.as_posix().encode())

@@ -24,7 +24,7 @@ import struct
 import numpy as np
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.ftp_frames import frame_burst
+from sitl.mavlink.fast_frames import frame_burst
 from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, FTP_HEADER, ERR_FILE_NOT_FOUND, ERR_FILE_PROTECTED,
                                    ERR_INVALID_SESSION, ERR_NO_SESSIONS, ERR_UNKNOWN_COMMAND, OP_ACK,
                                    OP_BURST, OP_CRC32, OP_CREATE, OP_LIST, OP_MKDIR, OP_NAK, OP_NONE,
@@ -107,7 +107,7 @@ class FtpService:
         self.send = send
         self.send_many = send_many  # a burst's packets in one call: the transport packs them into few datagrams
         # The transport's pre-framed path (UdpTransport.frame_ids / send_framed): a burst framed in one
-        # compiled call (sitl.mavlink.ftp_frames) wherever the peer's link is unsigned.
+        # compiled call (sitl.mavlink.fast_frames) wherever the peer's link is unsigned.
         self.framed = framed
         self.system_id = system_id
         self.component_id = component_id

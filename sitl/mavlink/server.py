@@ -22,7 +22,7 @@ import sys
 import time
 
 from sitl.mavlink import px4_modes as PX4
-from sitl.mavlink.boot import BootBeacon, ServerConfig, start_beacon
+from sitl.mavlink.boot import BootBeacon, ServerConfig, boot_heartbeat, start_beacon
 from sitl.mavlink.command_service import CommandService
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
@@ -62,6 +62,7 @@ class VehicleServer:
         self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid,
                               send_many=transport.send_many, framed=transport)
         self.logs = LogService(self.records, send, sysid, compid)
+        _scan_frames(transport)
         self._routes = {}
         for t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._routes[t] = self.params.handle
@@ -244,6 +245,15 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
     finally:
         server.close()
     return 0
+
+
+def _scan_frames(transport) -> None:
+    """Junk filtered in compiled code from now on (numba is loaded with the simulation), the scan's
+    machine code loaded here rather than on the first datagram."""
+    from sitl.mavlink.fast_frames import valid_frames
+
+    valid_frames(boot_heartbeat().pack(mavlink.MAVLink(None, 1, 1)))
+    transport.frame_scan = valid_frames
 
 
 def _load_acoustics(sim):

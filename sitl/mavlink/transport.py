@@ -11,6 +11,10 @@ its own pymavlink codec so that sequence numbers and signing streams are per lin
 Robustness: datagrams are parsed one at a time with a fresh parser state (a truncated or
 junk datagram cannot corrupt the next one), parsing never raises, and at most
 ``max_batch`` datagrams are taken per call so that a flood cannot stall the simulation.
+Once the server has loaded its compiled code it sets ``frame_scan``
+(:func:`sitl.mavlink.fast_frames.valid_frames`): then only the frames whose CRC checks out reach
+pymavlink, and junk costs a few ns per byte instead of pymavlink's Python walk through it
+(the boot beacon, before numba is loaded, parses with pymavlink alone).
 With a signing key, every frame is checked by :class:`sitl.mavlink.signing.SigningVerifier`
 before it is parsed (authentic, fresh for its source and stream): anything else is dropped
 before it can make its sender a peer or change any state. Each peer then has a codec that
@@ -107,6 +111,7 @@ class UdpTransport:
         self._verifier = SigningVerifier(signing_key) if signing_key is not None else None
         self.bad_packets = 0
         self.send_errors = 0
+        self.frame_scan = None  # bytes -> (valid frames, junk runs); see the module docstring
         for addr in fixed_peers:
             self._add_peer(tuple(addr), fixed=True)
 
@@ -159,6 +164,11 @@ class UdpTransport:
             n_bad = self._verifier.rejected
             data = self._verifier.filter(data, addr)
             self.bad_packets += self._verifier.rejected - n_bad
+            if not data:
+                return
+        elif self.frame_scan is not None:
+            data, junk = self.frame_scan(data)
+            self.bad_packets += junk
             if not data:
                 return
         peer = self.peers.get(addr)
@@ -218,7 +228,7 @@ class UdpTransport:
 
     def frame_ids(self, peer: Peer) -> tuple[int, int, int] | None:
         """(next seq, system id, component id) of frames to ``peer`` framed outside its codec
-        (:mod:`sitl.mavlink.ftp_frames`), or None where its link is signed."""
+        (:mod:`sitl.mavlink.fast_frames`), or None where its link is signed."""
         mav = peer.codec
         if mav.signing.sign_outgoing:
             return None

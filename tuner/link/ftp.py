@@ -11,7 +11,7 @@ received and closes the session. Silence is judged by the link's round-trip esti
 
 Burst packets from the vehicle are decoded on fast paths because a flight record is tens of
 thousands of packets: the plain data packets at the head of a datagram are checked and stored
-in one compiled call (:func:`sitl.mavlink.ftp_frames.store_burst_data`), any other frame is
+in one compiled call (:func:`sitl.mavlink.fast_frames.store_burst_data`), any other frame is
 decoded on its own (plain MAVLink 2 frame, CRC checked with fastcrc's X.25); signed links go
 through pymavlink's full parser.
 """
@@ -24,7 +24,7 @@ import numpy as np
 from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C (pymavlink uses it too when present)
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.ftp_frames import store_burst_data
+from sitl.mavlink.fast_frames import store_burst_data
 from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, FTP_HEADER, NAK_TEXT, OP_ACK, OP_BURST,
                                    OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp,
                                    unpack_ftp)

@@ -1,10 +1,10 @@
-"""The compiled FTP burst framing and scan (sitl.mavlink.ftp_frames) against the per-packet code."""
+"""The compiled FTP burst framing and scan (sitl.mavlink.fast_frames) against the per-packet code."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sitl.mavlink.ftp_frames import frame_burst, store_burst_data
+from sitl.mavlink.fast_frames import frame_burst, store_burst_data
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
 from sitl.mavlink.protocol import DATA_MAX
 from sitl.mavlink.transport import UdpTransport
@@ -116,9 +116,77 @@ def test_scan_leaves_what_is_not_a_plain_data_packet(damage):
 def test_crc_matches_mavlink_x25_at_every_length_and_start():
     from fastcrc.crc16 import mcrf4xx
 
-    from sitl.mavlink.ftp_frames import _crc_x25
+    from sitl.mavlink.fast_frames import _crc_x25
 
     data = np.random.default_rng(3).integers(0, 256, 300, dtype=np.uint8)
     for start in (0, 1, 3):
         for n in list(range(12)) + [263, 296]:
             assert _crc_x25(data, start, start + n, 0xFFFF) == mcrf4xx(data[start:start + n].tobytes()), (start, n)
+
+
+# --- the junk filter in front of pymavlink ------------------------------------------------------
+def _frames():
+    from sitl.mavlink.dialect import mavlink as M
+    from sitl.mavlink.wire import setup_signing
+
+    v2 = M.MAVLink(None, 245, 190)
+    hb = M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)
+    v1 = M.MAVLink(None, 245, 190)
+    signed = M.MAVLink(None, 245, 190)
+    setup_signing(signed, bytes(range(32)), link_id=1)
+    return (hb.pack(v2), M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(v1, force_mavlink1=True),
+            M.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(signed))
+
+
+def test_valid_frames_pass_whole_and_untouched():
+    from sitl.mavlink.fast_frames import valid_frames
+
+    v2, v1, signed = _frames()
+    assert v1[0] == 0xFE and signed[2] & 1 and len(signed) == len(v2) + 13
+    for data in (v2, v1, signed, v2 + v1 + signed):
+        assert valid_frames(data) == (data, 0)
+
+
+def test_junk_is_dropped_as_runs_and_frames_after_a_broken_one_are_kept():
+    from sitl.mavlink.fast_frames import valid_frames
+
+    v2, v1, _signed = _frames()
+    bad_crc = bytearray(v2)
+    bad_crc[-1] ^= 0x01
+    unknown_id = bytearray(v2)
+    unknown_id[7:10] = (0xFF, 0xFF, 0x00)  # message 65535: not in the dialect, its CRC cannot be checked
+    cases = [
+        (b"junk" + v2 + b"\x00\xfd" + v1 + b"\xfd\x09", v2 + v1, 3),
+        (bytes(bad_crc) + v2, v2, 1),  # the broken frame's claimed length is not skipped
+        (v2 + v2[:-3], v2, 1),  # truncated at the end of the datagram
+        (bytes(unknown_id) + v1, v1, 1),
+        (b"\xfd" * 40, b"", 1),
+        (b"", b"", 0),
+    ]
+    for data, kept, runs in cases:
+        assert valid_frames(data) == (kept, runs), data[:16]
+
+
+def test_the_vehicle_transport_counts_junk_and_makes_no_peer_of_it():
+    import socket
+    import time
+
+    from sitl.mavlink.dialect import mavlink as M
+    from sitl.mavlink.fast_frames import valid_frames
+
+    t = UdpTransport(0)
+    t.frame_scan = valid_frames
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        client.sendto(b"\xfd\x09junk" + bytes(range(200)), t.address)
+        time.sleep(0.05)
+        assert t.receive() == [] and t.bad_packets == 1 and not t.peers
+        v2 = _frames()[0]
+        client.sendto(b"noise" + v2, t.address)
+        time.sleep(0.05)
+        (peer, msg), = t.receive()
+        assert msg.get_type() == "HEARTBEAT" and t.bad_packets == 2 and peer.system_id == 245
+        assert M.MAVLink_heartbeat_message is type(msg)
+    finally:
+        client.close()
+        t.close()

@@ -1,20 +1,27 @@
-"""MAVLink FTP burst data packets, framed and checked in compiled code, a burst or a datagram per call.
+"""MAVLink framing work in compiled code, where Python's per-byte or per-packet cost would dominate.
 
-A flight record is ~15 000 FILE_TRANSFER_PROTOCOL data packets. Framed one at a time in Python
-(pymavlink-style header, CRC, trailing-zero cut) they cost the vehicle ~10 us each, and checking
-and storing them cost the tuner as much again: most of a MAVLink evaluation's CPU (issue 10).
-Here the vehicle frames a whole burst into datagrams in one call, and the client checks and
-stores the plain data packets at the head of a datagram in one call, leaving anything else
-(a burst's last packet, a NAK, another message) to the per-packet code.
+- FTP bursts. A flight record is ~15 000 FILE_TRANSFER_PROTOCOL data packets. Framed one at a
+  time in Python (pymavlink-style header, CRC, trailing-zero cut) they cost the vehicle ~10 us
+  each, and checking and storing them cost the tuner as much again: most of a MAVLink
+  evaluation's CPU (issue 10). Here the vehicle frames a whole burst into datagrams in one call
+  (:func:`frame_burst`), and the client checks and stores the plain data packets at the head of a
+  datagram in one call (:func:`store_burst_data`), leaving anything else (a burst's last packet,
+  a NAK, another message) to the per-packet code. Unsigned MAVLink 2 only: a signed link takes
+  the per-packet path (a signature needs SHA-256 of each frame).
+- Junk. pymavlink's robust parser walks garbage byte by byte in Python (~1 ms per kB here), so
+  a flood of junk datagrams could hold the vehicle's core. :func:`valid_frames` finds the frames
+  whose header, length and CRC (with their message's CRC_EXTRA) check out, at a few ns per byte,
+  so that pymavlink parses only those; each run of bytes between them counts as one bad packet.
 
-Unsigned MAVLink 2 only: a signed link takes the per-packet path (a signature needs SHA-256 of
-each frame). Self-contained (no jitted code of other modules), so numba's own per-file cache
-stamp keeps its machine code in step with this file.
+Self-contained (no jitted code of other modules), so numba's own per-file cache stamp keeps
+its machine code in step with this file.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from sitl.mavlink.dialect import mavlink
 
 FTP_MSG_ID = 110  # FILE_TRANSFER_PROTOCOL
 FTP_CRC_EXTRA = 84
@@ -186,3 +193,68 @@ def store_burst_data(data, start, system_id, session, buf, have, info):
     info[1] = stored
     info[2] = max_k
     return pos
+
+
+def _crc_extra_table() -> np.ndarray:
+    """CRC_EXTRA of every message id of the dialect, -1 where the id is unknown."""
+    table = np.full(max(mavlink.mavlink_map) + 1, -1, np.int64)
+    for msg_id, cls in mavlink.mavlink_map.items():
+        table[msg_id] = cls.crc_extra
+    return table
+
+
+CRC_EXTRA = _crc_extra_table()
+
+
+@njit(cache=True, nogil=True)
+def scan_frames(data, crc_extra, out):
+    """Copy the frames of ``data`` (uint8) that check out into ``out``; returns (bytes copied, junk runs).
+
+    A frame checks out when it starts with the MAVLink 2 (0xFD) or 1 (0xFE) magic, lies whole in
+    the datagram (a MAVLink 2 signature included when its flag is set), has a known message id
+    and its CRC matches. Anywhere else the scan moves one byte on, as a robust parser resyncs.
+    """
+    n = len(data)
+    i = 0
+    o = 0
+    junk = 0
+    in_junk = False
+    while i < n:
+        size = plen = msg_id = head = 0
+        b = data[i]
+        if b == 0xFD and i + 12 <= n:
+            plen = np.int64(data[i + 1])
+            size = 12 + plen + (13 if data[i + 2] & 1 else 0)
+            msg_id = np.int64(data[i + 7]) | (np.int64(data[i + 8]) << 8) | (np.int64(data[i + 9]) << 16)
+            head = 10
+        elif b == 0xFE and i + 8 <= n:
+            plen = np.int64(data[i + 1])
+            size = 8 + plen
+            msg_id = np.int64(data[i + 5])
+            head = 6
+        ok = False
+        if size and i + size <= n and msg_id < len(crc_extra) and crc_extra[msg_id] >= 0:
+            end = i + head + plen
+            crc = _crc_byte(_crc_x25(data, i + 1, end, 0xFFFF), crc_extra[msg_id])
+            ok = crc == (data[end] | (np.int64(data[end + 1]) << 8))
+        if ok:
+            for k in range(size):
+                out[o + k] = data[i + k]
+            o += size
+            i += size
+            in_junk = False
+        else:
+            if not in_junk:
+                junk += 1
+                in_junk = True
+            i += 1
+    return o, junk
+
+
+def valid_frames(data: bytes) -> tuple[bytes, int]:
+    """(the frames of ``data`` that check out, concatenated; how many runs of junk were dropped)."""
+    out = np.empty(len(data), np.uint8)
+    n, junk = scan_frames(np.frombuffer(data, np.uint8), CRC_EXTRA, out)
+    if not junk:
+        return data, 0
+    return out[:n].tobytes(), int(junk)
