@@ -159,3 +159,18 @@ def test_malformed_yaml(tmp_path):
     p.write_text("grid: [1, 2\n")
     with pytest.raises(ConfigError, match="malformed YAML"):
         load_config(p)
+
+
+def test_a_config_is_parsed_once_and_again_when_its_file_changes(tmp_path):
+    import os
+
+    p = tmp_path / "a.yaml"
+    p.write_text("grid:\n  radius_m: 12.0\n")
+    first = load_config(p)
+    assert load_config(p) is first and first.grid.radius_m == 12.0
+    p.write_text("grid:\n  radius_m: 13.0\n")
+    os.utime(p, ns=(p.stat().st_atime_ns, p.stat().st_mtime_ns + 10_000_000))  # a new version, even within one tick
+    assert load_config(p).grid.radius_m == 13.0
+    p.unlink()
+    with pytest.raises(ConfigError, match="a.yaml: cannot read acoustics config"):
+        load_config(p)

@@ -88,18 +88,9 @@ class CostSpec:
 
     @classmethod
     def load(cls, path: str | Path) -> "CostSpec":
-        import yaml
+        from sitl.yaml_io import read_yaml
 
-        p = Path(path)
-        if not p.is_file():
-            raise TunerError(f"{p}: cost file not found")
-        try:
-            data = yaml.safe_load(p.read_text())
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            at = f":{mark.line + 1}" if mark is not None else ""
-            raise TunerError(f"{p}{at}: malformed YAML ({getattr(exc, 'problem', exc)})") from None
-        return cls.from_dict(data, source=str(p))
+        return cls.from_dict(read_yaml(path, "cost file", error=TunerError), source=str(path))
 
     @classmethod
     def from_dict(cls, data, source: str = "cost") -> "CostSpec":

@@ -138,18 +138,26 @@ def config_from_dict(data: dict, source: str = "<acoustics config>") -> Acoustic
 
 
 def load_config(path: str | Path | None = None) -> AcousticsConfig:
-    """Read an acoustics YAML (default configs/acoustics.yaml)."""
-    import yaml
+    """Read an acoustics YAML (default configs/acoustics.yaml).
 
+    Parsed once per file version (path, size, mtime): ``sitl.simulate`` reads the default one for
+    every flight with acoustics, and YAML parsing was ~20 ms of each. The config is frozen.
+    """
     path = Path(path) if path is not None else DEFAULT_PATH
     try:
-        text = path.read_text()
+        st = path.stat()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read acoustics config ({exc.strerror or exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError(f"{path}: malformed YAML{where}") from None
-    return config_from_dict(data, str(path))
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    cfg = _LOADED.get(key)
+    if cfg is None:
+        from sitl.yaml_io import read_yaml
+
+        cfg = config_from_dict(read_yaml(path, "acoustics config"), str(path))
+        if len(_LOADED) > 32:
+            _LOADED.clear()
+        _LOADED[key] = cfg
+    return cfg
+
+
+_LOADED: dict = {}
