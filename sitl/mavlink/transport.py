@@ -208,15 +208,11 @@ class UdpTransport:
 
     def send_many(self, msgs, peer: Peer) -> None:
         """Send ``msgs`` in order to one peer, packed into as few datagrams of at most DATAGRAM_BYTES as fit."""
-        mav = peer.codec
         datagram = b""
         for msg in msgs:
-            try:
-                buf = msg.pack(mav)
-            except Exception:
-                self.send_errors += 1
+            buf = self._frame(msg, peer)
+            if buf is None:
                 continue
-            mav.seq = (mav.seq + 1) & 0xFF
             if datagram and len(datagram) + len(buf) > DATAGRAM_BYTES:
                 self._sendto(datagram, peer)
                 datagram = b""
@@ -245,14 +241,19 @@ class UdpTransport:
         peer.codec.seq = (peer.codec.seq + n_frames) & 0xFF
 
     def _send_one(self, msg, peer: Peer) -> bool:
+        buf = self._frame(msg, peer)
+        return buf is not None and self._sendto(buf, peer)
+
+    def _frame(self, msg, peer: Peer) -> bytes | None:
+        """``msg`` framed (and signed) by the peer's codec, its seq moved on; None (counted) if it cannot be."""
         mav = peer.codec
         try:
             buf = msg.pack(mav)
         except Exception:
             self.send_errors += 1
-            return False
+            return None
         mav.seq = (mav.seq + 1) & 0xFF
-        return self._sendto(buf, peer)
+        return buf
 
     def _sendto(self, datagram: bytes, peer: Peer) -> bool:
         try:

@@ -47,10 +47,9 @@ class Commands:
                                                      min(attempt, 255), *p))
             ack = answer = None
             for m in link.messages(wait):
-                t = m.get_type()
-                if t == "COMMAND_ACK" and m.command == command and m.result != M.MAV_RESULT_IN_PROGRESS:
+                if _final_ack(m, command):
                     ack = m
-                elif reply is not None and t == reply:
+                elif reply is not None and m.get_type() == reply:
                     answer = m
                 if ack is not None and (reply is None or answer is not None or ack.result != M.MAV_RESULT_ACCEPTED):
                     break
@@ -58,10 +57,14 @@ class Commands:
                 continue
             sends.answered(attempt, sent_at)
             if check and ack.result != M.MAV_RESULT_ACCEPTED:
-                link.settle()
-                raise CommandError(command, ack.result, "; ".join(link.texts_since(started)))
+                self._refused(command, ack.result, started)
             return (ack.result, answer) if reply is not None else ack.result
         raise LinkError(f"command {command}: no COMMAND_ACK after {sends.tries} tries in {sends.elapsed_s():.1f} s")
+
+    def _refused(self, command: int, result: int, started: float):
+        """Raise CommandError with the reasons the vehicle sent (STATUSTEXT) since ``started``."""
+        self.link.settle()
+        raise CommandError(command, result, "; ".join(self.link.texts_since(started)))
 
     def request_message(self, name: str, timeout_s: float | None = None):
         """MAV_CMD_REQUEST_MESSAGE for message ``name`` (e.g. 'AUTOPILOT_VERSION'); returns it."""
@@ -89,10 +92,9 @@ class Commands:
                                                      _interval_us(rate_hz), 0, 0, 0, 0, 0))
         acks = 0
         for m in link.messages(min(link.rtt.rto(0), link.timeout_s)):
-            if m.get_type() == "COMMAND_ACK" and m.command == cmd and m.result != M.MAV_RESULT_IN_PROGRESS:
+            if _final_ack(m, cmd):
                 if m.result != M.MAV_RESULT_ACCEPTED:
-                    link.settle()
-                    raise CommandError(cmd, m.result, "; ".join(link.texts_since(started)))
+                    self._refused(cmd, m.result, started)
                 acks += 1
                 if acks == len(rates):
                     link.rtt.sample(link.clock() - sent_at)
@@ -154,3 +156,8 @@ class Commands:
 def _interval_us(rate_hz: float | None) -> float:
     """MAV_CMD_SET_MESSAGE_INTERVAL's p2 for a rate: -1 off, 0 the vehicle's default, else the interval in us."""
     return 0.0 if rate_hz is None else (-1.0 if rate_hz <= 0 else 1e6 / rate_hz)
+
+
+def _final_ack(m, command: int) -> bool:
+    """``m`` is the COMMAND_ACK that ends ``command`` (not an IN_PROGRESS one)."""
+    return m.get_type() == "COMMAND_ACK" and m.command == command and m.result != M.MAV_RESULT_IN_PROGRESS
