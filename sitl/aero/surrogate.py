@@ -42,14 +42,15 @@ import numpy as np
 from numba import njit
 
 from sitl.aero.surrogate_network import (BATCH_BLOCK, DENSE_BLOCK, LAYER_SIZES, MAX_CANDIDATES, MAX_CHECKS, N_HIDDEN,
-                                         WORK_SIZE, RotorSurrogate, _dense_block, _dense_scratch, _heads3)
+                                         TRAINED_FIELDS, WORK_SIZE, RotorSurrogate, _dense_block, _dense_scratch,
+                                         _heads3)
 from sitl.aero.surrogate_table import cached_affine_table
 from sitl.errors import ConfigError
 from sitl.vector_math import fast_sinh
 
 DEFAULT_SURROGATE = Path(__file__).resolve().parent / "data" / "rotor_surrogate.npz"
 
-_FIELDS = RotorSurrogate._fields[:15]  # the trained weights and normalisation; the rest is derived
+_FIELDS = TRAINED_FIELDS  # what a weights file holds; the rest is derived at load
 
 
 def save_surrogate(path: str | Path, s: RotorSurrogate, meta: dict) -> None:

@@ -79,6 +79,11 @@ class RotorSurrogate(NamedTuple):
     grid: np.ndarray = np.zeros(4)
 
 
+# The fields a weights file holds (trained weights and normalisation) and those derived at load.
+TRAINED_FIELDS = RotorSurrogate._fields[:RotorSurrogate._fields.index("cell_region")]
+DERIVED_FIELDS = RotorSurrogate._fields[len(TRAINED_FIELDS):]
+
+
 # --- the network ----------------------------------------------------------------------------
 @njit(cache=True, fastmath=True)
 def _heads3(s, x0, x1, work):

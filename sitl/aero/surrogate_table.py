@@ -32,6 +32,7 @@ from sitl.aero.surrogate_network import (
     _N2,
     _N3,
     DENSE_BLOCK,
+    DERIVED_FIELDS,
     GRID_CELLS,
     MAX_CANDIDATES,
     MAX_CHECKS,
@@ -293,7 +294,7 @@ def with_affine_table(s: RotorSurrogate, cells: tuple[int, int] = GRID_CELLS) ->
                       bnd_tri=bnd_tri, bnd_tri_check=bnd_tri_check, grid=grid)
 
 
-_TABLE_FIELDS = RotorSurrogate._fields[15:]  # what with_affine_table derives
+_TABLE_FIELDS = DERIVED_FIELDS  # what with_affine_table derives
 
 
 def cached_affine_table(s: RotorSurrogate, weights: Path, cells: tuple[int, int] = GRID_CELLS) -> RotorSurrogate:
