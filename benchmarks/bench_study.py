@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import heapq
-import json
 import sys
 import tempfile
 import time
@@ -103,11 +102,11 @@ def bare_times(full, n: int) -> tuple[dict, float]:
 
 
 def _checkpoint(opt, path: Path) -> tuple[float, int]:
-    """(seconds, bytes) of one campaign checkpoint of ``opt`` (tuner.run_dir's encoding and atomic write)."""
-    from tuner.run_dir import atomic_write_text, encode_state
+    """(seconds, bytes) of one campaign checkpoint of ``opt`` (what RunDir.write_checkpoint writes)."""
+    from tuner.run_dir import atomic_write_text, checkpoint_text
 
     t0 = time.perf_counter()
-    text = json.dumps(encode_state(opt.state_dict()), separators=(",", ":"), allow_nan=False)
+    text = checkpoint_text(opt.state_dict(), 0.0, 1, opt.n_told, "0" * 64)
     atomic_write_text(path, text)
     return time.perf_counter() - t0, len(text)
 

@@ -153,10 +153,16 @@ class RunDir:
 
     def write_checkpoint(self, optimizer_state: dict, wall_s: float, sessions: int, history_lines: int,
                          history_sum: str) -> None:
-        ck = {"format": CHECKPOINT_FORMAT, "wall_s": float(wall_s), "sessions": int(sessions),
-              "history_lines": int(history_lines), "history_sum": history_sum,
-              "optimizer": encode_state(optimizer_state)}
-        atomic_write_text(self.paths.checkpoint, json.dumps(ck, separators=(",", ":"), allow_nan=False))
+        atomic_write_text(self.paths.checkpoint,
+                          checkpoint_text(optimizer_state, wall_s, sessions, history_lines, history_sum))
+
+
+def checkpoint_text(optimizer_state: dict, wall_s: float, sessions: int, history_lines: int, history_sum: str) -> str:
+    """The checkpoint file's JSON: the campaign's counters and the optimizer's encoded state."""
+    ck = {"format": CHECKPOINT_FORMAT, "wall_s": float(wall_s), "sessions": int(sessions),
+          "history_lines": int(history_lines), "history_sum": history_sum,
+          "optimizer": encode_state(optimizer_state)}
+    return json.dumps(ck, separators=(",", ":"), allow_nan=False)
 
 
 def encode_state(value):
