@@ -9,6 +9,8 @@ for a source described by an omnidirectional power plus a directivity pattern.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 MIN_DISTANCE_M = 1.0  # receivers closer to a hub than this are evaluated at 1 m (near field)
@@ -39,6 +41,15 @@ def directivity_index(levels_dB: np.ndarray, theta_rad: np.ndarray) -> np.ndarra
 
 def absorption_factor_table(alpha_dB_per_m: np.ndarray, max_distance_m: float, step_m: float = 0.1) -> np.ndarray:
     """(n_d, n_bands) energy factors 10^(-alpha d / 10) at d = 0, step, 2 step, ... (linear
-    interpolation between rows is exact to ~1e-6 dB at 0.1 m)."""
+    interpolation between rows is exact to ~1e-6 dB at 0.1 m).
+
+    Kept for the next flight with the same atmosphere and reach (~50 000 powers, 1.2 ms: every
+    sitl.simulate with maps needs one). Callers only read it."""
+    a = np.ascontiguousarray(alpha_dB_per_m, dtype=float)
+    return _absorption_table(a.tobytes(), float(max_distance_m), float(step_m))
+
+
+@lru_cache(maxsize=8)
+def _absorption_table(alpha_bytes: bytes, max_distance_m: float, step_m: float) -> np.ndarray:
     d = np.arange(0.0, max_distance_m + 2.0 * step_m, step_m)
-    return 10.0 ** (-np.outer(d, np.asarray(alpha_dB_per_m, dtype=float)) / 10.0)
+    return 10.0 ** (-np.outer(d, np.frombuffer(alpha_bytes, dtype=float)) / 10.0)
