@@ -190,3 +190,23 @@ def test_the_vehicle_transport_counts_junk_and_makes_no_peer_of_it():
     finally:
         client.close()
         t.close()
+
+
+def test_a_batch_of_datagrams_is_scanned_as_each_datagram_alone():
+    from sitl.mavlink.fast_frames import store_burst_batch
+
+    content = _content()
+    n_chunks = -(-len(content) // DATA_MAX)
+    datagrams = _burst_datagrams(content, 0, 40)
+    datagrams.insert(3, b"\xfd\x09junk")  # not FTP: left whole to the per-packet code
+    one = [np.zeros(len(content), np.uint8), np.zeros(n_chunks, np.uint8)]
+    alone = [_scan(d, *one) for d in datagrams]
+    buf, have = np.zeros(len(content), np.uint8), np.zeros(n_chunks, np.uint8)
+    sizes = np.array([len(d) for d in datagrams])
+    ends = np.cumsum(sizes)
+    info, stops = np.zeros(3, np.int64), np.empty(len(datagrams), np.int64)
+    store_burst_batch(np.frombuffer(b"".join(datagrams), np.uint8), ends, 255, 3, buf, have, info, stops)
+    assert (stops - (ends - sizes)).tolist() == [stop for stop, _ in alone]
+    assert info.tolist() == [sum(f for _, (f, _s, _k) in alone), sum(s for _, (_f, s, _k) in alone),
+                             max(k for _, (_f, _s, k) in alone)]
+    assert np.array_equal(buf, one[0]) and np.array_equal(have, one[1]) and info[1] == 39  # the 40th ends the burst

@@ -93,6 +93,12 @@ class _LossyLink:
         while self.rx:
             yield self.rx.popleft()
 
+    def datagram_batches(self, quiet_s):
+        while self.rx:
+            batch = list(self.rx)
+            self.rx.clear()
+            yield batch
+
     def parse(self, data):
         return []
 

@@ -4,10 +4,10 @@
   time in Python (pymavlink-style header, CRC, trailing-zero cut) they cost the vehicle ~10 us
   each, and checking and storing them cost the tuner as much again: most of a MAVLink
   evaluation's CPU (issue 10). Here the vehicle frames a whole burst into datagrams in one call
-  (:func:`frame_burst`), and the client checks and stores the plain data packets at the head of a
-  datagram in one call (:func:`store_burst_data`), leaving anything else (a burst's last packet,
-  a NAK, another message) to the per-packet code. Unsigned MAVLink 2 only: a signed link takes
-  the per-packet path (a signature needs SHA-256 of each frame).
+  (:func:`frame_burst`), and the client checks and stores the plain data packets at the head of
+  each datagram of a batch in one call (:func:`store_burst_batch`), leaving anything else (a
+  burst's last packet, a NAK, another message) to the per-packet code. Unsigned MAVLink 2 only:
+  a signed link takes the per-packet path (a signature needs SHA-256 of each frame).
 - Junk. pymavlink's robust parser walks garbage byte by byte in Python (~1 ms per kB here), so
   a flood of junk datagrams could hold the vehicle's core. :func:`valid_frames` finds the frames
   whose header, length and CRC (with their message's CRC_EXTRA) check out, at a few ns per byte,
@@ -151,13 +151,32 @@ def store_burst_data(data, start, system_id, session, buf, have, info):
     ``info`` gets: frames consumed, chunks stored, highest chunk index seen (-1 if none).
     Returns the byte position where the scan stopped (len(data) if all were consumed).
     """
-    n = len(data)
+    info[0] = 0
+    info[1] = 0
+    info[2] = -1
+    return _store_head(data, start, len(data), system_id, session, buf, have, info)
+
+
+@njit(cache=True, nogil=True)
+def store_burst_batch(data, ends, system_id, session, buf, have, info, stops):
+    """:func:`store_burst_data` of each of a batch of datagrams laid end to end in ``data``
+    (datagram i is ``data[ends[i - 1]:ends[i]]``), in one call: a Python call per datagram
+    (~3 000 a flight record) cost more than the scan. ``stops[i]``: where the scan of datagram i
+    stopped (``ends[i]`` if it was all plain data packets); ``info`` as store_burst_data, summed."""
+    info[0] = 0
+    info[1] = 0
+    info[2] = -1
+    start = 0
+    for i in range(ends.shape[0]):
+        stops[i] = _store_head(data, start, ends[i], system_id, session, buf, have, info)
+        start = ends[i]
+
+
+@njit(cache=True, nogil=True)
+def _store_head(data, start, n, system_id, session, buf, have, info):
     size = len(buf)
     n_chunks = len(have)
     pos = start
-    frames = 0
-    stored = 0
-    max_k = -1
     while pos + _HEAD + 3 <= n:
         plen = data[pos + 1]
         flen = _HEAD + plen + 2
@@ -181,17 +200,14 @@ def store_burst_data(data, start, system_id, session, buf, have, info):
         for i in range(4):
             offset |= np.int64(_payload_byte(data, pos, plen, _FTP_AT + 8 + i)) << (8 * i)
         k = offset // _DATA_MAX
-        max_k = max(max_k, k)
+        info[2] = max(info[2], k)
         if offset % _DATA_MAX == 0 and k < n_chunks and have[k] == 0 and psize == min(_DATA_MAX, size - offset):
             for i in range(psize):
                 buf[offset + i] = _payload_byte(data, pos, plen, _FTP_AT + 12 + i)
             have[k] = 1
-            stored += 1
-        frames += 1
+            info[1] += 1
+        info[0] += 1
         pos += flen
-    info[0] = frames
-    info[1] = stored
-    info[2] = max_k
     return pos
 
 

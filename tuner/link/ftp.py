@@ -10,10 +10,10 @@ received and closes the session. Silence is judged by the link's round-trip esti
 :class:`FtpError`; nothing unverified is returned.
 
 Burst packets from the vehicle are decoded on fast paths because a flight record is tens of
-thousands of packets: the plain data packets at the head of a datagram are checked and stored
-in one compiled call (:func:`sitl.mavlink.fast_frames.store_burst_data`), any other frame is
-decoded on its own (plain MAVLink 2 frame, CRC checked with fastcrc's X.25); signed links go
-through pymavlink's full parser.
+thousands of packets: the plain data packets at the head of each datagram are checked and
+stored a batch of datagrams per compiled call (:func:`sitl.mavlink.fast_frames.store_burst_batch`),
+any other frame is decoded on its own (plain MAVLink 2 frame, CRC checked with fastcrc's X.25);
+signed links go through pymavlink's full parser.
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ import numpy as np
 from fastcrc.crc16 import mcrf4xx  # MAVLink's X.25 CRC in C (pymavlink uses it too when present)
 
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.fast_frames import store_burst_data
+from sitl.mavlink.fast_frames import store_burst_batch
 from sitl.mavlink.protocol import (DATA_MAX, ERR_EOF, ERR_NO_SESSIONS, FTP_HEADER, NAK_TEXT, OP_ACK, OP_BURST,
                                    OP_CRC32, OP_NAK, OP_OPEN_RO, OP_READ, OP_RESET, OP_TERMINATE, pack_ftp,
                                    unpack_ftp)
@@ -111,34 +111,44 @@ class Ftp:
         ``timeout_s`` passes without one.
 
         ``scan`` = (session, buf, have) of a burst read (numpy views of the file's buffers): the
-        plain data packets at the head of each datagram are stored there in one compiled call,
-        and yield one ``(STORED, frames, chunks stored, highest chunk seen)`` instead of a reply
-        each. A consumer that stops early leaves the rest of a datagram's replies for the next call.
+        plain data packets at the head of each datagram are stored there, a batch of datagrams
+        per compiled call, and yield one ``(STORED, frames, chunks stored, highest chunk seen)``
+        per batch ahead of the batch's other replies. A consumer that stops early leaves the
+        replies not yet read for the next call.
         """
         link = self.link
         fast = not link.signing
-        system_id = link.system_id
         pending = self._pending
-        info = self._scan_info
         while pending:
             yield pending.popleft()
-        for data in link.datagrams(timeout_s):
-            start = 0
-            if scan is not None and fast:
-                start = store_burst_data(np.frombuffer(data, np.uint8), 0, system_id, scan[0], scan[1], scan[2],
-                                         info)
-                if info[0]:
-                    yield STORED, int(info[0]), int(info[1]), int(info[2])
-                if start >= len(data):
-                    continue
-                data = data[start:]
-            replies = fast_ftp_replies(data, system_id) if fast else None
-            if replies is None:
-                replies = [unpack_ftp(bytes(msg.payload)) for msg in link.parse(data)
-                           if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, system_id)]
-            pending.extend(replies)
+        if scan is None or not fast:
+            for data in link.datagrams(timeout_s):
+                pending.extend(self._unpack(data))
+                while pending:
+                    yield pending.popleft()
+            return
+        info, system_id = self._scan_info, link.system_id
+        for batch in link.datagram_batches(timeout_s):
+            sizes = np.fromiter(map(len, batch), np.int64, len(batch))
+            ends = np.cumsum(sizes)
+            stops = np.empty(len(batch), np.int64)
+            store_burst_batch(np.frombuffer(b"".join(batch), np.uint8), ends, system_id, scan[0], scan[1], scan[2],
+                              info, stops)
+            for i in np.flatnonzero(stops < ends).tolist():  # the rest of a datagram: one reply at a time
+                pending.extend(self._unpack(batch[i][int(stops[i] - ends[i] + sizes[i]):]))
+            if info[0]:
+                yield STORED, int(info[0]), int(info[1]), int(info[2])
             while pending:
                 yield pending.popleft()
+
+    def _unpack(self, data: bytes) -> list:
+        """The FTP replies for us in one datagram (or the rest of one)."""
+        link = self.link
+        replies = fast_ftp_replies(data, link.system_id) if not link.signing else None
+        if replies is None:
+            replies = [unpack_ftp(bytes(msg.payload)) for msg in link.parse(data)
+                       if msg.get_type() == "FILE_TRANSFER_PROTOCOL" and msg.target_system in (0, link.system_id)]
+        return replies
 
     def _rto(self, attempt: int = 0) -> float:
         """Wait before a resend: the link's round-trip estimate (sitl/mavlink/rtt.py), at most timeout_s."""

@@ -119,6 +119,24 @@ class Link:
                     continue
             yield rx.popleft()
 
+    def datagram_batches(self, quiet_s: float):
+        """:meth:`datagrams`, every datagram queued at the time in one list (bulk transfers that handle
+        a batch in one call); ends when ``quiet_s`` passes without one."""
+        rx = self._rx
+        while True:
+            if not rx:
+                self._beat()
+                self.transport.receive(rx, _RX_QUEUE)
+                if not rx:
+                    data = self.next_datagram(quiet_s)
+                    if data is None:
+                        return
+                    rx.append(data)
+                    self.transport.receive(rx, _RX_QUEUE)  # and what came with it
+            batch = list(rx)
+            rx.clear()
+            yield batch
+
     def parse(self, data: bytes) -> list:
         """The vehicle's messages in one datagram (observed on the way)."""
         try:
