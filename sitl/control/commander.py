@@ -105,15 +105,15 @@ class Commander:
 
     @property
     def armed(self) -> bool:
-        return self.nav.armed
+        return S.nav_field(self.nav, "armed")
 
     @property
     def landed(self) -> bool:
-        return self.nav.contact
+        return S.nav_field(self.nav, "contact")
 
     @property
     def mode(self) -> int:
-        return self.nav.mode
+        return S.nav_field(self.nav, "mode")
 
     @property
     def crashed(self) -> bool:
@@ -125,7 +125,7 @@ class Commander:
 
     @property
     def mission_done(self) -> bool:
-        return self.nav.done
+        return S.nav_field(self.nav, "done")
 
     def _set_mode(self, mode: int) -> None:
         write_mode(self.nav, self.sim.state.pos, mode)

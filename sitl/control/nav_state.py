@@ -41,6 +41,12 @@ NAV_DTYPE = np.dtype([
 ], align=True)
 
 
+# Read one field of a nav record from Python: numpy.record's attribute access runs ~5 us of
+# Python (numpy/_core/records.py), the structured scalar's own item access ~1 us, and the
+# MAVLink vehicle reads armed/landed/mode/time some thousand times per evaluation.
+nav_field = np.void.__getitem__
+
+
 def new_nav() -> np.record:
     """Landed, disarmed, idle at home; the kernel stops when the flight ends."""
     nav = np.zeros(1, dtype=NAV_DTYPE).view(np.recarray)[0]

@@ -13,7 +13,7 @@ from sitl.aero.surrogate import load_surrogate
 from sitl.control.flight_params import bind
 from sitl.control import commander
 from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_TILT, END_COMPLETE, END_CRASH, END_NONE,
-                                    END_STALLED)
+                                    END_STALLED, nav_field)
 from sitl.mission.mission import Mission, load_mission
 from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
@@ -184,32 +184,32 @@ class Simulation:
     # --- state views ----------------------------------------------------------
     @property
     def time_s(self) -> float:
-        return float(self.state.nav.time_s)
+        return float(nav_field(self.state.nav, "time_s"))
 
     # The nav record's fields as Python values, one read-only property each (deliberately alike).
     @property
     def ended(self) -> bool:
-        return bool(self.state.nav.end != END_NONE)
+        return bool(nav_field(self.state.nav, "end") != END_NONE)
 
     @property
     def end_reason(self) -> str:
-        return END_NAMES[int(self.state.nav.end)]
+        return END_NAMES[int(nav_field(self.state.nav, "end"))]
 
     @property
     def crashed(self) -> bool:
-        return bool(self.state.nav.crash != CRASH_NONE)
+        return bool(nav_field(self.state.nav, "crash") != CRASH_NONE)
 
     @property
     def crash_reason(self) -> str:
-        return CRASH_NAMES[int(self.state.nav.crash)]
+        return CRASH_NAMES[int(nav_field(self.state.nav, "crash"))]
 
     @property
     def waypoints_reached(self) -> int:
-        return int(self.state.nav.reached)
+        return int(nav_field(self.state.nav, "reached"))
 
     @property
     def mission_complete(self) -> bool:
-        return bool(self.state.nav.done)
+        return bool(nav_field(self.state.nav, "done"))
 
     @property
     def rows(self) -> int:
