@@ -45,7 +45,7 @@ def test_burst_framed_in_one_call_is_byte_identical_to_per_packet_framing(vehicl
         service._burst(peer, 65530, 3, content, offset)
         out.append((list(sent), peer.codec.seq))
     assert out[0] == out[1]
-    assert len(out[0][0]) > 1 and all(len(d) <= transport.datagram_bytes for d in out[0][0])
+    assert len(out[0][0]) > 1 and all(len(d) <= peer.datagram_bytes for d in out[0][0])
 
 
 def test_signed_link_keeps_the_per_packet_path(vehicle_side):
@@ -210,3 +210,29 @@ def test_a_batch_of_datagrams_is_scanned_as_each_datagram_alone():
     assert info.tolist() == [sum(f for _, (f, _s, _k) in alone), sum(s for _, (_f, s, _k) in alone),
                              max(k for _, (_f, _s, k) in alone)]
     assert np.array_equal(buf, one[0]) and np.array_equal(have, one[1]) and info[1] == 39  # the 40th ends the burst
+
+
+def test_a_loopback_client_may_ask_for_a_burst_in_one_datagram(vehicle_side):
+    from types import SimpleNamespace
+
+    from sitl.mavlink.command_service import CommandService
+    from sitl.mavlink.dialect import mavlink as M
+
+    transport, peer, sent = vehicle_side
+    commands = CommandService(None, None, None, None, None, None, None)
+    assert commands.datagrams(peer, 65507.0) == (M.MAV_RESULT_ACCEPTED, "") and peer.datagram_bytes == 65507
+    content = _content()
+    out = []
+    for service in (FtpService(VirtualFiles(None, None), transport.send, 1, 1, send_many=transport.send_many),
+                    FtpService(VirtualFiles(None, None), transport.send, 1, 1, send_many=transport.send_many,
+                               framed=transport)):
+        peer.codec.seq = 0
+        sent.clear()
+        service._burst(peer, 0, 3, content, 0)
+        out.append(list(sent))
+    assert out[0] == out[1] and len(out[0]) == 1 and len(out[0][0]) > 30_000  # 128 packets, one datagram
+    assert commands.datagrams(peer, float("nan"))[0] == M.MAV_RESULT_ACCEPTED and peer.datagram_bytes == 1400
+    assert commands.datagrams(peer, 70000.0)[0] == M.MAV_RESULT_DENIED and peer.datagram_bytes == 1400
+    remote = SimpleNamespace(address=("192.168.1.20", 14550), datagram_bytes=1400)
+    result, reason = commands.datagrams(remote, 65507.0)
+    assert result == M.MAV_RESULT_DENIED and "loopback" in reason and remote.datagram_bytes == 1400

@@ -24,6 +24,9 @@ MAV_CMD_PREFLIGHT_REBOOT_SHUTDOWN (246)    p1 1: "reboot" = reset of the simulat
 MAV_CMD_USER_1 (31010) SITL RESET          p1 seed (< 0 or NaN: keep SIM_SEED), p2 1: restore
                                            the launch parameters, p3 1: clear the mission,
                                            p4 evaluation time limit s (0/NaN: none)
+MAV_CMD_USER_2 (31011) SITL DATAGRAMS      p1 the largest datagram this client reads, bytes
+                                           (1400 .. 65507; 0/NaN: back to 1400); loopback
+                                           clients only (a larger one is cut into IP fragments)
 =========================================  ==================================================
 
 The SITL reset puts the vehicle back on the ground at home, disarmed, at time 0 with an
@@ -36,7 +39,8 @@ import math
 
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink
-from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_RESET, STREAMS
+from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_DATAGRAMS, MAV_CMD_SITL_RESET, STREAMS
+from sitl.mavlink.transport import DATAGRAM_BYTES, MAX_DATAGRAM_BYTES
 
 M = mavlink
 CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
@@ -158,7 +162,22 @@ class CommandService:
             result = v.reset(seed=seed, restore_params=p[1] == 1.0, clear_mission=p[2] == 1.0, time_limit_s=limit)
             self._after_param_change(before)
             return (*result, None)
+        if cmd == MAV_CMD_SITL_DATAGRAMS:
+            return (*self.datagrams(peer, p[0]), None)
         return M.MAV_RESULT_UNSUPPORTED, "", None
+
+    def datagrams(self, peer, max_bytes: float) -> tuple[int, str]:
+        """How large the datagrams of bulk transfers to ``peer`` may be (FTP bursts: a flight record is
+        ~3 000 datagrams of 1400 bytes, one send and one receive each; one per burst at 64 kB)."""
+        if not math.isfinite(max_bytes) or max_bytes == 0:
+            peer.datagram_bytes = DATAGRAM_BYTES
+            return M.MAV_RESULT_ACCEPTED, ""
+        if not DATAGRAM_BYTES <= max_bytes <= MAX_DATAGRAM_BYTES:
+            return M.MAV_RESULT_DENIED, f"datagrams of {max_bytes:g} bytes: {DATAGRAM_BYTES}..{MAX_DATAGRAM_BYTES}"
+        if not peer.address[0].startswith("127."):
+            return M.MAV_RESULT_DENIED, f"datagrams over {DATAGRAM_BYTES} bytes only on loopback (IP fragments)"
+        peer.datagram_bytes = int(max_bytes)
+        return M.MAV_RESULT_ACCEPTED, ""
 
     def _param_values(self) -> dict:
         return self.vehicle.sim.params.as_dict()

@@ -216,7 +216,7 @@ class FtpService:
         if ids is not None:
             mav_seq, src_system, src_component = ids
             nd = frame_burst(np.frombuffer(content, np.uint8), offset, n, seq + 1, session, mav_seq, src_system,
-                             src_component, peer.system_id, peer.component_id, self.framed.datagram_bytes,
+                             src_component, peer.system_id, peer.component_id, peer.datagram_bytes,
                              self._frames, self._ends)
             self.framed.send_framed(peer, self._frames, self._ends, nd, n)
             return

@@ -15,6 +15,7 @@ from sitl.mavlink.dialect import mavlink as M
 
 # --- this SITL's additions ----------------------------------------------------------
 MAV_CMD_SITL_RESET = M.MAV_CMD_USER_1  # p1 seed, p2 restore launch params, p3 clear mission, p4 time limit s
+MAV_CMD_SITL_DATAGRAMS = M.MAV_CMD_USER_2  # p1 largest datagram this client reads, bytes (0/NaN: the default)
 FORCE_MAGIC = 21196  # MAV_CMD_COMPONENT_ARM_DISARM p2: force (PX4's value)
 RECORD_COUNTER_NAME = b"SIM_REC"  # NAMED_VALUE_INT: number of the last closed flight record
 

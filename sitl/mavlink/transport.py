@@ -38,6 +38,7 @@ _RCVBUF_BYTES = 4 * 1024 * 1024
 # (pymavlink, QGroundControl, MAVSDK) reads all the frames of a datagram. At most this many
 # bytes, under an Ethernet MTU (no IP fragments) and the 2048-byte buffers of common clients.
 DATAGRAM_BYTES = 1400
+MAX_DATAGRAM_BYTES = 65507  # UDP over IPv4; a client on loopback may ask for up to this (MAV_CMD_USER_2)
 
 
 @dataclass
@@ -53,6 +54,7 @@ class Peer:
     component_id: int = 0
     received: int = 0
     rejected: int = 0
+    datagram_bytes: int = DATAGRAM_BYTES  # bulk transfers' datagrams at most this large (MAV_CMD_USER_2)
     state: dict = field(default_factory=dict)  # per-service scratch (streams, transfers)
 
     def __hash__(self):
@@ -207,20 +209,18 @@ class UdpTransport:
             self._send_one(msg, p)
 
     def send_many(self, msgs, peer: Peer) -> None:
-        """Send ``msgs`` in order to one peer, packed into as few datagrams of at most DATAGRAM_BYTES as fit."""
+        """Send ``msgs`` in order to one peer, packed into as few datagrams of at most its datagram_bytes as fit."""
         datagram = b""
         for msg in msgs:
             buf = self._frame(msg, peer)
             if buf is None:
                 continue
-            if datagram and len(datagram) + len(buf) > DATAGRAM_BYTES:
+            if datagram and len(datagram) + len(buf) > peer.datagram_bytes:
                 self._sendto(datagram, peer)
                 datagram = b""
             datagram += buf
         if datagram:
             self._sendto(datagram, peer)
-
-    datagram_bytes = DATAGRAM_BYTES
 
     def frame_ids(self, peer: Peer) -> tuple[int, int, int] | None:
         """(next seq, system id, component id) of frames to ``peer`` framed outside its codec

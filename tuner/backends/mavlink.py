@@ -238,6 +238,7 @@ class _Vehicle:
         link = open_link(self.url, self.backend.heartbeat_timeout_s, timeout_s=0.5)
         try:
             link.commands.quiet(keep=("HEARTBEAT", "NAMED_VALUE_INT"))
+            link.commands.bulk_datagrams()  # a vehicle beyond loopback, or a PX4, keeps its datagrams
         except (LinkError, CommandError) as exc:
             link.close()
             raise TunerError(f"{self.where}: the vehicle does not answer commands ({exc})") from None

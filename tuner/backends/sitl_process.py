@@ -125,6 +125,7 @@ class SitlProcess:
                     # The record counter stays (a lost announcement is repeated), with the HEARTBEAT, every
                     # 5 s of simulated time: at --speedup max 1 Hz would be ~200 messages a flight to read.
                     link.commands.quiet(rates={"HEARTBEAT": 0.2, "NAMED_VALUE_INT": 0.2})
+                    link.commands.bulk_datagrams()
                     return link
             except BaseException:
                 link.close()

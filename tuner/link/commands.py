@@ -5,7 +5,8 @@ import math
 
 from sitl.mavlink import px4_modes as PX4
 from sitl.mavlink.dialect import mavlink as M
-from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_RESET, STREAM_BY_NAME, STREAMS
+from sitl.mavlink.protocol import FORCE_MAGIC, MAV_CMD_SITL_DATAGRAMS, MAV_CMD_SITL_RESET, STREAM_BY_NAME, STREAMS
+from sitl.mavlink.transport import MAX_DATAGRAM_BYTES
 from sitl.mavlink.rtt import Resends
 from tuner.link.link import LinkError
 
@@ -151,6 +152,16 @@ class Commands:
         self.command(MAV_CMD_SITL_RESET, -1 if seed is None else int(seed), 1 if restore_params else 0,
                      1 if clear_mission else 0, 0 if time_limit_s is None else float(time_limit_s))
         self.link.reached.clear()
+
+
+    def bulk_datagrams(self, max_bytes: int = MAX_DATAGRAM_BYTES) -> bool:
+        """Ask this SITL for bulk transfers (FTP bursts) in datagrams of up to ``max_bytes`` (MAV_CMD_USER_2,
+        loopback only; tuner.link.transport reads 64 kB): a flight record in ~100 datagrams, not ~3 000.
+        False where the vehicle refuses or does not know the command (a PX4), which changes nothing."""
+        try:
+            return self.command(MAV_CMD_SITL_DATAGRAMS, max_bytes, check=False) == M.MAV_RESULT_ACCEPTED
+        except LinkError:
+            return False
 
 
 def _interval_us(rate_hz: float | None) -> float:
