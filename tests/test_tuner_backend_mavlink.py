@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 
 import pytest
 
@@ -101,15 +100,30 @@ def test_a_sitl_killed_mid_evaluation_is_restarted_and_the_evaluation_flown_agai
     from tuner.backends.base import EvalRequest
     from tuner.backends.mavlink import MavlinkBackend
 
-    with MavlinkBackend(setup, workers=1) as b:
-        b.evaluate(EvalRequest(0, CANDIDATES[0]))  # a warm vehicle, as in a campaign
-        (pid,) = b.vehicle_pids()
-        # GIVEN an evaluation in progress WHEN its vehicle is killed
-        fut = b.submit(EvalRequest(1, CANDIDATES[1]))
-        time.sleep(0.1)  # reset, parameters and mission take ~10 ms; flight and transfer ~0.3 s
-        os.kill(pid, signal.SIGKILL)
-        res = fut.result(timeout=300)
-        (new_pid,) = b.vehicle_pids()
+    import threading
+
+    import tuner.link.flight_sequence as fs
+
+    armed = threading.Event()
+    inner = fs.fly
+
+    def fly(*a, **k):  # the whole evaluation takes ~0.15 s: kill the vehicle once it is flying
+        return inner(*a, **k, lap=lambda phase: armed.set() if phase == "arm + start" else None)
+
+    fs.fly = fly
+    try:
+        with MavlinkBackend(setup, workers=1) as b:
+            b.evaluate(EvalRequest(0, CANDIDATES[0]))  # a warm vehicle, as in a campaign
+            (pid,) = b.vehicle_pids()
+            armed.clear()
+            # GIVEN an evaluation in progress WHEN its vehicle is killed
+            fut = b.submit(EvalRequest(1, CANDIDATES[1]))
+            assert armed.wait(60)
+            os.kill(pid, signal.SIGKILL)
+            res = fut.result(timeout=300)
+            (new_pid,) = b.vehicle_pids()
+    finally:
+        fs.fly = inner
     # THEN a new vehicle flew it again, with the same cost
     assert new_pid != pid
     assert res.ok and res.attempts >= 2, res.error

@@ -228,6 +228,7 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
     try:
         sim = _load_simulation(config)
         acoustic_fn = _load_acoustics(sim) if acoustics else None
+        _load_fast_frames()
     except BaseException:
         beacon.stop()
         transport.close()
@@ -248,12 +249,23 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
 
 
 def _scan_frames(transport) -> None:
-    """Junk filtered in compiled code from now on (numba is loaded with the simulation), the scan's
-    machine code loaded here rather than on the first datagram."""
+    """Junk filtered in compiled code from now on (numba is loaded with the simulation)."""
     from sitl.mavlink.fast_frames import valid_frames
 
-    valid_frames(boot_heartbeat().pack(mavlink.MAVLink(None, 1, 1)))
     transport.frame_scan = valid_frames
+
+
+def _load_fast_frames() -> None:
+    """Load (or, with a cold cache, compile) the frame scan and the FTP burst framing now, while the
+    boot beacon still answers: compiled on the first datagram or burst instead, they held the vehicle
+    silent for seconds, longer than a client waits for a burst."""
+    import numpy as np
+
+    from sitl.mavlink.fast_frames import frame_burst, valid_frames
+
+    valid_frames(boot_heartbeat().pack(mavlink.MAVLink(None, 1, 1)))
+    content = np.frombuffer(bytes(300), np.uint8)  # read-only, as a record's bytes are: the same machine code
+    frame_burst(content, 0, 2, 1, 0, 0, 1, 1, 255, 190, 1400, np.empty(2 * 266, np.uint8), np.empty(2, np.int64))
 
 
 def _load_acoustics(sim):

@@ -131,8 +131,8 @@ class Link:
                     data = self.next_datagram(quiet_s)
                     if data is None:
                         return
-                    rx.append(data)
-                    self.transport.receive(rx, _RX_QUEUE)  # and what came with it
+                    rx.appendleft(data)  # next_datagram took it from the head of rx: back in its place
+                    self.transport.receive(rx, _RX_QUEUE)  # and what came after it
             batch = list(rx)
             rx.clear()
             yield batch
