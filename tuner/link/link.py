@@ -106,36 +106,31 @@ class Link:
         What is queued is handed out without a wait or a clock read per datagram; a consumer
         that stops early leaves the rest queued, as with :meth:`next_datagram`.
         """
-        rx = self._rx
-        while True:
-            if not rx:
-                self._beat()
-                self.transport.receive(rx, _RX_QUEUE)
-                if not rx:
-                    data = self.next_datagram(quiet_s)
-                    if data is None:
-                        return
-                    yield data
-                    continue
-            yield rx.popleft()
+        while self._fill(quiet_s):
+            yield self._rx.popleft()
 
     def datagram_batches(self, quiet_s: float):
         """:meth:`datagrams`, every datagram queued at the time in one list (bulk transfers that handle
         a batch in one call); ends when ``quiet_s`` passes without one."""
         rx = self._rx
-        while True:
-            if not rx:
-                self._beat()
-                self.transport.receive(rx, _RX_QUEUE)
-                if not rx:
-                    data = self.next_datagram(quiet_s)
-                    if data is None:
-                        return
-                    rx.appendleft(data)  # next_datagram took it from the head of rx: back in its place
-                    self.transport.receive(rx, _RX_QUEUE)  # and what came after it
+        while self._fill(quiet_s):
+            self.transport.receive(rx, _RX_QUEUE)  # and what came after it
             batch = list(rx)
             rx.clear()
             yield batch
+
+    def _fill(self, quiet_s: float) -> bool:
+        """Something in the queue: what has arrived, else the next datagram within ``quiet_s`` (False: none)."""
+        rx = self._rx
+        if not rx:
+            self._beat()
+            self.transport.receive(rx, _RX_QUEUE)
+            if not rx:
+                data = self.next_datagram(quiet_s)
+                if data is None:
+                    return False
+                rx.appendleft(data)  # next_datagram took it from the head of the queue: back in its place
+        return True
 
     def parse(self, data: bytes) -> list:
         """The vehicle's messages in one datagram (observed on the way)."""
