@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sitl.mavlink.fast_frames import frame_burst, store_burst_data
+from sitl.mavlink.fast_frames import frame_burst, store_burst_batch
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
 from sitl.mavlink.protocol import DATA_MAX
 from sitl.mavlink.transport import UdpTransport
@@ -63,9 +63,11 @@ def _burst_datagrams(content: bytes, offset: int, n: int, session: int = 3, syst
 
 
 def _scan(datagram: bytes, buf, have, session=3, system_id=255):
-    info = np.zeros(3, np.int64)
-    stop = store_burst_data(np.frombuffer(datagram, np.uint8), 0, system_id, session, buf, have, info)
-    return stop, info.tolist()
+    """store_burst_batch of a batch of one datagram: (where it stopped, [frames, stored, highest chunk])."""
+    info, stops = np.zeros(3, np.int64), np.empty(1, np.int64)
+    store_burst_batch(np.frombuffer(datagram, np.uint8), np.array([len(datagram)]), system_id, session, buf, have,
+                      info, stops)
+    return int(stops[0]), info.tolist()
 
 
 def test_scan_stores_the_data_packets_and_stops_at_the_bursts_last():
@@ -193,8 +195,6 @@ def test_the_vehicle_transport_counts_junk_and_makes_no_peer_of_it():
 
 
 def test_a_batch_of_datagrams_is_scanned_as_each_datagram_alone():
-    from sitl.mavlink.fast_frames import store_burst_batch
-
     content = _content()
     n_chunks = -(-len(content) // DATA_MAX)
     datagrams = _burst_datagrams(content, 0, 40)

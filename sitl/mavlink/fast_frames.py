@@ -22,15 +22,14 @@ import numpy as np
 from numba import njit
 
 from sitl.mavlink.dialect import mavlink
+from sitl.mavlink.protocol import DATA_MAX as _DATA_MAX, OP_ACK as _OP_ACK, OP_BURST as _OP_BURST
 
-FTP_MSG_ID = 110  # FILE_TRANSFER_PROTOCOL
-FTP_CRC_EXTRA = 84
-_DATA_MAX = 239  # sitl.mavlink.protocol.DATA_MAX
-_OP_ACK = 128  # sitl.mavlink.protocol.OP_ACK
-_OP_BURST = 15  # sitl.mavlink.protocol.OP_BURST (BurstReadFile)
+# Frozen into the machine code as constants (numba's cache does not watch the modules they come
+# from): MAVLink's own values, which do not change.
+FTP_MSG_ID = mavlink.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL
+FTP_CRC_EXTRA = mavlink.MAVLink_file_transfer_protocol_message.crc_extra
 _HEAD = 10  # MAVLink 2 header bytes
 _FTP_AT = 3  # the FTP payload's place in the message: after target network, system, component
-_PAYLOAD_LEN = 254
 
 
 def _crc_tables() -> np.ndarray:
@@ -141,28 +140,18 @@ def _payload_byte(data, pos, plen, i):
 
 
 @njit(cache=True, nogil=True)
-def store_burst_data(data, start, system_id, session, buf, have, info):
-    """Check and store the plain BurstReadFile data packets at the head of ``data[start:]`` (one datagram).
+def store_burst_batch(data, ends, system_id, session, buf, have, info, stops):
+    """Check and store the plain BurstReadFile data packets at the head of each of a batch of
+    datagrams laid end to end in ``data`` (datagram i is ``data[ends[i - 1]:ends[i]]``), in one call:
+    a Python call per datagram (~3 000 a flight record) cost more than the scan.
 
     A plain data packet: an unsigned MAVLink 2 FILE_TRANSFER_PROTOCOL frame with a valid CRC, for
     ``system_id`` (or 0), an ACK of BurstReadFile in ``session``, burst not complete. Its chunk
     is stored in ``buf`` and marked in ``have`` as :func:`tuner.link.ftp._store_chunk` does (a whole
-    239-byte chunk at a chunk boundary, not held yet). Stops at the first frame that is not one.
-    ``info`` gets: frames consumed, chunks stored, highest chunk index seen (-1 if none).
-    Returns the byte position where the scan stopped (len(data) if all were consumed).
+    239-byte chunk at a chunk boundary, not held yet). A datagram's scan stops at its first frame
+    that is not one: ``stops[i]`` is where (``ends[i]`` if it was all plain data packets).
+    ``info`` gets, over the batch: frames consumed, chunks stored, highest chunk index seen (-1 if none).
     """
-    info[0] = 0
-    info[1] = 0
-    info[2] = -1
-    return _store_head(data, start, len(data), system_id, session, buf, have, info)
-
-
-@njit(cache=True, nogil=True)
-def store_burst_batch(data, ends, system_id, session, buf, have, info, stops):
-    """:func:`store_burst_data` of each of a batch of datagrams laid end to end in ``data``
-    (datagram i is ``data[ends[i - 1]:ends[i]]``), in one call: a Python call per datagram
-    (~3 000 a flight record) cost more than the scan. ``stops[i]``: where the scan of datagram i
-    stopped (``ends[i]`` if it was all plain data packets); ``info`` as store_burst_data, summed."""
     info[0] = 0
     info[1] = 0
     info[2] = -1
@@ -265,6 +254,16 @@ def scan_frames(data, crc_extra, out):
                 in_junk = True
             i += 1
     return o, junk
+
+
+def load() -> None:
+    """Load (with a cold cache: compile) the burst framing and the frame scan now. The vehicle calls
+    it while its boot beacon answers: compiled on the first burst instead, they held it silent for
+    seconds, longer than a client waits for one."""
+    content = np.frombuffer(bytes(300), np.uint8)  # read-only, as a record's bytes are: the same machine code
+    out, ends = np.empty(2 * 266, np.uint8), np.empty(2, np.int64)
+    nd = frame_burst(content, 0, 2, 1, 0, 0, 1, 1, 255, 190, 1400, out, ends)
+    valid_frames(out[:ends[nd - 1]].tobytes())
 
 
 def valid_frames(data: bytes) -> tuple[bytes, int]:

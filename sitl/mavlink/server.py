@@ -21,8 +21,8 @@ import signal
 import sys
 import time
 
-from sitl.mavlink import px4_modes as PX4
-from sitl.mavlink.boot import BootBeacon, ServerConfig, boot_heartbeat, start_beacon
+from sitl.mavlink import fast_frames, px4_modes as PX4
+from sitl.mavlink.boot import BootBeacon, ServerConfig, start_beacon
 from sitl.mavlink.command_service import CommandService
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.ftp_service import FtpService, VirtualFiles
@@ -62,7 +62,7 @@ class VehicleServer:
         self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid,
                               send_many=transport.send_many, framed=transport)
         self.logs = LogService(self.records, send, sysid, compid)
-        _scan_frames(transport)
+        transport.frame_scan = fast_frames.valid_frames  # junk filtered in compiled code (numba is loaded by now)
         self._routes = {}
         for t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._routes[t] = self.params.handle
@@ -228,7 +228,7 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
     try:
         sim = _load_simulation(config)
         acoustic_fn = _load_acoustics(sim) if acoustics else None
-        _load_fast_frames()
+        fast_frames.load()
     except BaseException:
         beacon.stop()
         transport.close()
@@ -246,26 +246,6 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
     finally:
         server.close()
     return 0
-
-
-def _scan_frames(transport) -> None:
-    """Junk filtered in compiled code from now on (numba is loaded with the simulation)."""
-    from sitl.mavlink.fast_frames import valid_frames
-
-    transport.frame_scan = valid_frames
-
-
-def _load_fast_frames() -> None:
-    """Load (or, with a cold cache, compile) the frame scan and the FTP burst framing now, while the
-    boot beacon still answers: compiled on the first datagram or burst instead, they held the vehicle
-    silent for seconds, longer than a client waits for a burst."""
-    import numpy as np
-
-    from sitl.mavlink.fast_frames import frame_burst, valid_frames
-
-    valid_frames(boot_heartbeat().pack(mavlink.MAVLink(None, 1, 1)))
-    content = np.frombuffer(bytes(300), np.uint8)  # read-only, as a record's bytes are: the same machine code
-    frame_burst(content, 0, 2, 1, 0, 0, 1, 1, 255, 190, 1400, np.empty(2 * 266, np.uint8), np.empty(2, np.int64))
 
 
 def _load_acoustics(sim):

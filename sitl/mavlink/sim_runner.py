@@ -13,10 +13,11 @@ The clock (``speedup``):
   or falling -- it steps as fast as the CPU allows, ``chunk_steps`` control steps between
   two socket polls (1000: 8 s at the default SIM_DT, a few ms of wall time; each chunk
   costs ~0.4 ms of Python around the kernel, 30 ms per evaluation at 250); airborne and
-  holding (LOITER, also after a finished mission) it runs at real time; on the ground and not busy the clock holds. Holding costs no CPU and keeps an
-  idle server's record empty, and it makes an evaluation deterministic: after a reset the
-  vehicle waits, with time at 0, for parameters, mission, arming and mission start, and then
-  flies exactly the steps ``sitl.simulate`` would.
+  holding (LOITER, also after a finished mission) it runs at real time; on the ground and
+  not busy the clock holds. Holding costs no CPU and keeps an idle server's record empty,
+  and it makes an evaluation deterministic: after a reset the vehicle waits, with time at 0,
+  for parameters, mission, arming and mission start, and then flies exactly the steps
+  ``sitl.simulate`` would.
 
 Every time the vehicle reports is simulation time. ``telemetry_clock_s`` is the clock the
 telemetry schedule runs on: simulation time while it runs, wall time while it holds, never

@@ -228,7 +228,6 @@ def _child_main(argv: list[str]) -> int:
     return main(argv[1:])
 
 
-
 def vehicle_args(seed: int, wind: bool, vehicle: str | None) -> list[str]:
     """``sitl`` arguments of a vehicle process that flies a setup with this seed, wind and airframe."""
     # The tuner turns the SWL telemetry off anyway: the vehicle need not load the acoustic model.

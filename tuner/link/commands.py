@@ -153,7 +153,6 @@ class Commands:
                      1 if clear_mission else 0, 0 if time_limit_s is None else float(time_limit_s))
         self.link.reached.clear()
 
-
     def bulk_datagrams(self, max_bytes: int = MAX_DATAGRAM_BYTES) -> bool:
         """Ask this SITL for bulk transfers (FTP bursts) in datagrams of up to ``max_bytes`` (MAV_CMD_USER_2,
         loopback only; tuner.link.transport reads 64 kB): a flight record in ~100 datagrams, not ~3 000.

@@ -93,7 +93,7 @@ class Ftp:
         self.read_window = max(1, read_window)  # ReadFile requests in flight while filling gaps
         self._seq = 0
         self._pending: deque = deque()  # replies unpacked from a datagram, not read yet
-        self._scan_info = np.zeros(3, np.int64)  # store_burst_data's frames, stored, highest chunk
+        self._scan_info = np.zeros(3, np.int64)  # store_burst_batch's frames, stored, highest chunk
 
     # --- plumbing ------------------------------------------------------------------
     def _send(self, session: int, opcode: int, offset: int = 0, data: bytes = b"", size: int | None = None) -> int:
