@@ -83,8 +83,8 @@ def test_fuzzing_never_crashes_or_stalls_the_vehicle(sitl):
                                 reply="AUTOPILOT_VERSION")[0] == M.MAV_RESULT_ACCEPTED
         assert sent >= 12000
         assert sitl.alive(), sitl.log()[-2000:]
-        # The vehicle still works through the flood's backlog (pymavlink parses the garbage datagrams
-        # at ~1 ms per kB: ~2 s here on an idle core, more on a loaded CI machine), and the requests
+        # The vehicle may still be working through the flood's backlog (the valid random messages
+        # are parsed and answered one by one; junk costs it little since the frame scan), and the requests
         # above may have been answered by ACKs of their own earlier retries. A command not sent
         # before is answered only once the backlog is behind it: then it must answer the rest promptly.
         link.commands.command(M.MAV_CMD_REQUEST_PROTOCOL_VERSION, 1, reply="PROTOCOL_VERSION", timeout_s=30.0)
