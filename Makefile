@@ -3,7 +3,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean-venv
+.PHONY: demo test bench kernels clean-venv
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -11,19 +11,26 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e '.[dev,cluster]'
 	touch $(STAMP)
 
+# Start-up without numba: the kernels compiled ahead of time for these sources (python -m sitl.aot;
+# a no-op when up to date, else about 30 s, or 2-3 min with numba's cache cold) and the bytecode
+# (written here even where PYTHONDONTWRITEBYTECODE keeps Python from writing it on import).
+kernels: $(STAMP)
+	$(PY) -m compileall -q sitl tuner
+	$(PY) -m sitl.aot build --optional
+
 # A short real tuning campaign (GWO, 60 flights of the composite mission in turbulence, two
 # SITL processes the tuner starts itself, over MAVLink); prints where the run's rerun recording is.
-demo: $(STAMP)
+demo: kernels
 	$(PY) -m tuner run --config configs/campaigns/demo.yaml
 
 # Two pytest workers (pytest-xdist), whole files per worker: module fixtures (the Ray cluster, the
 # study) are built once per file and the single-threaded tests fill both cores; then the tests with
 # wall-clock limits (marker wallclock: start-up, pacing, --help), alone so the other worker can't slow them.
-test: $(STAMP)
+test: kernels
 	$(PY) -m pytest -q -n 2 --dist loadfile -m "not wallclock" tests
 	$(PY) -m pytest -q -m wallclock tests
 
-bench: $(STAMP)
+bench: kernels
 	$(PY) benchmarks/bench_simulation.py
 
 clean-venv:

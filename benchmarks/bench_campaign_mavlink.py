@@ -20,7 +20,9 @@ with the machine's load average (other users' processes take cores too).
 
 Then ``tuner fly --backend mavlink`` (issue 10: <= 1.0 s including the SITL start-up)
 is timed as a user runs it, a fresh process each time, beside ``tuner fly --backend
-local`` and the bare ``sitl.simulate(..., acoustics="source")`` in this process, and one
+local``, each also with ``SITL_JIT=1`` (numba's JIT instead of the kernels ``python -m
+sitl.aot build`` compiled ahead of time: the baseline), and the bare
+``sitl.simulate(..., acoustics="source")`` in this process, and one
 more run prints its timeline (process start -> vehicle launched -> vehicle ready and
 scoring loaded -> the evaluation's phases -> exit) with the CPU time of both processes.
 
@@ -108,9 +110,13 @@ def report(name: str, summary: dict, total_s: float, target: str) -> None:
           f"{summary['failed_evaluations']} failed")
 
 
-def tuner_fly_s(backend: str) -> float:
-    """Wall time of ``tuner fly --backend BACKEND`` on the training mission, a fresh process (as a user runs it)."""
+def tuner_fly_s(backend: str, jit: bool = False) -> float:
+    """Wall time of ``tuner fly --backend BACKEND`` on the training mission, a fresh process (as a user runs it);
+    ``jit``: with ``SITL_JIT=1`` (numba loaded in both processes, as without ``python -m sitl.aot build``)."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(REPO), os.environ.get("PYTHONPATH")])))
+    env.pop("SITL_JIT", None)
+    if jit:
+        env["SITL_JIT"] = "1"
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "tuner", "fly", "--backend", backend, "--mission", str(MISSION)],
                    cwd=REPO, env=env, check=True, stdout=subprocess.DEVNULL)
@@ -244,11 +250,21 @@ def main() -> None:
                   f"(mavlink / local wall time {summary['wall_s'] / lsummary['wall_s']:.2f}x)")
     if args.fly_repeats > 0:
         bare = bare_flight_s()
-        mav = statistics.median(tuner_fly_s("mavlink") for _ in range(args.fly_repeats))
-        loc = statistics.median(tuner_fly_s("local") for _ in range(args.fly_repeats))
-        print(f"\ntuner fly (150-s composite mission, fresh process, median of {args.fly_repeats}): "
-              f"--backend mavlink {mav:.2f} s incl. SITL start-up (issue 10: <= 1.0 s), --backend local {loc:.2f} s; "
-              f"bare sitl.simulate(acoustics='source') {bare:.3f} s")
+        from sitl import aot
+
+        built = aot.load() is not None
+        runs = {(b, jit): [] for b in ("mavlink", "local") for jit in (False, True)}
+        for _ in range(args.fly_repeats):  # interleaved, so a noisy spell hits every variant alike
+            for b, jit in runs:
+                runs[b, jit].append(tuner_fly_s(b, jit))
+        med = {k: statistics.median(v) for k, v in runs.items()}
+        kernels = ("prebuilt (sitl.aot)" if built else
+                   "NOT prebuilt for these sources (make kernels): both columns are numba's JIT")
+        print(f"\ntuner fly (150-s composite mission, fresh process, median of {args.fly_repeats}; kernels {kernels}):")
+        print(f"  --backend mavlink {med['mavlink', False]:.2f} s incl. SITL start-up (issue 10: <= 1.0 s); "
+              f"with SITL_JIT=1 (numba loaded in both processes) {med['mavlink', True]:.2f} s")
+        print(f"  --backend local   {med['local', False]:.2f} s; with SITL_JIT=1 {med['local', True]:.2f} s; "
+              f"bare sitl.simulate(acoustics='source') in this process {bare:.3f} s")
         tl = fly_timeline()
         print(f"  one more --backend mavlink run, its timeline (s since the tuner process started; "
               f"load average {os.getloadavg()[0]:.1f}):")

@@ -25,9 +25,10 @@ def configure() -> None:
     h = hashlib.sha1()
     for p in sorted(root.rglob("*.py")):
         rel = p.relative_to(root)
-        if rel.parts[0] == "mavlink" or rel.name == "cli.py":
+        if rel.parts[0] == "mavlink" or rel.name == "cli.py" or rel.as_posix() in ("jit.py", "aot.py"):
             continue  # no cross-module jitted code there (mavlink/fast_frames.py is self-contained: numba's
-            # own per-file stamp covers it): editing them must not force a kernel recompile
+            # own per-file stamp covers it; jit.py and aot.py only choose and build): editing them must
+            # not force a kernel recompile
         try:
             h.update(rel.as_posix().encode())
             h.update(p.read_bytes())

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 
 @njit(cache=True, fastmath=False, _nrt=False)

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import math
 
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from sitl.jit import intrinsic, njit
 
 _INV_LN2 = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # ln 2 split (Cody-Waite): k * _LN2_HI is exact for k < 2^11
@@ -25,6 +23,9 @@ _ROUND_SHIFT = 6755399441055744.0  # 1.5 * 2^52: x + it rounds x to an integer h
 @intrinsic
 def _f64_from_bits(typingctx, bits):
     """The float64 whose IEEE-754 bit pattern is the int64 ``bits``."""
+    from llvmlite import ir
+    from numba import types
+
     sig = types.float64(types.int64)
 
     def codegen(context, builder, signature, args):
@@ -36,6 +37,9 @@ def _f64_from_bits(typingctx, bits):
 @intrinsic
 def _bits_from_f64(typingctx, x):
     """The IEEE-754 bit pattern of the float64 ``x``, as int64."""
+    from llvmlite import ir
+    from numba import types
+
     sig = types.int64(types.float64)
 
     def codegen(context, builder, signature, args):

@@ -14,7 +14,8 @@ SITL = Path(__file__).resolve().parents[1] / "sitl"
 # Layers, lowest first: a module imports only from its own layer or below. Acoustics sits beside
 # control (it reads vehicle geometry); the simulation wires control, vehicle, aero and wind together.
 LAYERS = (
-    ("sitl.errors", "sitl.frames", "sitl.units", "sitl.vector_math", "sitl.yaml_io", "sitl._numba_cache"),
+    ("sitl.errors", "sitl.frames", "sitl.units", "sitl.vector_math", "sitl.yaml_io", "sitl._numba_cache",
+     "sitl.jit", "sitl.aot"),
     ("sitl.params", "sitl.aero", "sitl.wind", "sitl.mission"),
     ("sitl.vehicle",),
     ("sitl.control", "sitl.acoustics"),

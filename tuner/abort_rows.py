@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import sitl  # noqa: F401  (configures numba's cache directory before numba loads)
-from numba import njit
+from sitl.jit import njit
 
 # Failure codes; at one row several may fire, and the name first in alphabetical order is the
 # reason (as min() over (row, name) pairs would pick).

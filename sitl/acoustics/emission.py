@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.acoustics import tones
 from sitl.acoustics.atmosphere import air_density_kg_m3, sound_speed_m_s

@@ -35,7 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.acoustics.emission import (_corner_weights, _speed_scaling, _table_value, _tones_into as tones_into,
                                      _zeta_node, rotor_energy_into)

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 P_REF_PA = 2e-5
 FOUR_PI_DB = 10.0 * math.log10(4.0 * math.pi)

@@ -36,7 +36,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.aero.geometry import Rotor, load_rotor
 from sitl.aero.polars import polar_cl_cd

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.errors import ConfigError
 

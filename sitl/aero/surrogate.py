@@ -39,7 +39,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.aero.surrogate_network import (BATCH_BLOCK, DENSE_BLOCK, LAYER_SIZES, MAX_CANDIDATES, MAX_CHECKS, N_HIDDEN,
                                          TRAINED_FIELDS, WORK_SIZE, RotorSurrogate, _dense_block, _dense_scratch,

@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 OUTPUTS = ("thrust_N", "torque_Nm", "power_W", "CT", "CQ", "CP")
 LAYER_SIZES = (2, 16, 32, 16, 6)

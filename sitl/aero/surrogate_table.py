@@ -25,7 +25,7 @@ import os
 from pathlib import Path
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.aero.surrogate_network import (
     _N1,
@@ -304,9 +304,9 @@ def cached_affine_table(s: RotorSurrogate, weights: Path, cells: tuple[int, int]
     directory = os.environ.get("NUMBA_CACHE_DIR")
     if not directory:
         return with_affine_table(s, cells)
-    import numba
+    from sitl.aot import numba_stamp
 
-    h = hashlib.sha1(repr((tuple(cells), np.__version__, numba.__version__)).encode())
+    h = hashlib.sha1(repr((tuple(cells), np.__version__, numba_stamp())).encode())
     for p in (weights, Path(__file__), Path(__file__).with_name("surrogate_network.py")):
         h.update(p.read_bytes())
     path = Path(directory) / f"surrogate_table_{h.hexdigest()[:16]}.npz"

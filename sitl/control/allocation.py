@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 
 def effectiveness_matrix(px, py, km, ct=None) -> np.ndarray:

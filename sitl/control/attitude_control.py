@@ -9,7 +9,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.frames import quat_body_z, quat_conj, quat_from_two_vectors, quat_mul
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from sitl.jit import njit
 
 from sitl.mission.mission import (ITEM_ACC_RAD, ITEM_CMD, ITEM_D, ITEM_E, ITEM_HOLD, ITEM_N, ITEM_SPEED,
                                   ITEM_YAW, MAV_CMD_NAV_LAND, MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF,

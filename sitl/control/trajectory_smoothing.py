@@ -22,7 +22,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 # Columns of TrajectoryState.axes: current jerk, acceleration, velocity, position; the state the plan
 # starts from; the plan's phase durations (jerk +, 0, -); time along the plan; jerk sign; limits.

@@ -19,7 +19,7 @@ its machine code in step with this file.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.mavlink.dialect import mavlink
 from sitl.mavlink.protocol import DATA_MAX as _DATA_MAX, OP_ACK as _OP_ACK, OP_BURST as _OP_BURST

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from sitl.jit import njit
 
 from sitl.aero.surrogate import surrogate_loads_batch_into
 from sitl.control.allocation import allocate

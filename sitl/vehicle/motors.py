@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from sitl.jit import njit
 
 
 @njit(cache=True, _nrt=False)

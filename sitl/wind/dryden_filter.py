@@ -57,7 +57,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from sitl.jit import njit
 
 from sitl.wind.dryden_parameters import dryden_parameters_nb
 

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from sitl.jit import njit
 
 # 10 rad/s = 95 rpm, far below any flying rotor speed (hover ~1700 rpm).
 ROTOR_GUST_OMEGA_FADE_RAD_S = 10.0

@@ -5,24 +5,28 @@
         cands = opt.ask()
         opt.tell([c.id for c in cands], [evaluate(space.to_params(c.x)) for c in cands])
 
-Implementations are imported when first made, so importing this package pulls
-in neither torch nor cma.
+Implementations are imported when first made, and the interface (:mod:`.base`, which
+needs numpy) when first named, so importing this package pulls in neither torch nor
+cma, and reading the registry (``tuner --help``, the CLI's choices) not even numpy.
 """
 from __future__ import annotations
 
 import importlib
 import inspect
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from tuner.optimizers.base import (
-    Best,
-    Candidate,
-    OptimizerError,
-    OptionError,
-    Optimizer,
-    StateError,
-    TellError,
-)
+if TYPE_CHECKING:
+    from tuner.optimizers.base import Optimizer
+
+_BASE_NAMES = ("Best", "Candidate", "OptimizerError", "OptionError", "Optimizer", "StateError", "TellError")
+
+
+def __getattr__(name):
+    if name in _BASE_NAMES:
+        from tuner.optimizers import base
+
+        return getattr(base, name)
+    raise AttributeError(f"module 'tuner.optimizers' has no attribute {name!r}")
 
 __all__ = [
     "MULTI_OBJECTIVE",
@@ -60,6 +64,8 @@ _POSITIONAL = ("self", "dim", "seed", "warm_start")
 
 
 def optimizer_class(name: str) -> type[Optimizer]:
+    from tuner.optimizers.base import OptionError
+
     spec = OPTIMIZERS.get(name) or MULTI_OBJECTIVE.get(name)
     if spec is None:
         raise OptionError(f"unknown optimizer {name!r} (expected one of {', '.join([*OPTIMIZERS, *MULTI_OBJECTIVE])})")
@@ -87,6 +93,8 @@ def make_optimizer(name: str, dim: int, seed: int, warm_start=None, **options: A
     ``options``: plain data (numbers, strings, lists), e.g. ``budget`` (planned
     evaluations), ``infeasible_cost``, or a method's own (``population``, ...).
     """
+    from tuner.optimizers.base import OptionError
+
     cls = optimizer_class(name)
     known = option_names(cls)
     for key in options:
@@ -99,6 +107,8 @@ def make_optimizer(name: str, dim: int, seed: int, warm_start=None, **options: A
 
 def restore_optimizer(state: dict[str, Any]) -> Optimizer:
     """Rebuild an optimizer made by :func:`make_optimizer` from its ``state_dict()``."""
+    from tuner.optimizers.base import StateError
+
     try:
         name, dim, seed, warm, options = (state[k] for k in ("name", "dim", "seed", "warm_start", "options"))
     except (KeyError, TypeError):

@@ -1,0 +1,346 @@
+"""Kernels compiled ahead of time: one extension module, loaded without numba.
+
+``python -m sitl.aot build`` (``make`` runs it) records which kernels Python calls, with
+which argument types, while real commands run under numba's JIT (a ``tuner fly`` over
+MAVLink, which runs the vehicle and the tuner, a local one, flights with ground maps),
+then compiles exactly those entry points, each calling the same numba function with
+the same options, into one extension module with ``numba.pycc``. :mod:`sitl.jit`
+loads it at import when it was built from the current sources.
+
+Why: importing numba and loading its registries and cached machine code costs ~1.3 s of
+CPU in every process; the prebuilt module loads in under a millisecond. That is most
+of a vehicle's start-up and of ``tuner fly``'s (issue 10: 1 s including start-up).
+
+The module is keyed by the kernel sources, the Python/NumPy/numba versions and this
+CPU's features (it is built for the host CPU, like numba's JIT): any change, and the
+kernels run under the JIT again until the next build. It lives beside numba's cache
+(``$XDG_CACHE_HOME/sitl-numba/aot-<key>/``), never in the repository.
+
+Usage: python -m sitl.aot build [--force] [--optional] | status
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import pickle
+import sys
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+REPO = ROOT.parent
+MODULE_NAME = "sitl_kernels"
+RECORD_ENV = "SITL_AOT_RECORD"
+
+
+def kernel_id(py_func) -> str:
+    return f"{py_func.__module__}:{py_func.__qualname__}"
+
+
+def kernel_by_id(kid: str):
+    """The module attribute ``kernel_id`` named (what that module's ``njit`` made of the function)."""
+    module, qualname = kid.split(":")
+    obj = importlib.import_module(module)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+# -- argument keys: what numba's typeof would tell apart, computed without numba ------------------------
+# numba types NumPy's float64/int64/bool_ scalars as it types Python's float/int/bool
+_SCALARS = {float: "f8", int: "i8", bool: "b1", type(None): "none",
+            np.float64: "f8", np.int64: "i8", np.bool_: "b1"}
+
+
+def _key(x):
+    t = type(x)
+    s = _SCALARS.get(t)
+    if s is not None:
+        return s
+    if t is np.ndarray:
+        f = x.flags
+        layout = "C" if f.c_contiguous else "F" if f.f_contiguous else "A"
+        return ("a", x.dtype, x.ndim, layout, f.writeable, f.aligned)
+    if isinstance(x, tuple):
+        return (t.__module__, t.__qualname__, tuple(_key(e) for e in x))
+    return ("?", t.__module__, t.__qualname__, getattr(x, "dtype", None))
+
+
+def argkey(args: tuple) -> tuple:
+    """A hashable key that differs wherever numba would type ``args`` differently."""
+    return tuple(_key(a) for a in args)
+
+
+def _sources() -> list[Path]:
+    """Every file whose text can end up in a kernel's machine code (kernels and the constants they read)."""
+    files = [p for p in ROOT.rglob("*.py") if p.name != "cli.py"]
+    files.append(REPO / "tuner" / "abort_rows.py")
+    return sorted(files)
+
+
+def _cpu_features() -> bytes:
+    try:
+        with open("/proc/cpuinfo", "rb") as f:
+            for line in f:
+                if line.startswith((b"flags", b"Features")):
+                    return line
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor().encode()
+
+
+def numba_stamp() -> bytes:
+    """numba's version file, read without importing numba (that costs ~0.5 s)."""
+    spec = importlib.util.find_spec("numba")
+    version = Path(spec.origin).with_name("_version.py") if spec and spec.origin else None
+    return version.read_bytes() if version and version.is_file() else b"no numba"
+
+
+def build_key() -> str:
+    import numpy as np
+
+    h = hashlib.sha1()
+    for p in _sources():
+        try:
+            h.update(p.relative_to(REPO).as_posix().encode())
+            h.update(p.read_bytes())
+        except (OSError, ValueError):
+            continue
+    h.update(numba_stamp())
+    h.update(f"{sys.version}|{np.__version__}|{sysconfig.get_config_var('EXT_SUFFIX')}".encode())
+    h.update(_cpu_features())
+    return h.hexdigest()[:16]
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba"
+
+
+def artifact_dir(key: str | None = None) -> Path:
+    return cache_root() / f"aot-{key or build_key()}"
+
+
+def _paths(d: Path) -> tuple[Path, Path]:
+    return d / f"{MODULE_NAME}{sysconfig.get_config_var('EXT_SUFFIX')}", d / "kernels.pkl"
+
+
+def load():
+    """(extension module, {kernel id: [(argkey, symbol)]}) built for these sources, or None."""
+    so, manifest = _paths(artifact_dir())
+    try:
+        with open(manifest, "rb") as f:
+            table = pickle.load(f)["table"]
+        spec = importlib.util.spec_from_file_location(MODULE_NAME, so)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except (OSError, ImportError, pickle.UnpicklingError, KeyError, EOFError, AttributeError):
+        return None
+    return module, table
+
+
+# -- recording (build time, under the JIT) ------------------------------------------------------------
+def start_recording(directory: str) -> None:
+    """Note every kernel signature Python calls in this process, into DIRECTORY/<pid>.pkl.
+
+    numba's dispatcher enters ``_compile_for_args`` exactly when Python calls it with
+    argument types it has not run in this process (calls between kernels never come
+    back to Python), so hooking there sees each Python-level signature once.
+    """
+    from numba.core.dispatcher import Dispatcher
+
+    inner = Dispatcher._compile_for_args
+    out = Path(directory) / f"{os.getpid()}.pkl"
+
+    def recording(self, *args, **kws):
+        result = inner(self, *args, **kws)
+        if not kws:
+            try:
+                py = self.py_func
+                defaults = py.__defaults__ or ()
+                missing = py.__code__.co_argcount - len(args)
+                full = args + defaults[len(defaults) - missing:] if 0 < missing <= len(defaults) else args
+                types = tuple(self.typeof_pyval(a) for a in full)
+                self.compile(types)
+                sig = self.overloads[types].signature
+                with open(out, "ab") as f:
+                    pickle.dump((kernel_id(py), argkey(full), sig, bool(self.targetoptions.get("nogil"))), f)
+            except Exception as exc:  # noqa: BLE001 - a signature we cannot export runs under the JIT
+                print(f"sitl.aot: not recorded: {kernel_id(self.py_func)}: {exc}", file=sys.stderr)
+        return result
+
+    Dispatcher._compile_for_args = recording
+
+
+def _read_records(directory: Path) -> dict:
+    entries = {}
+    for p in sorted(directory.glob("*.pkl")):
+        with open(p, "rb") as f:
+            while True:
+                try:
+                    kid, key, sig, nogil = pickle.load(f)
+                except EOFError:
+                    break
+                entries.setdefault((kid, key), (sig, nogil))
+    return entries
+
+
+# -- the workload whose Python-level kernel calls are compiled ------------------------------------------
+_SIMULATE = """
+import sitl
+from sitl.sim.api import simulate
+for mission, acoustics, wind in (("composite_train", "maps", True), ("unseen_test", "source", False),
+                                 ("composite_train", None, True)):
+    simulate(f"configs/missions/{mission}.yaml", acoustics=acoustics, wind=wind)
+"""
+
+
+# A vehicle's boot with its acoustic telemetry (the tuner's own vehicles run without it).
+_VEHICLE = """
+import sitl
+from sitl.mavlink import fast_frames, server
+from sitl.mavlink.boot import ServerConfig
+sim = server._load_simulation(ServerConfig(speedup=None))
+server._load_acoustics(sim)
+fast_frames.load()
+"""
+
+
+def workload() -> list[list[str]]:
+    """The commands whose Python-level kernel calls the build compiles."""
+    py = sys.executable
+    train = "configs/missions/composite_train.yaml"
+    return [
+        [py, "-c", _SIMULATE],
+        [py, "-c", _VEHICLE],
+        [py, "-m", "tuner", "fly", "--backend", "mavlink", "--mission", train, "--receivers"],
+        [py, "-m", "tuner", "fly", "--backend", "local", "--mission", train, "--receivers"],
+        [py, "-m", "tuner", "run", "--config", "configs/campaigns/demo.yaml", "--backend", "local",
+         "--workers", "1", "--budget", "4", "--quiet", "--no-rrd", "--out", "{tmp}/campaign"],
+    ]
+
+
+def _record(tmp: Path, verbose: bool) -> dict:
+    import subprocess
+
+    rec = tmp / "records"
+    rec.mkdir()
+    env = dict(os.environ, SITL_JIT="1", **{RECORD_ENV: str(rec)})
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
+    for cmd in workload():
+        cmd = [c.replace("{tmp}", str(tmp)) for c in cmd]
+        name = "python -c <script>" if cmd[1] == "-c" else " ".join(cmd[2:5])
+        if verbose:
+            print(f"sitl.aot: recording {name}", file=sys.stderr)
+        r = subprocess.run(cmd, cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if r.returncode != 0:
+            tail = (r.stderr.strip().splitlines() or ["(no output)"])[-1]
+            raise RuntimeError(f"workload {name} failed: {tail}")
+    return _read_records(rec)
+
+
+def _compile(entries: dict, out_dir: Path) -> dict:
+    import warnings
+
+    from numba.core.errors import NumbaPendingDeprecationWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPendingDeprecationWarning)
+        import numba.pycc.compiler as pycc_compiler
+        from numba.pycc import CC
+
+    cc = CC(MODULE_NAME)
+    cc.output_dir = str(out_dir)
+    cc.target_cpu = "host"  # as numba's JIT compiles: same code, same bits
+    table: dict = {}
+    nogil = {}
+    for n, ((kid, key), (sig, releases_gil)) in enumerate(sorted(entries.items(), key=lambda e: repr(e[0]))):
+        obj = kernel_by_id(kid)  # numba's dispatcher: this process runs under the JIT
+        symbol = f"k{n}"
+        names = ", ".join(f"a{i}" for i in range(len(sig.args)))
+        ns = {"_kernel": obj}
+        exec(f"def {symbol}({names}):\n    return _kernel({names})\n", ns)  # noqa: S102 - our own entry shim
+        cc.export(symbol, sig)(ns[symbol])
+        nogil[ns[symbol]] = releases_gil
+        table.setdefault(kid, []).append((key, symbol))
+
+    inner = pycc_compiler.compile_extra
+
+    def compile_extra(typingctx, targetctx, func, args, return_type, flags, locals, **kws):
+        flags.release_gil = nogil.get(func, False)  # the kernel's own nogil, which pycc has no option for
+        return inner(typingctx, targetctx, func, args, return_type, flags, locals, **kws)
+
+    pycc_compiler.compile_extra = compile_extra
+    try:
+        cc.compile()
+    finally:
+        pycc_compiler.compile_extra = inner
+    return table
+
+
+def build(force: bool = False, verbose: bool = True) -> Path:
+    import shutil
+    import tempfile
+    import time
+
+    key = build_key()
+    dest = artifact_dir(key)
+    so, manifest = _paths(dest)
+    if so.is_file() and manifest.is_file() and not force:
+        if verbose:
+            print(f"sitl.aot: kernels up to date ({dest})", file=sys.stderr)
+        return dest
+    t0 = time.perf_counter()
+    cache_root().mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="sitl-aot-", dir=cache_root()) as tmp:
+        tmp = Path(tmp)
+        entries = _record(tmp, verbose)
+        if verbose:
+            print(f"sitl.aot: compiling {len(entries)} entry points", file=sys.stderr)
+        staged = tmp / "out"
+        staged.mkdir()
+        table = _compile(entries, staged)
+        with open(staged / "kernels.pkl", "wb") as f:
+            pickle.dump({"key": key, "table": table}, f)
+        if build_key() != key:
+            raise RuntimeError("the sources changed during the build; run it again")
+        shutil.rmtree(dest, ignore_errors=True)
+        os.replace(staged, dest)
+    for old in cache_root().glob("aot-*"):
+        if old != dest:
+            shutil.rmtree(old, ignore_errors=True)
+    if verbose:
+        print(f"sitl.aot: built {len(entries)} entry points in {time.perf_counter() - t0:.0f} s ({dest})",
+              file=sys.stderr)
+    return dest
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m sitl.aot", description=__doc__.splitlines()[0])
+    ap.add_argument("command", choices=("build", "status"))
+    ap.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    ap.add_argument("--optional", action="store_true",
+                    help="a failed build is a warning (the kernels then run under numba's JIT), exit 0")
+    args = ap.parse_args(argv)
+    if args.command == "status":
+        d = artifact_dir()
+        print(f"{'built' if all(p.is_file() for p in _paths(d)) else 'not built'}: {d}")
+        return 0
+    os.environ["SITL_JIT"] = "1"  # this process compiles: its kernels must be numba's
+    try:
+        build(force=args.force)
+    except Exception as exc:  # noqa: BLE001 - one line, whatever failed (a compiler missing, a workload)
+        print(f"sitl.aot: build failed: {type(exc).__name__}: {exc}" + ("; kernels run under numba's JIT" if args.optional else ""),
+              file=sys.stderr)
+        return 0 if args.optional else 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

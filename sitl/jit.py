@@ -1,0 +1,202 @@
+"""Compiled kernels, loaded without numba when they were compiled ahead of time.
+
+Every kernel in sitl (and the tuner's) is declared with :func:`njit` from here, with
+numba's own options. Two ways to run them, one source:
+
+- JIT (numba): ``njit`` *is* ``numba.njit``; machine code comes from numba's on-disk
+  cache (:mod:`sitl._numba_cache`). Importing numba and loading its registries costs
+  about 1.3 s of CPU per process, before the first kernel runs.
+- AOT: when :mod:`sitl.aot` has built the kernels for exactly these sources, this
+  library and this CPU (``python -m sitl.aot build``, run by ``make``), ``njit`` returns
+  an :class:`AotKernel` that calls the prebuilt extension module: numba is not imported
+  at all. A call with argument types the build never saw (or with keywords) falls back
+  to JIT: numba is imported then, and from that moment every kernel in the process is a
+  numba dispatcher again, so callers and callees compile as they would in JIT mode.
+
+``SITL_JIT=1`` forces JIT. Both ways give bit-identical results (``tests/test_aot.py``).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import threading
+
+from sitl import aot
+from sitl.aot import argkey, kernel_by_id, kernel_id
+
+__all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
+
+_KERNELS: list = []  # every AotKernel and AotIntrinsic made in this process
+_LOCK = threading.Lock()
+_FALLEN_BACK = False
+
+
+def _load_aot():
+    if os.environ.get("SITL_JIT", "") not in ("", "0"):
+        return None
+    return aot.load()
+
+
+_AOT = _load_aot()  # (extension module, {kernel id: [(argkey, symbol), ...]}) or None
+
+
+def aot_active() -> bool:
+    """Whether kernels run from the prebuilt extension (numba not needed so far)."""
+    return _AOT is not None and not _FALLEN_BACK
+
+
+# -- AOT stand-ins -----------------------------------------------------------------------------------
+class AotKernel:
+    """A kernel called from the prebuilt extension; numba's dispatcher only if that cannot serve."""
+
+    def __init__(self, py_func, options: dict):
+        self.py_func = py_func
+        self.options = options
+        self.__name__ = py_func.__name__
+        self.__qualname__ = py_func.__qualname__
+        self.__module__ = py_func.__module__
+        self.__doc__ = py_func.__doc__
+        self.__wrapped__ = py_func
+        self.dispatcher = None
+        module, table = _AOT
+        code = py_func.__code__
+        self._nargs = code.co_argcount
+        self._defaults = py_func.__defaults__ or ()
+        self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
+
+    def _complete(self, args: tuple) -> tuple:
+        missing = self._nargs - len(args)
+        if 0 < missing <= len(self._defaults):
+            return args + self._defaults[len(self._defaults) - missing:]
+        return args
+
+    def __call__(self, *args, **kwargs):
+        if not kwargs:
+            if len(args) != self._nargs:
+                args = self._complete(args)
+            fn = self._table.get(argkey(args))
+            if fn is not None:
+                return fn(*args)
+        if self.dispatcher is None:
+            fall_back_to_jit(f"{kernel_id(self.py_func)} called with {argkey(args)!r}")
+        return self.dispatcher(*(_unwrap(a) for a in args), **kwargs)
+
+    def __getattr__(self, name):  # numba's dispatcher API (signatures, inspect_types, ...) on demand
+        if name.startswith("__") or name in ("dispatcher", "py_func", "options"):
+            raise AttributeError(name)
+        if self.dispatcher is None:
+            fall_back_to_jit(f"{kernel_id(self.py_func)}.{name} asked for")
+        return getattr(self.dispatcher, name)
+
+    def __repr__(self) -> str:
+        return f"<AotKernel {kernel_id(self.py_func)} ({len(self._table)} prebuilt)>"
+
+    def __reduce__(self):  # by name, as a function pickles (the extension's functions do not pickle)
+        return kernel_by_id, (kernel_id(self.py_func),)
+
+    def _materialize(self, numba) -> None:
+        self.dispatcher = numba.njit(**self.options)(self.py_func)
+
+
+class AotIntrinsic:
+    """A numba intrinsic; only ever used inside kernels, so only made once numba is loaded."""
+
+    def __init__(self, func):
+        self.py_func = func
+        self.__name__ = func.__name__
+        self.__module__ = func.__module__
+        self.__qualname__ = func.__qualname__
+        self.dispatcher = None
+
+    def _materialize(self, numba) -> None:
+        from numba.extending import intrinsic as numba_intrinsic
+
+        self.dispatcher = numba_intrinsic(self.py_func)
+
+    def __call__(self, *args, **kwargs):
+        raise TypeError(f"{kernel_id(self.py_func)}: a numba intrinsic, callable only from a kernel")
+
+
+def _unwrap(x):
+    return x.dispatcher if isinstance(x, (AotKernel, AotIntrinsic)) and x.dispatcher is not None else x
+
+
+def fall_back_to_jit(reason: str) -> None:
+    """Make every kernel of this process a numba dispatcher (idempotent).
+
+    Module globals that hold a stand-in are rebound to its dispatcher, so a kernel that
+    numba compiles now finds its callees as numba objects, exactly as in JIT mode.
+    """
+    global _FALLEN_BACK
+    with _LOCK:
+        if _FALLEN_BACK:
+            return
+        import numba
+
+        if os.environ.get("SITL_JIT_VERBOSE"):
+            print(f"sitl.jit: falling back to numba ({reason})", file=sys.stderr)
+        for k in _KERNELS:
+            k._materialize(numba)
+        stand_ins = {id(k): k.dispatcher for k in _KERNELS}
+        for module in list(sys.modules.values()):
+            d = getattr(module, "__dict__", None)
+            if not isinstance(d, dict):
+                continue
+            for name, value in list(d.items()):
+                if type(value) in (AotKernel, AotIntrinsic):
+                    d[name] = stand_ins[id(value)]
+        _FALLEN_BACK = True
+
+
+def _options(args, kwargs):
+    if args and callable(args[0]) and not kwargs and len(args) == 1:
+        return args[0], {}
+    if args:
+        raise TypeError("sitl.jit.njit: options by keyword only")
+    return None, kwargs
+
+
+_RECORDING = False
+
+
+def _numba():
+    """numba, imported (and, for ``python -m sitl.aot build``, recording the Python-level calls)."""
+    global _RECORDING
+    import numba
+
+    if not _RECORDING and os.environ.get(aot.RECORD_ENV):
+        aot.start_recording(os.environ[aot.RECORD_ENV])
+        _RECORDING = True
+    return numba
+
+
+def njit(*args, **options):
+    """``numba.njit`` (same options); in AOT mode, the prebuilt kernel behind the same call."""
+    func, options = _options(args, options)
+    if _AOT is None or _FALLEN_BACK:
+        numba = _numba()
+        return numba.njit(func, **options) if func is not None else numba.njit(**options)
+
+    def decorate(f):
+        k = AotKernel(f, options)
+        with _LOCK:
+            if _FALLEN_BACK:
+                import numba
+
+                return numba.njit(**options)(f)
+            _KERNELS.append(k)
+        return k
+
+    return decorate(func) if func is not None else decorate
+
+
+def intrinsic(func):
+    """``numba.extending.intrinsic``; in AOT mode a stand-in that becomes one if numba is ever loaded."""
+    if _AOT is None or _FALLEN_BACK:
+        from numba.extending import intrinsic as numba_intrinsic
+
+        return numba_intrinsic(func)
+    k = AotIntrinsic(func)
+    with _LOCK:
+        _KERNELS.append(k)
+    return k

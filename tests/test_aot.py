@@ -1,0 +1,117 @@
+"""Kernels compiled ahead of time (sitl.aot) give numba's JIT results bit for bit, load without numba,
+and hand over to numba whenever a call is one the build did not see."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sitl import aot
+from sitl.aot import argkey
+
+REPO = Path(__file__).resolve().parents[1]
+
+needs_build = pytest.mark.skipif(aot.load() is None, reason="the AOT kernels are not built for these sources "
+                                 "(make runs python -m sitl.aot build)")
+
+_FLIGHT = """
+import hashlib, json, sys
+import numpy as np
+from sitl.sim.api import simulate
+import sitl.jit
+rec = simulate("configs/missions/composite_train.yaml", seed=5, acoustics="source")
+h = hashlib.sha256()
+for k in sorted(rec.arrays):
+    h.update(k.encode()); h.update(np.ascontiguousarray(rec.arrays[k]).tobytes())
+{extra}
+print(json.dumps({{"hash": h.hexdigest(), "rows": len(rec), "aot": sitl.jit.aot_active(),
+                  "numba": "numba" in sys.modules, "scipy": "scipy" in sys.modules{fields}}}))
+"""
+
+
+def _run(script: str, jit: bool) -> dict:
+    env = dict(os.environ)
+    env.pop("SITL_JIT", None)
+    if jit:
+        env["SITL_JIT"] = "1"
+    out = subprocess.run([sys.executable, "-c", script], cwd=REPO, env=env, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+@needs_build
+def test_aot_flight_is_bit_identical_to_numbas_and_never_imports_numba():
+    aot_run = _run(_FLIGHT.format(extra="", fields=""), jit=False)
+    jit_run = _run(_FLIGHT.format(extra="", fields=""), jit=True)
+    assert aot_run["aot"] and not aot_run["numba"] and not aot_run["scipy"]
+    assert not jit_run["aot"] and jit_run["numba"]
+    assert aot_run["rows"] == jit_run["rows"] > 10_000
+    assert aot_run["hash"] == jit_run["hash"]
+
+
+@needs_build
+def test_a_call_the_build_never_saw_falls_back_to_numba_with_the_same_results():
+    # A float32 scalar: numba types it float32, which no recorded call had.
+    extra = ("from sitl.units import rpm_to_rad_s\n"
+             "r32 = float(rpm_to_rad_s(np.float32(1000.0)))\n"
+             "after = sitl.jit.aot_active()\n"
+             "rec2 = simulate('configs/missions/composite_train.yaml', seed=5, acoustics='source')\n"
+             "h2 = hashlib.sha256()\n"
+             "for k in sorted(rec2.arrays):\n"
+             "    h2.update(k.encode()); h2.update(np.ascontiguousarray(rec2.arrays[k]).tobytes())\n")
+    fields = ', "r32": r32, "after": after, "hash2": h2.hexdigest()'
+    run = _run(_FLIGHT.format(extra=extra, fields=fields), jit=False)
+    jit_run = _run(_FLIGHT.format(extra=extra, fields=fields), jit=True)
+    assert run["numba"] and not run["after"]  # numba took over ...
+    assert run["r32"] == jit_run["r32"] == pytest.approx(1000.0 * 2 * np.pi / 60, rel=1e-6)
+    assert run["hash"] == run["hash2"] == jit_run["hash2"]  # ... and flights still match, bit for bit
+
+
+@needs_build
+def test_vehicle_boots_and_flies_without_numba_or_scipy():
+    script = """
+import json, sys
+from sitl.mavlink import fast_frames, server
+from sitl.mavlink.boot import ServerConfig
+sim = server._load_simulation(ServerConfig(speedup=None))
+fast_frames.load()
+sim.step(2000)
+print(json.dumps({"numba": "numba" in sys.modules, "scipy": "scipy" in sys.modules, "t": sim.time_s}))
+"""
+    run = _run(script, jit=False)
+    assert not run["numba"] and not run["scipy"] and run["t"] > 1.0
+
+
+def test_argument_keys_tell_apart_what_numba_types_apart():
+    a = np.zeros((3, 4))
+    assert argkey((a,)) == argkey((np.ones((3, 4)),))
+    assert argkey((1.0, 2, True)) == argkey((np.float64(1.0), np.int64(2), np.bool_(True)))
+    ro = a.copy()
+    ro.flags.writeable = False
+    different = [a.astype(np.float32), a.T, a[:, ::2], ro, a.ravel(), np.float32(1.0), (a, a)]
+    keys = {argkey((x,)) for x in different} | {argkey((a,))}
+    assert len(keys) == len(different) + 1
+
+
+def test_the_build_key_follows_the_sources(tmp_path, monkeypatch):
+    src = tmp_path / "kernel.py"
+    src.write_text("x = 1\n")
+    monkeypatch.setattr(aot, "_sources", lambda: [src])
+    monkeypatch.setattr(aot, "REPO", tmp_path)
+    k1 = aot.build_key()
+    src.write_text("x = 2\n")
+    assert aot.build_key() != k1
+
+
+def test_no_build_for_these_sources_means_numbas_jit(tmp_path):
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))
+    env.pop("SITL_JIT", None)
+    out = subprocess.run([sys.executable, "-c", "import sitl.jit; print(sitl.jit.aot_active())"], cwd=REPO,
+                         env=env, capture_output=True, text=True, timeout=60, check=True)
+    assert out.stdout.strip() == "False"
