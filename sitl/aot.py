@@ -55,7 +55,8 @@ _SCALARS = {float: "f8", int: "i8", bool: "b1", type(None): "none",
             np.float64: "f8", np.int64: "i8", np.bool_: "b1"}
 
 
-def _key(x):
+def type_key(x):
+    """What numba's typeof(x) tells apart (dtype, ndim, layout, writeable, aligned; tuple classes by name)."""
     t = type(x)
     s = _SCALARS.get(t)
     if s is not None:
@@ -65,13 +66,13 @@ def _key(x):
         layout = "C" if f.c_contiguous else "F" if f.f_contiguous else "A"
         return ("a", x.dtype, x.ndim, layout, f.writeable, f.aligned)
     if isinstance(x, tuple):
-        return (t.__module__, t.__qualname__, tuple(_key(e) for e in x))
+        return (t.__module__, t.__qualname__, tuple(type_key(e) for e in x))
     return ("?", t.__module__, t.__qualname__, getattr(x, "dtype", None))
 
 
 def argkey(args: tuple) -> tuple:
     """A hashable key that differs wherever numba would type ``args`` differently."""
-    return tuple(_key(a) for a in args)
+    return tuple(type_key(a) for a in args)
 
 
 def _sources() -> list[Path]:

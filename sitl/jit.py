@@ -22,7 +22,7 @@ import sys
 import threading
 
 from sitl import aot
-from sitl.aot import argkey, kernel_by_id, kernel_id
+from sitl.aot import argkey, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -63,6 +63,31 @@ class AotKernel:
         self._nargs = code.co_argcount
         self._defaults = py_func.__defaults__ or ()
         self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
+        self._held: list = [None] * max(self._nargs, 1)  # per position: (the last tuple passed, its key)
+
+    def _argkey(self, args: tuple) -> tuple:
+        """argkey(args), the key of a tuple argument reused while the same tuple comes back.
+
+        The kernel's state and parameters travel as NamedTuples of ~150 arrays in all (130 us to
+        key, per call); a tuple's items never change, and an array's dtype, ndim and layout only
+        by assigning its .shape, .dtype or .strides, which nothing here does.
+        """
+        held = self._held
+        if len(args) > len(held):
+            return argkey(args)
+        parts = []
+        for i, a in enumerate(args):
+            if isinstance(a, tuple):
+                h = held[i]
+                if h is not None and h[0] is a:
+                    parts.append(h[1])
+                    continue
+                k = type_key(a)
+                held[i] = (a, k)
+                parts.append(k)
+            else:
+                parts.append(type_key(a))
+        return tuple(parts)
 
     def _complete(self, args: tuple) -> tuple:
         missing = self._nargs - len(args)
@@ -74,7 +99,7 @@ class AotKernel:
         if not kwargs:
             if len(args) != self._nargs:
                 args = self._complete(args)
-            fn = self._table.get(argkey(args))
+            fn = self._table.get(self._argkey(args))
             if fn is not None:
                 return fn(*args)
         if self.dispatcher is None:

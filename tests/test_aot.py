@@ -115,3 +115,19 @@ def test_no_build_for_these_sources_means_numbas_jit(tmp_path):
     out = subprocess.run([sys.executable, "-c", "import sitl.jit; print(sitl.jit.aot_active())"], cwd=REPO,
                          env=env, capture_output=True, text=True, timeout=60, check=True)
     assert out.stdout.strip() == "False"
+
+
+@needs_build
+def test_a_tuple_passed_again_reuses_its_key_and_a_new_one_is_keyed_afresh():
+    from sitl.jit import AotKernel
+
+    def kernel(state, n):
+        return n
+
+    k = AotKernel(kernel, {})
+    t64 = (np.zeros(3), np.zeros((2, 2)), 1.0)
+    t32 = (np.zeros(3, dtype=np.float32), np.zeros((2, 2)), 1.0)
+    for _ in range(2):
+        assert k._argkey((t64, 2)) == argkey((t64, 2))
+    assert k._argkey((t32, 2)) == argkey((t32, 2)) != argkey((t64, 2))
+    assert k._argkey((t64, 2.0)) == argkey((t64, 2.0)) != argkey((t64, 2))
