@@ -55,6 +55,10 @@ _SCALARS = {float: "f8", int: "i8", bool: "b1", type(None): "none",
             np.float64: "f8", np.int64: "i8", np.bool_: "b1"}
 
 
+_LAYOUT = ("A", "C", "F", "C")  # by the C_CONTIGUOUS (1) and F_CONTIGUOUS (2) bits, as numba names layouts
+_WRITEABLE_ALIGNED = 0x400 | 0x100  # NPY_ARRAY_WRITEABLE | NPY_ARRAY_ALIGNED
+
+
 def type_key(x):
     """What numba's typeof(x) tells apart (dtype, ndim, layout, writeable, aligned; tuple classes by name)."""
     t = type(x)
@@ -62,9 +66,8 @@ def type_key(x):
     if s is not None:
         return s
     if t is np.ndarray:
-        f = x.flags
-        layout = "C" if f.c_contiguous else "F" if f.f_contiguous else "A"
-        return ("a", x.dtype, x.ndim, layout, f.writeable, f.aligned)
+        n = x.flags.num  # one read of NumPy's flag bits instead of a flags object and four lookups
+        return ("a", x.dtype, x.ndim, _LAYOUT[n & 3], n & _WRITEABLE_ALIGNED)
     if isinstance(x, tuple):
         return (t.__module__, t.__qualname__, tuple(type_key(e) for e in x))
     return ("?", t.__module__, t.__qualname__, getattr(x, "dtype", None))
@@ -103,8 +106,7 @@ def numba_stamp() -> bytes:
 
 
 def build_key() -> str:
-    import numpy as np
-
+    """What the extension module was compiled from: kernel sources, versions, the CPU's features."""
     h = hashlib.sha1()
     for p in _sources():
         try:
