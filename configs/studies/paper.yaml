@@ -17,9 +17,10 @@ backend: local
 workers: 2              # campaigns side by side (one per core here)
 optimizer_options:      # over the test cases' own
   # A 0.2-s flight would make a refit and a gradient search per ask BO's whole cost (Table avg_time):
-  # hyperparameters refitted every 40th ask (a refit, ~1.4 s at 3000 told, was most of its cost), the
-  # acquisition maximised over 256 Sobol points.
-  bo: {fit_every: 40, acq_candidates: 256}
+  # hyperparameters refitted every 60th ask (a refit, ~1.1-1.4 s at 3000 told, was most of its cost;
+  # every 40th measured 75-101 % of a bare evaluation once evaluations got cheaper, every 60th 64 %
+  # against 75 % in the same run: benchmarks/bench_study.py), the acquisition maximised over 256 Sobol points.
+  bo: {fit_every: 60, acq_candidates: 256}
 generalisation:
   test_case: testcase3_warm_turbulence
   mission: ../missions/unseen_test.yaml
