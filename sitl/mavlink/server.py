@@ -35,6 +35,7 @@ from sitl.mavlink.protocol import RECORD_COUNTER_NAME
 from sitl.mavlink.telemetry import TelemetryService
 from sitl.mavlink.transport import UdpTransport
 from sitl.mavlink.sim_runner import SimRunner
+from sitl.jit import aot_active
 from sitl.mission.mission import DEFAULT_HOME
 
 M = mavlink
@@ -237,8 +238,9 @@ def serve(config: ServerConfig, acoustics: bool = True, ready=None, beacon: Boot
     server = VehicleServer(config, transport, sim, acoustic_fn=acoustic_fn)
     signal.signal(signal.SIGTERM, server.stop)
     speed = "max" if config.speedup is None else f"{config.speedup:g}x"
-    print(f"sitl: MAVLink vehicle {config.system_id} on udp {config.bind}:{config.udp_port}, speed {speed}",
-          file=sys.stderr, flush=True)
+    kernels = "prebuilt" if aot_active() else "numba JIT (make kernels prebuilds them: faster start-up)"
+    print(f"sitl: MAVLink vehicle {config.system_id} on udp {config.bind}:{config.udp_port}, speed {speed}, "
+          f"kernels {kernels}", file=sys.stderr, flush=True)
     if ready is not None:
         ready(server)
     try:
