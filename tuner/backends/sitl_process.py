@@ -11,7 +11,8 @@ A port is taken from the kernel (bind to port 0, release); if another process gr
 it before the vehicle binds, the vehicle exits with "cannot bind" and is started
 again on another port.
 
-A vehicle boots for about a second (numba, the compiled kernel): :func:`prelaunch`
+A vehicle boots in about half a second with the kernels prebuilt (:mod:`sitl.aot`), about
+two under numba's JIT: :func:`prelaunch`
 starts one before the tuner has loaded its own side, and the first :class:`SitlProcess`
 with the same arguments takes it over instead of starting another (``tuner fly``).
 """
