@@ -63,7 +63,7 @@ class VehicleServer:
         self.ftp = FtpService(VirtualFiles(self.records, self.metadata), send, sysid, compid,
                               send_many=transport.send_many, framed=transport)
         self.logs = LogService(self.records, send, sysid, compid)
-        transport.frame_scan = fast_frames.valid_frames  # junk filtered in compiled code (numba is loaded by now)
+        transport.frame_scan = fast_frames.valid_frames  # junk filtered in compiled code (loaded at boot)
         self._routes = {}
         for t in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
             self._routes[t] = self.params.handle

@@ -14,7 +14,7 @@ junk datagram cannot corrupt the next one), parsing never raises, and at most
 Once the server has loaded its compiled code it sets ``frame_scan``
 (:func:`sitl.mavlink.fast_frames.valid_frames`): then only the frames whose CRC checks out reach
 pymavlink, and junk costs a few ns per byte instead of pymavlink's Python walk through it
-(the boot beacon, before numba is loaded, parses with pymavlink alone).
+(the boot beacon, before the compiled code is loaded, parses with pymavlink alone).
 With a signing key, every frame is checked by :class:`sitl.mavlink.signing.SigningVerifier`
 before it is parsed (authentic, fresh for its source and stream): anything else is dropped
 before it can make its sender a peer or change any state. Each peer then has a codec that
