@@ -40,6 +40,13 @@ def kernel_id(py_func) -> str:
     return f"{py_func.__module__}:{py_func.__qualname__}"
 
 
+def complete_args(py_func, args: tuple) -> tuple:
+    """``args`` with ``py_func``'s trailing defaults filled in for the ones left out."""
+    defaults = py_func.__defaults__ or ()
+    missing = py_func.__code__.co_argcount - len(args)
+    return args + defaults[len(defaults) - missing:] if 0 < missing <= len(defaults) else args
+
+
 def kernel_by_id(kid: str):
     """The module attribute ``kernel_id`` named (what that module's ``njit`` made of the function)."""
     module, qualname = kid.split(":")
@@ -164,9 +171,7 @@ def start_recording(directory: str) -> None:
         if not kws:
             try:
                 py = self.py_func
-                defaults = py.__defaults__ or ()
-                missing = py.__code__.co_argcount - len(args)
-                full = args + defaults[len(defaults) - missing:] if 0 < missing <= len(defaults) else args
+                full = complete_args(py, args)
                 types = tuple(self.typeof_pyval(a) for a in full)
                 self.compile(types)
                 sig = self.overloads[types].signature

@@ -22,7 +22,7 @@ import sys
 import threading
 
 from sitl import aot
-from sitl.aot import argkey, kernel_by_id, kernel_id, type_key
+from sitl.aot import argkey, complete_args, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -59,9 +59,7 @@ class AotKernel:
         self.__wrapped__ = py_func
         self.dispatcher = None
         module, table = _AOT
-        code = py_func.__code__
-        self._nargs = code.co_argcount
-        self._defaults = py_func.__defaults__ or ()
+        self._nargs = py_func.__code__.co_argcount
         self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
         self._held: list = [None] * max(self._nargs, 1)  # per position: (the last tuple passed, its key)
 
@@ -89,16 +87,10 @@ class AotKernel:
                 parts.append(type_key(a))
         return tuple(parts)
 
-    def _complete(self, args: tuple) -> tuple:
-        missing = self._nargs - len(args)
-        if 0 < missing <= len(self._defaults):
-            return args + self._defaults[len(self._defaults) - missing:]
-        return args
-
     def __call__(self, *args, **kwargs):
         if not kwargs:
             if len(args) != self._nargs:
-                args = self._complete(args)
+                args = complete_args(self.py_func, args)
             fn = self._table.get(self._argkey(args))
             if fn is not None:
                 return fn(*args)
