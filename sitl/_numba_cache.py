@@ -12,30 +12,45 @@ cross-module machine code.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import sys
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent
+
+
+def cache_root() -> Path:
+    """Where sitl keeps what it derives (numba's cache, the AOT kernels, parsed YAML)."""
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba"
+
+
+@functools.lru_cache(maxsize=None)
+def sources() -> tuple[tuple[str, bytes], ...]:
+    """Every ``sitl/**/*.py`` as (path relative to sitl/, its bytes), sorted, read once per process:
+    the numba cache key here and the AOT kernels' key (:func:`sitl.aot.build_key`) both hash them."""
+    out = []
+    for p in sorted(ROOT.rglob("*.py")):
+        try:
+            out.append((p.relative_to(ROOT).as_posix(), p.read_bytes()))
+        except OSError:
+            continue
+    return tuple(out)
+
 
 def configure() -> None:
     if "NUMBA_CACHE_DIR" in os.environ:
         return
-    root = Path(__file__).resolve().parent
     h = hashlib.sha1()
-    for p in sorted(root.rglob("*.py")):
-        rel = p.relative_to(root)
-        if rel.parts[0] == "mavlink" or rel.name == "cli.py" or rel.as_posix() in ("jit.py", "aot.py"):
+    for rel, text in sources():
+        if rel.startswith("mavlink/") or rel.rpartition("/")[2] == "cli.py" or rel in ("jit.py", "aot.py"):
             continue  # no cross-module jitted code there (mavlink/fast_frames.py is self-contained: numba's
             # own per-file stamp covers it; jit.py and aot.py only choose and build): editing them must
             # not force a kernel recompile
-        try:
-            h.update(rel.as_posix().encode())
-            h.update(p.read_bytes())
-        except OSError:
-            continue
-    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba"
-    cache_dir = str(base / h.hexdigest()[:16])
+        h.update(rel.encode())
+        h.update(text)
+    cache_dir = str(cache_root() / h.hexdigest()[:16])
     os.environ["NUMBA_CACHE_DIR"] = cache_dir
     config = sys.modules.get("numba.core.config")
     if config is not None:

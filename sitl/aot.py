@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sitl._numba_cache import cache_root, sources
+
 ROOT = Path(__file__).resolve().parent
 REPO = ROOT.parent
 MODULE_NAME = "sitl_kernels"
@@ -85,11 +87,15 @@ def argkey(args: tuple) -> tuple:
     return tuple(type_key(a) for a in args)
 
 
-def _sources() -> list[Path]:
-    """Every file whose text can end up in a kernel's machine code (kernels and the constants they read)."""
-    files = [p for p in ROOT.rglob("*.py") if p.name != "cli.py"]
-    files.append(REPO / "tuner" / "abort_rows.py")
-    return sorted(files)
+def _sources() -> list[tuple[str, bytes]]:
+    """Every file whose text can end up in a kernel's machine code (kernels and the constants they read),
+    as (path relative to the repository, bytes)."""
+    files = [(f"sitl/{rel}", text) for rel, text in sources() if rel.rpartition("/")[2] != "cli.py"]
+    try:
+        files.append(("tuner/abort_rows.py", (REPO / "tuner" / "abort_rows.py").read_bytes()))
+    except OSError:
+        pass
+    return files
 
 
 def _cpu_features() -> bytes:
@@ -115,20 +121,13 @@ def numba_stamp() -> bytes:
 def build_key() -> str:
     """What the extension module was compiled from: kernel sources, versions, the CPU's features."""
     h = hashlib.sha1()
-    for p in _sources():
-        try:
-            h.update(p.relative_to(REPO).as_posix().encode())
-            h.update(p.read_bytes())
-        except (OSError, ValueError):
-            continue
+    for rel, text in _sources():
+        h.update(rel.encode())
+        h.update(text)
     h.update(numba_stamp())
     h.update(f"{sys.version}|{np.__version__}|{sysconfig.get_config_var('EXT_SUFFIX')}".encode())
     h.update(_cpu_features())
     return h.hexdigest()[:16]
-
-
-def cache_root() -> Path:
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba"
 
 
 def artifact_dir(key: str | None = None) -> Path:

@@ -11,13 +11,14 @@ import marshal
 import os
 from pathlib import Path
 
+from sitl._numba_cache import cache_root
 from sitl.errors import ConfigError
 
 _FORMAT = b"sitl-yaml-1"  # bump when the loader below changes what a file parses to
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "sitl-numba" / "yaml"
+    return cache_root() / "yaml"
 
 
 def read_yaml(path, what: str = "file", error=ConfigError):

@@ -102,8 +102,7 @@ def test_argument_keys_tell_apart_what_numba_types_apart():
 def test_the_build_key_follows_the_sources(tmp_path, monkeypatch):
     src = tmp_path / "kernel.py"
     src.write_text("x = 1\n")
-    monkeypatch.setattr(aot, "_sources", lambda: [src])
-    monkeypatch.setattr(aot, "REPO", tmp_path)
+    monkeypatch.setattr(aot, "_sources", lambda: [("kernel.py", src.read_bytes())])
     k1 = aot.build_key()
     src.write_text("x = 2\n")
     assert aot.build_key() != k1
