@@ -43,6 +43,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from sitl.process_env import one_blas_thread
+
+    one_blas_thread()  # before any handler imports NumPy
     parser = build_parser()
     args = parser.parse_args(argv)
     func = getattr(args, "func", None)

@@ -160,6 +160,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from sitl.process_env import one_blas_thread
+
+    one_blas_thread()  # before any handler imports NumPy; the vehicles and workers started from here inherit it
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -26,6 +26,7 @@ import time
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
+from sitl.process_env import one_blas_thread
 from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
 
 _WORKER_SETUP: EvalSetup | None = None
@@ -115,6 +116,7 @@ class LocalBackend(Backend):
         return _evaluate_here(self.setup, req)
 
     def _new_pool(self, ready=None) -> ProcessPoolExecutor:
+        one_blas_thread()  # the spawned workers inherit this process's environment
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
                                    initializer=_worker_init, initargs=(self.setup, ready))
 

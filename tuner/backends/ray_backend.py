@@ -25,6 +25,7 @@ import socket
 import time
 from concurrent.futures import Future
 
+from sitl.process_env import one_blas_thread
 from tuner.backends.base import Backend, EvalRequest, EvalResult, EvalSetup
 from tuner.errors import TunerError
 
@@ -95,6 +96,7 @@ def connect(address: str | None, workers: int):
     quiet = dict(include_dashboard=False, log_to_driver=False, logging_level="ERROR")
     if address is None:
         _keep_to_loopback(ray)
+        one_blas_thread()  # the local instance's workers inherit this process's environment
         ray.init(num_cpus=max(1, workers), _node_ip_address="127.0.0.1", **quiet)
         return ray, "started"
     kw = {}

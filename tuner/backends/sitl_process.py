@@ -30,6 +30,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from sitl.process_env import one_blas_thread
 from tuner.errors import TunerError
 
 REPO = Path(__file__).resolve().parents[2]
@@ -185,7 +186,7 @@ def _spawn(sitl_args: list[str], port: int) -> tuple[subprocess.Popen, object]:
     log = tempfile.TemporaryFile(mode="w+")  # a file, not a pipe: it never fills up and blocks
     cmd = [sys.executable, "-m", "tuner.backends.sitl_process", str(os.getpid()),
            "--udp", str(port), "--speedup", "max", *sitl_args]
-    env = dict(os.environ)
+    env = one_blas_thread(dict(os.environ))
     env["PYTHONPATH"] = os.pathsep.join([str(REPO)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     proc = _launcher().submit(subprocess.Popen, cmd, cwd=str(REPO), env=env, stdin=subprocess.DEVNULL,
                               stdout=subprocess.DEVNULL, stderr=log, start_new_session=True).result()

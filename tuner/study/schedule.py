@@ -27,6 +27,7 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
+from sitl.process_env import one_blas_thread
 from tuner.errors import TunerError
 
 # Relative cost of one evaluation by optimizer (its ask/tell overhead), to start the longest first.
@@ -76,6 +77,7 @@ def run_campaign(cfg, run_dir: str) -> dict:
 
 def make_pool(workers: int) -> ProcessPoolExecutor:
     """The study's worker processes (spawned: the parent may hold threads and rich state)."""
+    one_blas_thread()  # the spawned workers inherit this process's environment
     return ProcessPoolExecutor(max_workers=max(1, workers), mp_context=mp.get_context("spawn"),
                                initializer=_worker_init, initargs=(os.getpid(),))
 
