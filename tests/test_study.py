@@ -103,6 +103,7 @@ def _deterministic(res: dict) -> dict:
     res = dict(res)
     res.pop("timing")
     res.pop("full_budget_estimate")
+    res.pop("wall_time")
     res["campaigns"] = {case: {o: {s: {k: v for k, v in c.items() if k not in ("wall_s", "evaluation_s",
                                                                                "time_per_iteration_s",
                                                                                "bare_simulation_s")}
@@ -115,6 +116,7 @@ def _deterministic(res: dict) -> dict:
 def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     cfg, whole = study
     out = tmp_path / "killed"
+    p_started = time.time()
     p = subprocess.Popen([*TUNER, "study", "--config", str(cfg), "--out", str(out), "--quiet", "--workers", "2"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 300
@@ -138,9 +140,14 @@ def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     res_a = json.loads((whole / "study.json").read_text())
     res_b = json.loads((out / "study.json").read_text())
     assert _deterministic(res_a) == _deterministic(res_b)
+    # AND its wall time counts both runs, the killed one up to its last write
+    assert res_a["wall_time"]["runs"] == 1 and res_a["wall_time"]["killed_runs"] == 0
+    assert res_b["wall_time"]["runs"] == 2 and res_b["wall_time"]["killed_runs"] == 1
+    assert 0 < res_b["wall_time"]["wall_s"] < time.time() - p_started
+    assert "over 2 runs (the first and 1 resumed); 1 ended by a kill" in (out / "report.md").read_text()
     strip = lambda text: [ln for ln in text.splitlines() if not ln.startswith("| gwo | ") and
                           not ln.startswith("| cmaes | ") and "overhead" not in ln and "One evaluation" not in ln
-                          and "estimated" not in ln]
+                          and "estimated" not in ln and not ln.startswith("This study ran for")]
     assert strip((whole / "report.md").read_text()) == strip((out / "report.md").read_text())
 
 

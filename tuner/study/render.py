@@ -30,6 +30,16 @@ def _f(v, fmt: str = ".1f") -> str:
     return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
 
 
+def _wall_time_md(w: dict | None) -> list[str]:
+    if not w or not w["runs"]:
+        return []
+    h, rem = divmod(round(w["wall_s"]), 3600)
+    runs = "one run" if w["runs"] == 1 else f"{w['runs']} runs (the first and {w['runs'] - 1} resumed)"
+    killed = (f"; {w['killed_runs']} ended by a kill, each counted to its last write" if w["killed_runs"] else "")
+    return ["", f"This study ran for {h} h {rem // 60:02d} min {rem % 60:02d} s of wall time over {runs}{killed}, "
+                f"{w['first_start_utc']} to {w['last_end_utc']} (`study_runs.jsonl`)."]
+
+
 def markdown(res: dict) -> str:
     L = [f"# Study `{res['study']}`", "",
          f"Seeds {', '.join(map(str, res['seeds']))}; budgets x {res['scale']:g} of the paper's "
@@ -68,8 +78,9 @@ def markdown(res: dict) -> str:
     L.append("")
     L.append("Campaigns ran side by side, one flight worker each; the bare simulation is the mean of the "
              "evaluations' own wall time in the same campaigns (same load).")
+    L += _wall_time_md(res.get("wall_time"))
     est = res.get("full_budget_estimate")
-    if est:
+    if est and res["scale"] != 1:
         L += ["", f"At the paper's budgets (scale 1) with {est['seeds']} seed(s) and {est['workers']} workers, these "
               f"per-iteration times give an estimated {est['hours']:.1f} h of wall time (estimated, not run)."]
     L += _generalisation_md(res)

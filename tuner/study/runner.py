@@ -51,6 +51,7 @@ def study_for_resume(root: Path, config: str | None = None, *, backend: str | No
 def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict:
     """Run what is missing and write study.json, report.md, figures and study.rrd; returns study.json's content."""
     from tuner.study.generalise import run_generalisation
+    from tuner.study import wall_time
     from tuner.study.schedule import make_pool, run_campaigns, stop_pool
 
     root.mkdir(parents=True, exist_ok=True)
@@ -64,15 +65,25 @@ def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict
         if not resume:
             files.atomic_write_json(root / files.CONFIG, study.snapshot())
         print(f"study directory: {root} ({len(study.campaigns)} campaigns, {study.workers} at once)", file=sys.stderr)
-        pool = make_pool(study.workers)
+        wall_time.begin(root, resume)
+        how = "failed"
         try:
-            run_campaigns(study.campaigns, root, pool, progress=progress)
-            gen = run_generalisation(study, root, pool)
-        except BaseException:
-            stop_pool(pool)
+            pool = make_pool(study.workers)
+            try:
+                run_campaigns(study.campaigns, root, pool, progress=progress)
+                gen = run_generalisation(study, root, pool)
+            except BaseException:
+                stop_pool(pool)
+                raise
+            pool.shutdown(wait=True)
+            res = write_outputs(study, root, gen)
+            how = "finished"
+            return res
+        except KeyboardInterrupt:
+            how = "interrupted"
             raise
-        pool.shutdown(wait=True)
-        return write_outputs(study, root, gen)
+        finally:
+            wall_time.end(root, how)
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
         lock.close()

@@ -18,6 +18,7 @@ import numpy as np
 
 from tuner.cost import TERMS
 from tuner.history import read_history
+from tuner.study import wall_time
 
 ALPHA = 0.05
 # Our cost terms as the rows of the paper's Table ablations.
@@ -107,6 +108,7 @@ def build(study, root: Path, gen: dict | None) -> dict:
         out["generalisation"] = _generalisation(gen)
         out["unseen_comparison"] = _comparison(study, gen)
     out["full_budget_estimate"] = full_budget_estimate(study, campaigns)
+    out["wall_time"] = wall_time.summary(root)
     out["differences"] = differences(study, out)
     return out
 
