@@ -19,7 +19,8 @@ from sitl.aero.surrogate import (
     surrogate_thrust_torque_power_into,
     without_affine_table,
 )
-from sitl.aero.surrogate_network import BATCH_BLOCK, LAYER_SIZES, OUTPUTS, WORK_SIZE, surrogate_batch_work, surrogate_predict
+from sitl.aero.surrogate_network import (BATCH_BLOCK, DERIVED_FIELDS, LAYER_SIZES, OUTPUTS, WORK_SIZE,
+                                         surrogate_batch_work, surrogate_predict)
 from sitl.aero.surrogate_table import affine_table_coverage, cached_affine_table
 from sitl.vector_math import expm1_fast, fast_sinh
 from sitl.errors import ConfigError
@@ -226,14 +227,18 @@ def test_affine_table_is_the_network_everywhere(s):
 def test_cached_affine_table_is_the_derived_one_and_a_broken_cache_is_derived_again(s, tmp_path, monkeypatch):
     from sitl.aero.surrogate import DEFAULT_SURROGATE
 
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     bare = without_affine_table(s)
     written = cached_affine_table(bare, DEFAULT_SURROGATE)  # derived, then kept
-    (cache,) = tmp_path.glob("surrogate_table_*.npz")
-    read = cached_affine_table(bare, DEFAULT_SURROGATE)  # read back
-    cache.write_bytes(b"not an npz")
+    (cache,) = (tmp_path / "sitl-numba" / "arrays").glob("surrogate_table-*")
+    read = cached_affine_table(bare, DEFAULT_SURROGATE)  # mapped back
+    (cache / "damaged").write_bytes(b"not an npy")  # replaced, as any writer must (read's arrays map the old file)
+    (cache / "damaged").replace(cache / "grid.npy")
     rederived = cached_affine_table(bare, DEFAULT_SURROGATE)
-    for t in (written, read, rederived):  # s: load_surrogate's table (what the other tests check against the network)
+    (cache / "bnd_tri.npy").unlink()
+    rederived_again = cached_affine_table(bare, DEFAULT_SURROGATE)
+    assert sorted(p.name for p in cache.iterdir()) == sorted(f"{f}.npy" for f in DERIVED_FIELDS)  # repaired
+    for t in (written, read, rederived, rederived_again):  # s: load_surrogate's table (what the other tests check against the network)
         assert all(np.array_equal(getattr(t, f), getattr(s, f)) and getattr(t, f).dtype == getattr(s, f).dtype
                    for f in s._fields)
 

@@ -28,11 +28,13 @@ spectrum shifted by n fine bands and aggregated into the output bands. A rotor a
 """
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from sitl.array_cache import cached_arrays
 from sitl.jit import njit
 
 from sitl.acoustics import tones
@@ -95,12 +97,21 @@ def build_emission_model(spectrum_model, *, bands: BandSet, geometry: RotorGeome
     e[:, i0:i0 + MEASURED_K.shape[0]] = to_energy(lw)
     e[:, i0 + MEASURED_K.shape[0]:] = to_energy(lw[:, -1:])  # hold the top band above 11.6 kHz
     agg = aggregation_matrix(fine_k, bands)
-    nf = fine_k.shape[0]
-    table = np.empty((SHIFT_MAX - SHIFT_MIN + 1, zeta.shape[0], bands.n))
-    for row, n in enumerate(range(SHIFT_MIN, SHIFT_MAX + 1)):
-        src = np.arange(nf) + n  # band k of the shifted spectrum reads band k + n of the reference
-        shifted = np.where(src[None, :] < 0, 0.0, e[:, np.clip(src, 0, nf - 1)])
-        table[row] = shifted @ agg.T
+
+    def derive():
+        nf = fine_k.shape[0]
+        table = np.empty((SHIFT_MAX - SHIFT_MIN + 1, zeta.shape[0], bands.n))
+        for row, n in enumerate(range(SHIFT_MIN, SHIFT_MAX + 1)):
+            src = np.arange(nf) + n  # band k of the shifted spectrum reads band k + n of the reference
+            shifted = np.where(src[None, :] < 0, 0.0, e[:, np.clip(src, 0, nf - 1)])
+            table[row] = shifted @ agg.T
+        return {"table": table}
+
+    # ~45 ms per process to derive; keyed by its inputs and this code
+    h = hashlib.sha1(repr((SHIFT_MIN, SHIFT_MAX, e.shape, agg.shape, np.__version__)).encode())
+    for part in (e.tobytes(), agg.tobytes(), Path(__file__).read_bytes()):
+        h.update(part)
+    table = cached_arrays("emission_table", h.hexdigest(), ("table",), derive)["table"]
     rpm_ref = float(np.mean(spectrum_model.reference_rpm))
     f_lo = float(fine_edges_Hz(MEASURED_K[:1])[0][0])
     n_harm = tones.n_unmeasured_harmonics(geometry.n_blades, rpm_ref, f_lo) if tones_enabled else 0

@@ -21,10 +21,10 @@ process starts without deriving it again.
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
 import numpy as np
+from sitl.array_cache import cached_arrays
 from sitl.jit import njit
 
 from sitl.aero.surrogate_network import (
@@ -298,32 +298,19 @@ _TABLE_FIELDS = DERIVED_FIELDS  # what with_affine_table derives
 
 
 def cached_affine_table(s: RotorSurrogate, weights: Path, cells: tuple[int, int] = GRID_CELLS) -> RotorSurrogate:
-    """:func:`with_affine_table` of the surrogate loaded from ``weights``, read from the numba cache
-    directory when derived before (keyed by the weights, this code and the library versions);
-    derived and written there otherwise. No cache directory, or one that cannot be written: derived."""
-    directory = os.environ.get("NUMBA_CACHE_DIR")
-    if not directory:
-        return with_affine_table(s, cells)
+    """:func:`with_affine_table` of the surrogate loaded from ``weights``, mapped from the cache when
+    derived before (sitl.array_cache; keyed by the weights, this code and the library versions)."""
     from sitl.aot import numba_stamp
 
     h = hashlib.sha1(repr((tuple(cells), np.__version__, numba_stamp())).encode())
     for p in (weights, Path(__file__), Path(__file__).with_name("surrogate_network.py")):
         h.update(p.read_bytes())
-    path = Path(directory) / f"surrogate_table_{h.hexdigest()[:16]}.npz"
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            return s._replace(**{name: z[name] for name in _TABLE_FIELDS})
-    except (OSError, KeyError, ValueError):
-        pass  # not derived yet (or a partial file): derive it
-    t = with_affine_table(s, cells)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")
-        np.savez(tmp, **{name: getattr(t, name) for name in _TABLE_FIELDS})
-        tmp.replace(path)
-    except OSError:
-        pass
-    return t
+
+    def derive():
+        t = with_affine_table(s, cells)
+        return {name: getattr(t, name) for name in _TABLE_FIELDS}
+
+    return s._replace(**cached_arrays("surrogate_table", h.hexdigest(), _TABLE_FIELDS, derive))
 
 
 def affine_table_coverage(s: RotorSurrogate) -> dict:
