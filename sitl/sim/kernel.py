@@ -67,11 +67,12 @@ def _level_on_ground(pos, vel, quat, rate):
 
 
 @njit(cache=True, _nrt=False)
-def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch):
+def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch, full_record):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
     noise: (n_steps, 3) standard normals for the turbulence of these steps; scratch:
-    sitl.sim.state.StepScratch.
+    sitl.sim.state.StepScratch; full_record False: only the lean fields are written (the rest of
+    each row is left as it was; 10 % of the step's time, measured).
     Returns the number of steps taken (fewer when the flight ends and
     nav.stop_on_end is set: mission complete, crash or stall).
     """
@@ -244,24 +245,13 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             if nav.still_t_s >= fp.stall_timeout_s and nav.end == END_NONE:
                 nav.end = END_STALLED
 
-        # --- record row
+        # --- record row: the lean fields (sitl.sim.record.LEAN_FIELDS), then the rest for a full record
         r = row0 + k
         rec.t_s[r] = nav.time_s
         for i in range(3):
             rec.position_ned_m[r, i] = pos[i]
-            rec.velocity_ned_m_s[r, i] = vel[i]
-            rec.rates_body_rad_s[r, i] = rate[i]
-            rec.position_sp_ned_m[r, i] = pos_sp[i]
-            rec.velocity_sp_ned_m_s[r, i] = vel_sp[i]
-            rec.acceleration_sp_ned_m_s2[r, i] = acc_sp[i]
-            rec.thrust_sp_ned[r, i] = thr_sp[i]
-            rec.rates_sp_body_rad_s[r, i] = rate_sp[i]
-            rec.torque_sp_norm[r, i] = torque_sp[i]
-            rec.wind_ned_m_s[r, i] = st.wind_ned[i]
         for i in range(4):
             rec.quaternion_wxyz[r, i] = quat[i]
-            rec.attitude_sp_wxyz[r, i] = q_sp[i]
-            rec.motor_cmd_norm[r, i] = st.u[i]
             rec.rotor_rpm[r, i] = rpm_i[i]
             rec.rotor_thrust_N[r, i] = thrust_i[i]
             rec.rotor_torque_Nm[r, i] = torque_i[i]
@@ -269,14 +259,28 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
         rec.euler_rad[r, 0] = ro
         rec.euler_rad[r, 1] = pi_
         rec.euler_rad[r, 2] = ya
-        ro, pi_, ya = quat_to_euler(q_sp)
-        rec.euler_sp_rad[r, 0] = ro
-        rec.euler_sp_rad[r, 1] = pi_
-        rec.euler_sp_rad[r, 2] = ya
         rec.thrust_sp_norm[r] = collective
-        rec.thrust_total_N[r] = thrust_total
         rec.power_W[r] = power
         rec.mission_item[r] = nav.mission_item
-        rec.landed[r] = nav.contact
+        if full_record:
+            for i in range(3):
+                rec.velocity_ned_m_s[r, i] = vel[i]
+                rec.rates_body_rad_s[r, i] = rate[i]
+                rec.position_sp_ned_m[r, i] = pos_sp[i]
+                rec.velocity_sp_ned_m_s[r, i] = vel_sp[i]
+                rec.acceleration_sp_ned_m_s2[r, i] = acc_sp[i]
+                rec.thrust_sp_ned[r, i] = thr_sp[i]
+                rec.rates_sp_body_rad_s[r, i] = rate_sp[i]
+                rec.torque_sp_norm[r, i] = torque_sp[i]
+                rec.wind_ned_m_s[r, i] = st.wind_ned[i]
+            for i in range(4):
+                rec.attitude_sp_wxyz[r, i] = q_sp[i]
+                rec.motor_cmd_norm[r, i] = st.u[i]
+            ro, pi_, ya = quat_to_euler(q_sp)
+            rec.euler_sp_rad[r, 0] = ro
+            rec.euler_sp_rad[r, 1] = pi_
+            rec.euler_sp_rad[r, 2] = ya
+            rec.thrust_total_N[r] = thrust_total
+            rec.landed[r] = nav.contact
         steps += 1
     return steps

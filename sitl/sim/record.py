@@ -46,6 +46,11 @@ FIELDS: dict[str, tuple[int, str]] = {
     "landed": (0, "1 while in ground contact"),
 }
 
+# What a lean record keeps (Simulation(full_record=False)): the arrays the tuner's cost, its abort
+# rules and the acoustic models read. A campaign's evaluations fly lean and the best and first
+# flights are flown again in full; the flight itself is the same either way.
+LEAN_FIELDS = ("t_s", "position_ned_m", "euler_rad", "mission_item", "thrust_sp_norm", "power_W",
+               "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")
 
 ROW_BYTES = 8 * sum(max(cols, 1) for cols, _ in FIELDS.values())  # float64 columns
 GROW_ROWS = 16384  # 8.7 MB per growth step
@@ -127,9 +132,10 @@ class FlightRecord:
         return int(self.arrays["t_s"].shape[0])
 
     @classmethod
-    def from_buffers(cls, buf: RecordBuffers, n: int, meta: dict, copy: bool = True) -> "FlightRecord":
+    def from_buffers(cls, buf: RecordBuffers, n: int, meta: dict, copy: bool = True,
+                     fields=FIELDS) -> "FlightRecord":
         """The first n rows of buf; copy=False hands over views (for a vehicle that flies no more)."""
-        rows = {name: getattr(buf, name)[:n] for name in FIELDS}
+        rows = {name: getattr(buf, name)[:n] for name in fields}
         return cls({k: v.copy() for k, v in rows.items()} if copy else rows, dict(meta))
 
     def slice(self, start: int, stop: int | None = None) -> "FlightRecord":

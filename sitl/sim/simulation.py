@@ -19,8 +19,8 @@ from sitl.params.physical import check_physical
 from sitl.params.store import ParamStore, load_params
 from sitl.sim.state import new_scratch, new_state
 from sitl.errors import SitlError
-from sitl.sim.record import (FIELDS, GROW_ROWS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers, grow_buffers,
-                             max_rows, record_bytes)
+from sitl.sim.record import (FIELDS, GROW_ROWS, LEAN_FIELDS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers,
+                             grow_buffers, max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
 
@@ -42,12 +42,16 @@ class Simulation:
 
     Parameters: ``vehicle`` (YAML path, mapping or None for the default airframe),
     ``params`` (mapping or .params/.yaml path, applied on top of the airframe),
-    ``seed`` (turbulence), ``wind`` (Dryden turbulence and mean wind on/off).
+    ``seed`` (turbulence), ``wind`` (Dryden turbulence and mean wind on/off), ``full_record``
+    (False: the record holds only sitl.sim.record.LEAN_FIELDS, what scoring reads; the flight is
+    the same).
     """
 
     def __init__(self, vehicle=None, params=None, seed: int | None = None, wind: bool = True,
-                 max_record_bytes: int = MAX_RECORD_BYTES):
+                 max_record_bytes: int = MAX_RECORD_BYTES, full_record: bool = True):
         self.max_record_rows = max_rows(max_record_bytes)
+        self.full_record = bool(full_record)
+        self._fields = FIELDS if self.full_record else LEAN_FIELDS
         self.airframe = load_airframe(vehicle)
         self.params = ParamStore(self.airframe.params, source=self.airframe.source)
         self.params.update(load_params(params))
@@ -128,7 +132,7 @@ class Simulation:
     def record_view(self, start: int = 0, stop: int | None = None) -> dict[str, np.ndarray]:
         """Views (no copy) of record rows [start, stop); valid until the next step()."""
         stop = self._rows if stop is None else min(int(stop), self._rows)
-        return {name: getattr(self._buf, name)[start:stop] for name in FIELDS}
+        return {name: getattr(self._buf, name)[start:stop] for name in self._fields}
 
     # --- stepping -------------------------------------------------------------
     def check_record_room(self, n_steps: int) -> None:
@@ -172,7 +176,7 @@ class Simulation:
         if short > 0:
             self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
         done = _kernel()(n_steps, self.state, self.fp, self.bp, self._mission_array, self.surrogate,
-                         self._pending_noise[:n_steps], self._buf, self._rows, self._scratch)
+                         self._pending_noise[:n_steps], self._buf, self._rows, self._scratch, self.full_record)
         self._pending_noise = self._pending_noise[done:]
         self._rows += done
         return done
@@ -217,6 +221,8 @@ class Simulation:
 
     def view(self, name: str, start: int = 0, stop: int | None = None) -> np.ndarray:
         """Read-only view of one record field's rows [start, stop) (no copy; valid until the next step)."""
+        if name not in self._fields:
+            raise KeyError(f"{name}: not in this vehicle's lean record (Simulation(full_record=False))")
         a = getattr(self._buf, name)[start:self._rows if stop is None else min(stop, self._rows)]
         a = a.view()
         a.flags.writeable = False
@@ -228,7 +234,7 @@ class Simulation:
         copy=False: views of the vehicle's buffers, for a caller done with this vehicle (the
         next step() or reset() may overwrite or replace them).
         """
-        rec = FlightRecord.from_buffers(self._buf, self._rows, self.meta(), copy=copy)
+        rec = FlightRecord.from_buffers(self._buf, self._rows, self.meta(), copy=copy, fields=self._fields)
         return rec if start == 0 else rec.slice(start)
 
     def meta(self) -> dict:

@@ -19,16 +19,19 @@ import json
 import math
 import time
 
+from sitl.sim.record import LEAN_FIELDS
 from tuner.backends.base import EvalRequest, EvalResult, EvalSetup
 from tuner.cost import flight_cost
 from tuner.feasibility import AbortMonitor, abort_reason_for_end
 from tuner.waypoints import mission_targets_ned
 
 
-def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, abort=None):
+def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, abort=None,
+                full_record: bool = True):
     """Fly ``mission`` with ``params``; return (record, abort_reason or None).
 
     ``abort``: an :class:`~tuner.feasibility.AbortSpec` (None or disabled: fly to the end).
+    ``full_record`` False: the record holds only :data:`SCORED_FIELDS` (same flight, same cost).
     The record's meta gains ``time_limit_s`` and, when aborted, ``abort_reason``; its
     ``end_reason`` says ``aborted: <criterion>`` or ``time_limit`` where the core says ``running``.
     """
@@ -36,7 +39,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     from sitl.control.nav_state import MODE_MISSION
 
     m = _mission(mission)
-    sim = Simulation(vehicle=vehicle, params=params, seed=seed, wind=wind)
+    sim = Simulation(vehicle=vehicle, params=params, seed=seed, wind=wind, full_record=full_record)
     sim.set_mission(m)
     sim.arm()
     sim.set_mode(MODE_MISSION)
@@ -66,9 +69,9 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     return _conclude(sim.record(copy=False), monitor, cut, m.time_limit_s)  # this vehicle flies no more
 
 
-# The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only these.
-SCORED_FIELDS = ("t_s", "position_ned_m", "euler_rad", "mission_item", "thrust_sp_norm", "power_W",
-                 "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")
+# The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only
+# these, and an evaluation that returns no record flies only these (the vehicle's lean record).
+SCORED_FIELDS = LEAN_FIELDS
 
 
 # Every flight starts on the ground at the NED origin (sitl.sim.state.new_state; the MAVLink
@@ -152,7 +155,7 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
         params = vehicle_values({**setup.fixed_params, **req.params})
         seed = setup.seed if req.seed is None else req.seed
         rec, reason = fly_mission(setup.mission, params, seed=seed, wind=setup.wind, vehicle=setup.vehicle,
-                                  abort=setup.cost.abort)
+                                  abort=setup.cost.abort, full_record=req.want_record)
     except SitlError as exc:
         # The vehicle refuses the values (NaN, PX4 hard limits): this candidate cannot be flown.
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
