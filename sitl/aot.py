@@ -317,13 +317,31 @@ def build(force: bool = False, verbose: bool = True) -> Path:
             raise RuntimeError("the sources changed during the build; run it again")
         shutil.rmtree(dest, ignore_errors=True)
         os.replace(staged, dest)
-    for old in cache_root().glob("aot-*"):
-        if old != dest:
-            shutil.rmtree(old, ignore_errors=True)
+    prune_builds(dest)
     if verbose:
         print(f"sitl.aot: built {len(entries)} entry points in {time.perf_counter() - t0:.0f} s ({dest})",
               file=sys.stderr)
     return dest
+
+
+KEEP_BUILDS = 4  # the new one and the three built before it
+
+
+def _mtime(p: Path) -> float:
+    try:
+        return p.stat().st_mtime
+    except OSError:
+        return 0.0
+
+
+def prune_builds(dest: Path) -> None:
+    """Remove older builds but the newest few: two checkouts (worktrees, branches) on one machine each keep
+    theirs instead of rebuilding in turn. A build is ~1.5 MB."""
+    import shutil
+
+    builds = sorted((p for p in cache_root().glob("aot-*") if p != dest), key=_mtime, reverse=True)
+    for old in builds[KEEP_BUILDS - 1:]:
+        shutil.rmtree(old, ignore_errors=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -130,3 +130,20 @@ def test_a_tuple_passed_again_reuses_its_key_and_a_new_one_is_keyed_afresh():
         assert k._argkey((t64, 2)) == argkey((t64, 2))
     assert k._argkey((t32, 2)) == argkey((t32, 2)) != argkey((t64, 2))
     assert k._argkey((t64, 2.0)) == argkey((t64, 2.0)) != argkey((t64, 2))
+
+
+def test_a_build_keeps_the_three_newest_other_builds(tmp_path, monkeypatch):
+    import os
+
+    from sitl import aot
+
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    root = tmp_path / "sitl-numba"
+    for i in range(6):
+        d = root / f"aot-old{i}"
+        d.mkdir(parents=True)
+        os.utime(d, (1000.0 + i, 1000.0 + i))
+    new = root / "aot-new"
+    new.mkdir()
+    aot.prune_builds(new)
+    assert sorted(p.name for p in root.iterdir()) == ["aot-new", "aot-old3", "aot-old4", "aot-old5"]
