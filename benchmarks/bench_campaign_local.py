@@ -30,7 +30,9 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", help="run directory (default: a temporary one)")
     args = ap.parse_args()
+    from sitl.process_env import one_blas_thread
 
+    one_blas_thread()  # as the tuner's command line does; the side-by-side processes below inherit it
     from sitl.params.store import read_params_file
 
     from tuner.backends.base import EvalRequest, EvalSetup
