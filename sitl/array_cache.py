@@ -39,9 +39,12 @@ def cached_arrays(kind: str, key: str, names: tuple[str, ...],
     arrays = _mapped(directory)
     if arrays is not None and set(arrays) == set(names):
         return arrays
+    # Found but unreadable or incomplete (a file edited or removed by hand): replaced below. Not found:
+    # another process may be writing it now, and its rename wins over ours.
+    damaged = directory.exists()
     arrays = {name: np.ascontiguousarray(a) for name, a in derive().items()}
     try:
-        if directory.exists():  # damaged (a file edited or removed by hand): replace it
+        if damaged:
             shutil.rmtree(directory, ignore_errors=True)
         directory.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(dir=directory.parent, prefix=f".{directory.name}."))
