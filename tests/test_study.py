@@ -129,9 +129,18 @@ def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (out / "study.json").exists()
+    # the evaluations the unfinished campaigns had flown (whole lines: a torn last one is flown again)
+    flown = {}
+    for h in out.glob("campaigns/*/*/history.jsonl"):
+        if not (h.parent / "summary.json").is_file():
+            flown[h.parent] = [ln for ln in h.read_bytes().splitlines(keepends=True) if ln.endswith(b"\n")]
+    assert any(flown.values())
     # THEN the resumed study flies what is missing, once, and reports the same numbers
     r = run("--resume", out, "--quiet")
     assert r.returncode == 0, r.stderr
+    for cell, lines in flown.items():  # continued from their checkpoints, not started again
+        assert (cell / "history.jsonl").read_bytes().startswith(b"".join(lines)), cell
+        assert json.loads((cell / "summary.json").read_text())["sessions"] == 2, cell
     for cell_dir in (whole / "campaigns").glob("*/*"):
         a = {e["index"]: e["cost"] for e in history(cell_dir / "history.jsonl")}
         h = history(out / cell_dir.relative_to(whole) / "history.jsonl")

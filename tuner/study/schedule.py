@@ -36,14 +36,16 @@ _WEIGHT = {"bo": 3.0, "td3": 1.5, "sac": 1.5}
 
 def campaign_state(run_dir: Path) -> str:
     """``finished``, ``resumable`` (a checkpoint to continue from) or ``new``."""
-    summary = run_dir / "summary.json"
-    if summary.is_file():
+    from tuner.run_dir import RunPaths
+
+    paths = RunPaths(run_dir)
+    if paths.summary.is_file():
         try:
-            if json.loads(summary.read_text()).get("status") == "finished":
+            if json.loads(paths.summary.read_text()).get("status") == "finished":
                 return "finished"
         except json.JSONDecodeError:
             pass
-    return "resumable" if (run_dir / "checkpoint.pkl").is_file() else "new"
+    return "resumable" if paths.checkpoint.is_file() else "new"
 
 
 def _watch_parent(parent: int) -> None:
