@@ -64,7 +64,7 @@ def test_two_sitl_processes_give_the_local_backends_costs(setup, local_results):
     # THEN every cost (and term) agrees to 1e-6 relative, aborted flights included
     for local, mav in zip(local_results, got):
         assert_same_result(local, mav)
-        assert mav.attempts == 1 and mav.index == local.index
+        assert (mav.attempts, mav.retried, mav.index) == (1, [], local.index)
     assert local_results[2].metrics["abort_reason"] is not None  # the abort path was exercised
     assert not got[3].ok and "MPC_XY_P" in got[3].error  # refused by the vehicle, as in-process
     # AND the vehicles are gone once the backend is closed
@@ -127,6 +127,7 @@ def test_a_sitl_killed_mid_evaluation_is_restarted_and_the_evaluation_flown_agai
     # THEN a new vehicle flew it again, with the same cost
     assert new_pid != pid
     assert res.ok and res.attempts >= 2, res.error
+    assert len(res.retried) == res.attempts - 1 and "died" in res.retried[0], res.retried  # and why
     assert_same_result(local_results[1], res)
 
 

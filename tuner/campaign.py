@@ -5,7 +5,8 @@ The run directory and its checkpoints are :mod:`tuner.run_dir`'s, the history
 :mod:`tuner.summary`'s. A history line holds ``index`` (the candidate id),
 ``params``, ``x`` (unit cube), ``cost``, ``terms``, ``raw``, ``metrics``,
 ``wall_s`` (the evaluation), ``t_s`` (campaign clock when it finished, summed
-over sessions), ``ok``, ``error``, ``attempts``; a multi-objective run's also
+over sessions), ``ok``, ``error``, ``attempts`` (and ``retried``, why each earlier attempt was flown
+again, when there was one); a multi-objective run's also
 ``objectives``, ``violation``, ``generation`` and ``hypervolume`` (of the front of
 every evaluation in the history so far, :mod:`tuner.objectives`), a robust one's
 ``per_seed`` (:mod:`tuner.robust`).
@@ -345,6 +346,8 @@ class _Loop:
             "error": res.error,
             "attempts": res.attempts,
         }
+        if res.retried:
+            entry["retried"] = list(res.retried)
         if res.per_seed is not None:
             entry["per_seed"] = res.per_seed
         if self.tracker is not None:

@@ -75,6 +75,7 @@ class EvalResult:
     cpu_s: float = 0.0  # CPU seconds the evaluation took in the tuner's own processes (0: flown elsewhere)
     error: str | None = None
     attempts: int = 1
+    retried: list = field(default_factory=list)  # why each earlier attempt was flown again (one line each)
     record: object = None  # FlightRecord when requested
     swl_dB: object = None  # per-row SWL when requested and available
     per_seed: list | None = None  # robust scoring: each turbulence seed's result (tuner.robust)

@@ -167,6 +167,7 @@ class MavlinkBackend(Backend):
             # The seed is the setup's (the reset sets it), as Simulation(seed=) overrides SIM_SEED.
             values.pop("SIM_SEED", None)
             why = ""
+            retried = []
             for attempt in range(1, self.max_attempts + 1):
                 try:
                     rec = vehicle.fly(values, whole=req.want_record)
@@ -174,6 +175,7 @@ class MavlinkBackend(Backend):
                     return EvalResult.failure(req, str(exc), time.perf_counter() - t0, attempt)
                 except _Retry as exc:
                     why = str(exc)
+                    retried.append(why)
                     if attempt < self.max_attempts:
                         try:
                             vehicle.recover()
@@ -186,6 +188,7 @@ class MavlinkBackend(Backend):
                 rec, reason = conclude_record(rec, self.setup.cost.abort, self.time_limit_s)
                 res = score_flight(self.setup, req, rec, reason, t0)
                 res.attempts = attempt
+                res.retried = retried
                 return res
             return EvalResult.failure(req, f"{why} ({self.max_attempts} attempts)", time.perf_counter() - t0,
                                       self.max_attempts)
