@@ -28,6 +28,7 @@ class Records:
         deadline = link.clock() + timeout_s
         poll_every = 0.25
         next_poll = link.clock() + poll_every
+        unanswered = 0
         while link.clock() < deadline:
             for _ in link.messages(0.05):
                 if link.records_closed is not None and link.records_closed > after:
@@ -35,8 +36,17 @@ class Records:
             if link.clock() > next_poll:  # the announcement is a UDP packet too: ask now and then
                 poll_every = min(2.0, 2.0 * poll_every)  # a long flight is not polled at 4 Hz
                 next_poll = link.clock() + poll_every
-                if self.last_number() > after:
-                    return link.records_closed
+                try:
+                    if self.last_number() > after:
+                        return link.records_closed
+                    unanswered = 0
+                except LinkError:
+                    # A poll is only a second way to learn of the record: one that a vehicle too busy
+                    # for a few seconds (a loaded machine) leaves unanswered is waited past; a second
+                    # in a row means the vehicle is gone.
+                    unanswered += 1
+                    if unanswered > 1:
+                        raise
         raise LinkError(f"no flight record after {after} within {timeout_s:g} s")
 
     def index(self) -> dict:
