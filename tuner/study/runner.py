@@ -50,9 +50,7 @@ def study_for_resume(root: Path, config: str | None = None, *, backend: str | No
 
 def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict:
     """Run what is missing and write study.json, report.md, figures and study.rrd; returns study.json's content."""
-    from tuner.study.generalise import run_generalisation
     from tuner.study import wall_time
-    from tuner.study.schedule import make_pool, run_campaigns, stop_pool
 
     root.mkdir(parents=True, exist_ok=True)
     lock = open(root / ".lock", "w")
@@ -68,15 +66,7 @@ def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict
         wall_time.begin(root, resume)
         how = "failed"
         try:
-            pool = make_pool(study.workers)
-            try:
-                run_campaigns(study.campaigns, root, pool, progress=progress)
-                gen = run_generalisation(study, root, pool)
-            except BaseException:
-                stop_pool(pool)
-                raise
-            pool.shutdown(wait=True)
-            res = write_outputs(study, root, gen)
+            res = write_outputs(study, root, _fly(study, root, progress))
             how = "finished"
             return res
         except KeyboardInterrupt:
@@ -87,6 +77,22 @@ def run_study(study, root: Path, *, resume: bool, progress: bool = True) -> dict
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
         lock.close()
+
+
+def _fly(study, root: Path, progress: bool) -> dict:
+    """The campaigns still missing, then the generalisation flights (their results); the workers stop on any error."""
+    from tuner.study.generalise import run_generalisation
+    from tuner.study.schedule import make_pool, run_campaigns, stop_pool
+
+    pool = make_pool(study.workers)
+    try:
+        run_campaigns(study.campaigns, root, pool, progress=progress)
+        gen = run_generalisation(study, root, pool)
+    except BaseException:
+        stop_pool(pool)
+        raise
+    pool.shutdown(wait=True)
+    return gen
 
 
 def write_outputs(study, root: Path, gen: dict | None) -> dict:
