@@ -75,3 +75,53 @@ def test_an_infeasible_real_flight_is_cut_and_scored_the_same_whatever_the_check
         assert res.metrics["flight_time_s"] == pytest.approx(5.0, abs=0.01)
         assert res.terms["abort"] == spec.abort_penalty and res.terms["no_movement"] == spec.no_movement_penalty
     assert costs[0] == costs[1]
+
+
+@pytest.mark.parametrize("params, reason", [({"MPC_THR_MAX": 0.3}, "no_movement"),
+                                            ({}, None)])
+def test_the_compiled_checked_flight_flies_and_judges_the_rows_the_python_loop_does(params, reason):
+    from conftest import MISSIONS
+    from sitl.control.nav_state import MODE_MISSION
+    from sitl.sim.simulation import Simulation
+    from sitl.mission.mission import load_mission
+    from tuner.waypoints import mission_targets_ned
+
+    mission = load_mission(str(MISSIONS / "composite_train.yaml"))
+    spec = AbortSpec(check_interval_s=2.0, first_waypoint_timeout_s=20.0)
+    chunk = int(round(spec.check_interval_s / DT))
+    n_total = int(round(mission.time_limit_s / DT))
+
+    def vehicle():
+        sim = Simulation(params=params, seed=3, wind=True, full_record=False)
+        sim.set_mission(mission)
+        sim.arm()
+        sim.set_mode(MODE_MISSION)
+        meta = sim.meta()
+        mon = AbortMonitor(spec, mission_targets_ned(meta["waypoints_ned_m"], meta["waypoint_commands"],
+                                                     [0.0, 0.0, 0.0]), [0.0, 0.0, 0.0])
+        return sim, mon
+
+    # GIVEN the same vehicle flown twice: checked chunk by chunk from Python, and in one compiled call
+    sim_a, mon_a = vehicle()
+    bad_a = None
+    while sim_a.rows < n_total:
+        r0 = sim_a.rows
+        ran = sim_a.step(min(chunk, n_total - r0))
+        bad = mon_a.update(sim_a.view("t_s", r0), sim_a.view("position_ned_m", r0), sim_a.view("mission_item", r0))
+        if bad is not None:
+            bad_a = r0 + bad
+            break
+        if ran == 0 or sim_a.ended:
+            break
+    sim_b, mon_b = vehicle()
+    bad_b = mon_b.fly(sim_b, n_total, chunk)
+    # THEN the rows flown, the verdict and the failing row are the same
+    assert mon_a.reason == mon_b.reason == reason
+    assert bad_a == bad_b and mon_a.abort_time_s == mon_b.abort_time_s
+    assert sim_a.rows == sim_b.rows and (reason is not None or sim_b.ended)
+    for name in ("t_s", "position_ned_m", "mission_item", "rotor_rpm"):
+        assert np.array_equal(sim_a.view(name), sim_b.view(name))
+    # AND the turbulence stream continues where the flight stopped (noise for unflown steps stays queued)
+    sim_a.step(10)
+    sim_b.step(10)
+    assert np.array_equal(sim_a.view("position_ned_m"), sim_b.view("position_ned_m"))

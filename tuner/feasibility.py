@@ -118,3 +118,29 @@ class AbortMonitor:
         self.reason = REASONS[code]
         self.abort_time_s = float(t[row])
         return int(row)
+
+    def fly(self, sim, n_steps: int, chunk_steps: int) -> int | None:
+        """Fly ``sim`` (a :class:`sitl.sim.simulation.Simulation`) up to n_steps, checking every
+        chunk_steps as :meth:`update` would; return the failing row (from the rows sim had) or None.
+
+        The same rows, checks and verdict as calling ``sim.step(chunk_steps)`` and :meth:`update`
+        in turn, in one call into compiled code (:func:`tuner.abort_rows.fly_checked`).
+        """
+        if self.reason is not None or not self.spec.enabled:
+            sim.step(n_steps)
+            return None
+        from tuner.abort_rows import REASONS, fly_checked
+
+        s = self.spec
+        r0 = sim.rows
+        ran, row, code = sim.step_with(fly_checked, n_steps, int(chunk_steps), self.start, self.targets, self._d0,
+                                       self._carry, s.no_movement_after_s, s.min_displacement_m,
+                                       s.first_waypoint_timeout_s, s.diverge_margin_m)
+        if row < 0:
+            self._rows_seen += ran
+            return None
+        self._rows_seen += row + 1
+        self.reason = REASONS[code]
+        self.abort_time_s = float(sim.view("t_s", r0 + row, r0 + row + 1)[0])
+        return int(row)
+

@@ -109,7 +109,10 @@ class Simulation:
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
         self._stall_timeout_s = self.mission.stall_timeout_s
-        self._bind()
+        # Only the stall timeout and the mission array depend on the mission: a whole _bind() is ~1 ms
+        # of parameter look-ups, once per tuner evaluation.
+        self.fp = self.fp._replace(stall_timeout_s=float(self._stall_timeout_s))
+        self._mission_array = self.mission.to_array(self.params["NAV_ACC_RAD"], self.params["MPC_XY_CRUISE"])
         commander.write_new_mission(self.state.nav)
 
     # Arming and mode writes go through the commander (sitl.control.commander), as in PX4.
@@ -180,6 +183,27 @@ class Simulation:
         self._pending_noise = self._pending_noise[done:]
         self._rows += done
         return done
+
+    def step_with(self, driver, n_steps: int, *extra):
+        """Run up to n_steps control steps through a compiled ``driver`` that calls run_steps itself.
+
+        ``driver(n_steps, <run_steps's arguments after n_steps>, *extra)`` returns a tuple whose
+        first item is the steps it ran; it is returned whole. For a caller that checks rows as they
+        are flown (the tuner's abort monitor, :func:`tuner.abort_rows.fly_checked`): one call into
+        compiled code per flight, where one step() per check would unbox the kernel's arguments each
+        time. Noise and record rows are handled as step() handles them.
+        """
+        self.check_record_room(n_steps)
+        self._reserve(self._rows + n_steps)
+        short = n_steps - self._pending_noise.shape[0]
+        if short > 0:
+            self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
+        out = driver(n_steps, self.state, self.fp, self.bp, self._mission_array, self.surrogate,
+                     self._pending_noise[:n_steps], self._buf, self._rows, self._scratch, self.full_record, *extra)
+        done = int(out[0])
+        self._pending_noise = self._pending_noise[done:]
+        self._rows += done
+        return out
 
     def run(self, duration_s: float) -> int:
         n = int(round(duration_s / self.dt_s))

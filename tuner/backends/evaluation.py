@@ -55,17 +55,11 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
                                start)
         chunk = max(1, int(round(abort.check_interval_s / dt)))
     cut = None
-    while sim.rows < n_total:
-        r0 = sim.rows
-        ran = sim.step(min(chunk, n_total - r0))
-        if monitor is not None and ran:
-            rows = _rows(sim, r0, r0 + ran)
-            bad = monitor.update(*rows)
-            if bad is not None:
-                cut = r0 + bad + 1
-                break
-        if ran == 0 or sim.ended:
-            break
+    if monitor is not None:  # the chunks and their checks in one compiled call
+        bad = monitor.fly(sim, n_total, chunk)
+        cut = None if bad is None else bad + 1
+    else:
+        sim.step(n_total)
     return _conclude(sim.record(copy=False), monitor, cut, m.time_limit_s)  # this vehicle flies no more
 
 
@@ -138,11 +132,6 @@ def _mission(mission):
         _MISSIONS[key] = load_mission(copy.deepcopy(mission))
     return _MISSIONS[key]
 
-
-def _rows(sim, start: int, stop: int):
-    # Views of the rows so far, without copying the whole flight each chunk (Simulation.record copies all rows).
-    return (sim.view("t_s", start, stop), sim.view("position_ned_m", start, stop),
-            sim.view("mission_item", start, stop))
 
 
 def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
