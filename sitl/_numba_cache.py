@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-_NO_KERNELS = ("jit.py", "aot.py", "process_env.py")
+_NO_KERNELS = ("jit.py", "aot.py", "process_env.py", "file_version.py")
 
 
 def cache_root() -> Path:
@@ -48,7 +48,8 @@ def configure() -> None:
         if rel.startswith("mavlink/") or rel.rpartition("/")[2] == "cli.py" or rel in _NO_KERNELS:
             continue  # no cross-module jitted code there (mavlink/fast_frames.py is self-contained: numba's
             # own per-file stamp covers it; jit.py and aot.py only choose and build; process_env.py sets
-            # an environment variable): editing them must not force a kernel recompile
+            # an environment variable; file_version.py keys file caches): editing them must not force a
+            # kernel recompile
         h.update(rel.encode())
         h.update(text)
     cache_dir = str(cache_root() / h.hexdigest()[:16])

@@ -46,6 +46,7 @@ from sitl.aero.surrogate_network import (BATCH_BLOCK, DENSE_BLOCK, LAYER_SIZES, 
                                          _heads3)
 from sitl.aero.surrogate_table import cached_affine_table
 from sitl.errors import ConfigError
+from sitl.file_version import file_version
 from sitl.vector_math import fast_sinh
 
 DEFAULT_SURROGATE = Path(__file__).resolve().parent / "data" / "rotor_surrogate.npz"
@@ -66,10 +67,7 @@ def load_surrogate(path: str | Path | None = None) -> RotorSurrogate:
     same weights (nothing writes them).
     """
     p = Path(path) if path is not None else DEFAULT_SURROGATE
-    try:
-        key = (str(p.resolve()), p.stat().st_mtime_ns)
-    except OSError:
-        key = None
+    key = file_version(p)
     if key is not None and key in _LOADED:
         return _LOADED[key]
     try:

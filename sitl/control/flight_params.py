@@ -86,6 +86,19 @@ def _lp_alpha(cutoff_hz: float, dt: float) -> float:
     return dt / (dt + rc)
 
 
+_MIXERS: dict = {}  # allocation matrices by rotor layout (the bytes: -0.0 and 0.0 are told apart)
+
+
+def _mixer(px: list, py: list, km: list) -> np.ndarray:
+    """The allocation matrix of a rotor layout (a pseudo-inverse: ~0.3 ms, once per layout and process)."""
+    key = np.array([px, py, km], dtype=float).tobytes()
+    if key not in _MIXERS:
+        if len(_MIXERS) > 64:
+            _MIXERS.clear()
+        _MIXERS[key] = allocation_matrix(effectiveness_matrix(px, py, km))
+    return _MIXERS[key].copy()
+
+
 def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> tuple[FlightParams, BodyParams]:
     """FlightParams and BodyParams from a ParamStore-like mapping and the airframe.
 
@@ -99,7 +112,7 @@ def bind(p, airframe, *, wind_on: bool = True, stall_timeout_s: float = 5.0) -> 
     px = [p[f"CA_ROTOR{i}_PX"] for i in range(4)]
     py = [p[f"CA_ROTOR{i}_PY"] for i in range(4)]
     km = [p[f"CA_ROTOR{i}_KM"] for i in range(4)]
-    mix = allocation_matrix(effectiveness_matrix(px, py, km))
+    mix = _mixer(px, py, km)
     rate_k = np.array([p["MC_ROLLRATE_K"], p["MC_PITCHRATE_K"], p["MC_YAWRATE_K"]])
 
     def v3(a, b, c):

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from sitl.errors import ConfigError
+from sitl.file_version import file_version
 from sitl.params.store import validate
 from sitl.vehicle.rotor_layout import layout_plus, layout_x
 
@@ -128,10 +129,7 @@ def load_airframe(vehicle=None) -> Airframe:
     if isinstance(vehicle, dict):
         return airframe_from_dict(vehicle)
     p = Path(vehicle) if vehicle is not None else DEFAULT_VEHICLE
-    try:
-        key = (str(p.resolve()), p.stat().st_mtime_ns)
-    except OSError:
-        key = None
+    key = file_version(p)
     if key not in _AIRFRAMES:
         from sitl.yaml_io import read_yaml
 
