@@ -183,21 +183,27 @@ def total_variation(t_s: np.ndarray, x: np.ndarray, rate_hz: float) -> float:
     """Sum |delta| of the bin means of x (see :func:`bin_means`); NaNs are dropped first."""
     t = np.asarray(t_s, dtype=float)
     x = np.asarray(x, dtype=float)
-    ok = np.isfinite(x) & np.isfinite(t)
-    if ok.sum() < 2:
+    t, x = _finite_pairs(t, x)
+    if len(t) < 2:
         return 0.0
-    m = bin_means(t[ok], x[ok], rate_hz)
+    m = bin_means(t, x, rate_hz)
     return float(np.abs(np.diff(m)).sum())
+
+
+def _finite_pairs(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The samples where both t and x are finite (the arrays themselves when all are: no copies)."""
+    ok = np.isfinite(x) & np.isfinite(t)
+    return (t, x) if ok.all() else (t[ok], x[ok])
 
 
 def time_integral(t_s: np.ndarray, x: np.ndarray) -> float:
     """Trapezoidal integral of x over t (NaN samples dropped)."""
     t = np.asarray(t_s, dtype=float)
     x = np.asarray(x, dtype=float)
-    ok = np.isfinite(x) & np.isfinite(t)
-    if ok.sum() < 2:
+    t, x = _finite_pairs(t, x)
+    if len(t) < 2:
         return 0.0
-    return float(np.trapezoid(x[ok], t[ok]))
+    return float(np.trapezoid(x, t))
 
 
 def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray, targets_ned_m: np.ndarray,
@@ -219,11 +225,14 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
     out = np.zeros(n)
     prev = np.asarray(start_ned_m, dtype=float).reshape(3)
     # Rows flown after waypoint j was reached, before j+1 was (item == j + 1), for every j from one
-    # stable sort rather than a comparison of every row per waypoint.
-    order = np.argsort(item, kind="stable")
+    # stable sort rather than a comparison of every row per waypoint. Items are usually reached in
+    # order: then the sort is the identity and each waypoint's rows are a slice (no gather: 3x faster).
+    in_order = bool(np.all(item[1:] >= item[:-1]))
+    order = None if in_order else np.argsort(item, kind="stable")
+    sorted_item = item if in_order else item[order]
     counts = np.arange(1, n + 1, dtype=float)
-    lo = np.searchsorted(item[order], counts, side="left")
-    hi = np.searchsorted(item[order], counts, side="right")
+    lo = np.searchsorted(sorted_item, counts, side="left")
+    hi = np.searchsorted(sorted_item, counts, side="right")
     for j in range(n):
         p = targets[j]
         approach = p - prev
@@ -231,17 +240,18 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
         if hi[j] == lo[j]:
             continue
         nxt = targets[j + 1] - p if j + 1 < n else np.zeros(3)
-        rel = pos[order[lo[j]:hi[j]]] - p
+        rel = (pos[lo[j]:hi[j]] if in_order else pos[order[lo[j]:hi[j]]]) - p
         excess = []
-        for axes in ((0, 1), (2,)):
-            a = approach[list(axes)]
+        for axes in (slice(0, 2), slice(2, 3)):
+            a = approach[axes]
             length = float(np.linalg.norm(a))
             if length < 1e-6:
                 excess.append(0.0)
                 continue
             u = a / length
-            allowed = max(0.0, float(nxt[list(axes)] @ u))
-            along = rel[:, list(axes)] @ u
+            allowed = max(0.0, float(nxt[axes] @ u))
+            # a contiguous (rows, k) operand, as a column gather makes it: the same matmul, the same bits
+            along = np.ascontiguousarray(rel[:, axes]) @ u
             along = along[np.isfinite(along)]
             excess.append(max(0.0, float(along.max()) - allowed) if along.size else 0.0)
         out[j] = math.hypot(*excess)
@@ -325,7 +335,9 @@ def flight_cost(rec, spec: CostSpec, swl_dB: np.ndarray | None = None, abort_rea
         if not spec.acoustics:
             noise_model = "off"
     # C_nm
-    disp = float(np.linalg.norm(pos - start, axis=1).max()) if n else 0.0
+    # max |p - p_0| as sqrt(max |p - p_0|^2): np.linalg.norm's sums, one square root (sqrt is monotonic)
+    d = pos - start
+    disp = float(np.sqrt(np.add.reduce(d * d, axis=1).max())) if n else 0.0
     raw["no_movement"] = spec.no_movement_penalty if disp < spec.no_movement_threshold_m else 0.0
     raw["abort"] = spec.abort_penalty if abort_reason is not None else 0.0
 
