@@ -241,6 +241,7 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
     term = np.empty(m_max)
     total = np.empty(m_max)
     tone_e = np.zeros((max(n_harm, 1), m_max))  # > 0: energy; 0: none; < 0: compute it the slow way
+    band_at = np.zeros((max(n_harm, 1), n_rot), dtype=np.int64)
     f_lo = band_lo[0]
     f_hi = band_hi[nb - 1]
     sigma_max = nsh - 1.000001
@@ -311,7 +312,15 @@ def _source_kernel(cos_zeta, rpm, thrust, torque, with_tones, out, per_rotor, ke
                         e = tone_e[h, p]
                         if e == 0.0:
                             continue
-                        b = np.searchsorted(band_hi, (h + 1) * n_blades * rpm[i, r] / 60.0, side="right")
+                        # searchsorted(band_hi, f, side="right"), walked from this tone's band at the
+                        # last step: it rarely moves, and the binary search was ~8 % of this kernel
+                        f = (h + 1) * n_blades * rpm[i, r] / 60.0
+                        b = band_at[h, r]
+                        while b > 0 and band_hi[b - 1] > f:
+                            b -= 1
+                        while b < nb and band_hi[b] <= f:
+                            b += 1
+                        band_at[h, r] = b
                         if e < 0.0:  # beyond the fixed series' range: the general one
                             e = tones.tone_energy(h + 1, n_blades, rpm[i, r] * (2.0 * math.pi / 60.0), thrust[i, r],
                                                   torque[i, r], cos_zeta[i], r_eff, blade_vol, c0, rho0)
