@@ -218,3 +218,22 @@ def test_the_loop_reads_time_from_the_injected_clock_and_builds_one_backend(tmp_
     assert summary["wall_s"] % 10 == 0 and summary["finished_at"] == "2030-01-02T00:00:00+00:00"
     assert [e["t_s"] % 10 for e in history(tmp_path / "run")] == [0.0] * summary["evaluations"]
     assert len(made) == 1
+
+
+def test_a_generational_method_is_asked_for_a_whole_generation_and_checkpointed_once_for_it(tmp_path, monkeypatch):
+    from tuner.campaign import Campaign
+    from tuner.config import load_campaign
+
+    states = []
+    real = Campaign.checkpoint
+    monkeypatch.setattr(Campaign, "checkpoint", lambda self, opt, wall_s: states.append(opt.state_dict())
+                        or real(self, opt, wall_s))
+    # GIVEN GWO, 5 wolves x 3 generations, flown by 2 workers
+    cfg = load_campaign(campaign_yaml(tmp_path, population=5, iterations=3, workers=2))
+    summary = Campaign(cfg, tmp_path / "run", progress=False, write_rrd=False).run()
+    # THEN every candidate is flown once, and the optimizer is checkpointed when made, once per
+    # generation with all its members pending (not once per pair of workers), and at the end
+    assert summary["evaluations"] == 15
+    assert sorted(e["index"] for e in history(tmp_path / "run")) == list(range(15))
+    assert len(states) == 1 + 3 + 1
+    assert [len(s["pending_ids"]) for s in states[1:4]] == [5, 5, 5]

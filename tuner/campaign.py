@@ -277,7 +277,10 @@ class _Loop:
                         stop_reason = opt.stop()
                     if stop_reason is not None:
                         break
-                    cands = opt.ask(min(workers - len(inflight), room))
+                    # A generational method hands out the same candidates however it is asked: take
+                    # all there is room for, and checkpoint once for them (a checkpoint is ~2 ms of
+                    # the tuner process's CPU, which the workers share the cores with).
+                    cands = opt.ask(room if opt.batch_independent else min(workers - len(inflight), room))
                     if not cands:
                         break
                     # Pending before flown: a kill from here on re-flies them, never loses them.

@@ -91,6 +91,9 @@ class Optimizer(ABC):
     """
 
     name: ClassVar[str] = ""
+    # True where the candidates do not depend on how the caller batches its asks (a generation drawn
+    # in one go): a campaign may then ask for all it has room for at once, one checkpoint per ask.
+    batch_independent: ClassVar[bool] = False
 
     def __init__(
         self,

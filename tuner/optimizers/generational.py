@@ -30,6 +30,7 @@ class GenerationalOptimizer(Optimizer):
     """
 
     default_iterations: int | None = None
+    batch_independent = True
 
     def __init__(self, dim, seed, warm_start=None, *, population: int | None = None, iterations: int | None = None,
                  **common) -> None:
