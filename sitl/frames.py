@@ -32,7 +32,7 @@ def quat_conj(q):
     return q[0], -q[1], -q[2], -q[3]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def quat_to_dcm(q, out):
     """Rotation matrix body -> world of unit quaternion q, written into out (3x3)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -87,14 +87,14 @@ def quat_from_euler(roll, pitch, yaw):
     return out
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def quat_to_yaw(q):
     """Heading (rad) of the z-y-x sequence, without roll and pitch."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def quat_to_euler(q):
     """(roll, pitch, yaw) in rad, z-y-x sequence."""
     w, x, y, z = q[0], q[1], q[2], q[3]

@@ -50,7 +50,7 @@ def allocation_matrix(effectiveness: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _low_high(u):
     """Least and greatest entry of u, NaN if u holds one (as ndarray.min/max; no error path, so no NRT)."""
     lo = hi = u[0]
@@ -67,7 +67,7 @@ def _low_high(u):
     return lo, hi
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def allocate(torque_sp, thrust_sp, mix, u, sat_pos, sat_neg):
     """Motor commands u (n,) in [0, 1] from normalised torque (3,) and collective thrust.
 

@@ -20,7 +20,7 @@ class AttitudeGains(NamedTuple):
     rate_max: np.ndarray  # (3,) rate setpoint limits, rad/s
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def attitude_control(q, q_sp, gains, rate_sp):
     """Write the body-rate setpoint (3,) for attitude q toward q_sp (both [w,x,y,z], body->NED)."""
     e_z = quat_body_z(q)

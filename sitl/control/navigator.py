@@ -19,7 +19,7 @@ from sitl.mission.mission import (ITEM_ACC_RAD, ITEM_CMD, ITEM_D, ITEM_E, ITEM_H
 from sitl.control.nav_state import MODE_LAND, MODE_LOITER, MODE_MISSION, MODE_RTL, MODE_TAKEOFF
 from sitl.control.trajectory_smoothing import GOAL_ACC_RAD, GOAL_ACC_UP, GOAL_CRUISE, GOAL_DN, GOAL_PIN_Z, GOAL_UP
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def set_hold_here(nav, pos):
     """Loiter where the vehicle is (pos: NED, m)."""
     nav.hold_n = pos[0]
@@ -27,7 +27,7 @@ def set_hold_here(nav, pos):
     nav.hold_d = pos[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _goal(wp, n, e, d):
     """Fly to (n, e, d) and stop there: previous, target and next waypoint all the same point."""
     for r in range(3):
@@ -36,7 +36,7 @@ def _goal(wp, n, e, d):
         wp[r, 2] = d
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _takeoff_limits(pos, fp, goal):
     """PX4: below MPC_LAND_ALT1 a take-off climbs at MPC_TKO_SPEED, accelerating over MPC_TKO_RAMP_T."""
     if -pos[2] < fp.land_alt1_m:
@@ -46,7 +46,7 @@ def _takeoff_limits(pos, fp, goal):
         goal[GOAL_PIN_Z] = 1.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _land(nav, pos, vel, fp, n, e, wp, vel_ff):
     """Descend over (n, e) (NaN: where the landing started); True once on the ground."""
     if not nav.anchored:
@@ -67,7 +67,7 @@ def _land(nav, pos, vel, fp, n, e, wp, vel_ff):
     return nav.contact and vel[2] > -0.1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def navigate(nav, pos, vel, mission, fp, dt, wp, vel_ff, goal):
     """Update mission/mode state and write the trajectory's goal for this step.
 
@@ -187,13 +187,13 @@ def navigate(nav, pos, vel, mission, fp, dt, wp, vel_ff, goal):
     return False
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _at_item(nav, mission, command):
     idx = int(nav.mission_item)
     return mission[0, ITEM_CMD] >= 0.0 and idx < mission.shape[0] and int(mission[idx, ITEM_CMD]) == command
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _rtl(nav, pos, vel, mission, fp, dt, wp, vel_ff):
     """PX4's Return: climb to RTL_RETURN_ALT, fly home, descend to RTL_DESCEND_ALT, wait
     RTL_LAND_DELAY, land (phases 0-4 in nav.rtl_phase). True at touchdown (disarm)."""

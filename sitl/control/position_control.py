@@ -33,7 +33,7 @@ class ThrustLimits(NamedTuple):
     tilt_max_rad: float
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _constrain_xy(v0x, v0y, v1x, v1y, vmax):
     """Add v1 to v0 but keep |v| <= vmax, giving v0 priority (PX4 constrainXY)."""
     sx, sy = v0x + v1x, v0y + v1y
@@ -52,7 +52,7 @@ def _constrain_xy(v0x, v0y, v1x, v1y, vmax):
     return v0x + s * v1x, v0y + s * v1y
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def position_control(pos_sp, vel_ff, pos, gain_p, vel_max_xy, vel_max_up, vel_max_dn, vel_sp):
     """Velocity setpoint from position error (P) plus feed-forward, speed-limited.
 
@@ -70,7 +70,7 @@ def position_control(pos_sp, vel_ff, pos, gain_p, vel_max_xy, vel_max_up, vel_ma
     vel_sp[2] = min(max(vz, -vel_max_up), vel_max_dn)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _limit_tilt(bx, by, bz, tilt_max_rad):
     """Limit the angle between the desired body z axis (bx, by, bz) (unit, NED) and world down; returns it."""
     if bz >= math.cos(tilt_max_rad):
@@ -82,7 +82,7 @@ def _limit_tilt(bx, by, bz, tilt_max_rad):
     return bx / h * s, by / h * s, math.cos(tilt_max_rad)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt, acc_sp, thr_sp):
     """PID velocity control plus acceleration feed-forward to a normalised NED thrust vector (PX4 _velocityControl).
 
@@ -151,7 +151,7 @@ def velocity_control(vel_sp, vel, vel_dot, vel_int, acc_ff, gains, thrust, g, dt
         vel_int[1] *= int_lim_xy / ni
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def thrust_to_attitude(thr_sp, yaw_sp, q_sp):
     """Attitude setpoint whose body z axis opposes thr_sp, with heading yaw_sp.
 
@@ -183,7 +183,7 @@ def thrust_to_attitude(thr_sp, yaw_sp, q_sp):
     return n
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _dcm_cols_to_quat(r00, r10, r20, r01, r11, r21, r02, r12, r22, q):
     tr = r00 + r11 + r22
     if tr > 0.0:

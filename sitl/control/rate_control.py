@@ -34,7 +34,7 @@ class RateState(NamedTuple):
     sat_neg: np.ndarray  # (3,) bool: ... nor lower it
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def rate_control(rate, rate_sp, ang_accel, gains, state, dt, landed, torque_sp):
     """Normalised torque (3,) into torque_sp from body rates and their setpoint (rad/s) and angular acceleration."""
     integral = state.integral

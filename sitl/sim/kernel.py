@@ -17,6 +17,15 @@ small arrays the controllers allocated, were half of the step time (perf: NRT_in
 from :class:`sitl.sim.state.StepScratch`, once per vehicle, and small results are tuples. Each function says
 ``_nrt=False`` itself, rather than inheriting it from this loop, so the machine code does not
 depend on which caller compiled a function first.
+
+The step's callees with the loop's own compile options (the controllers, allocation, navigator,
+motors, wind, frames, rigid body) are ``inline="always"``: a call that is not inlined passes each
+array as ~7 words and each NamedTuple field by field on the stack (pushes were 41 % of this loop's
+own samples and 39 % of rk4_step's, perf). Inlined, the composite mission flies in 34-36 ms
+instead of 44-46 (interleaved runs), with the same bits. Numba inlines at its own IR level,
+compiling the callee with the caller's options, so callees with other options stay calls: the
+trajectory smoother (numpy's error model) and the rotor surrogate (FMA contraction) would fly
+different numbers inlined.
 """
 from __future__ import annotations
 
@@ -44,14 +53,14 @@ from sitl.wind.rotor_gust import rotor_turbulence_thrust_N
 _STILL_RADIUS_M = 0.1  # "has not moved": stays within this radius
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _reset_controllers(st):
     for i in range(3):
         st.vel_int[i] = 0.0
         st.rate_ctl.integral[i] = 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _level_on_ground(pos, vel, quat, rate):
     """Ground contact: stop, keep only the heading (landing gear holds the vehicle level)."""
     yaw = quat_to_yaw(quat)

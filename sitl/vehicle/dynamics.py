@@ -29,7 +29,7 @@ class BodyParams(NamedTuple):
     g_m_s2: float
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def derivatives(x, thrust_N, moment_body_Nm, h_rotor_body, air_vel_ned, bp, xdot):
     """xdot = f(x, u) written into xdot (13,)."""
     qw, qx, qy, qz = x[6], x[7], x[8], x[9]
@@ -67,7 +67,7 @@ def derivatives(x, thrust_N, moment_body_Nm, h_rotor_body, air_vel_ned, bp, xdot
     xdot[12] = iv[2, 0] * tx + iv[2, 1] * ty + iv[2, 2] * tz
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def rk4_step(x, dt, thrust_N, moment_body_Nm, h_rotor_body, air_vel_ned, bp, work):
     """Advance x in place by one classical RK4 step (paper appendix 'Runge-Kutta Scheme').
 

@@ -6,13 +6,13 @@ import math
 from sitl.jit import njit
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def rotor_speed_command(u, omega_max_rad_s):
     """Paper mixer: T_i = C_T ω_i², so a normalised thrust command u gives ω = ω_max √u."""
     return omega_max_rad_s * math.sqrt(min(max(u, 0.0), 1.0))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def motor_lag(omega_rad_s, omega_cmd_rad_s, dt, tau_s):
     """Exact discretisation of ω' = (ω_cmd - ω)/τ over dt with ω_cmd held."""
     if tau_s <= 0.0:

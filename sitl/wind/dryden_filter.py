@@ -76,7 +76,7 @@ _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 _WIND_STREAM_KEY = 0x57494E44
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def _second_order_step(state, i, a, one_minus_rho2, noise):
     """Advance the (z1, z2) pair at state[i:i+2]; return the unit-variance output."""
     rho2 = 1.0 - one_minus_rho2
@@ -93,7 +93,7 @@ def _second_order_step(state, i, a, one_minus_rho2, noise):
     return (_SQRT3 * z1_new + (1.0 - _SQRT3) * z2_new) * _INV_SQRT2
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def dryden_step(filter_state, white_noise3, altitude_m, w20_m_s, airspeed_m_s, dt_s, hdbk):
     """Advance the Dryden filters by dt_s and return the turbulence at its end.
 

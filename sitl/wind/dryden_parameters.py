@@ -91,7 +91,7 @@ def dryden_parameters(altitude_m, w20_m_s, spec: str = SPEC_MIL_F_8785C):
     return tuple(np.array(x) for x in out)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def dryden_parameters_nb(altitude_m, w20_m_s, hdbk):
     """Kernel version of dryden_parameters for one altitude.
 
@@ -110,7 +110,7 @@ def dryden_parameters_nb(altitude_m, w20_m_s, hdbk):
     return sigma_u, sigma_u, sigma_w, l_u, l_u, l_w
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def mean_wind_m_s(altitude_m, w20_m_s):
     """MIL-F-8785C mean wind speed at altitude_m (m) from W20 (m/s), m/s.
 

@@ -48,7 +48,7 @@ ROTOR_GUST_ROOT_FLOOR_FRACTION = 0.01
 _TWO_PI_SQ = 2.0 * math.pi * math.pi
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def annulus_load_integral(u_inplane1_m_s, u_inplane2_m_s, w_axial_up_m_s, omega_rad_s, r_root_m, r_tip_m):
     """Paper eq. dryden_int: integral of f over the annulus [r_root, r_tip] x [0, 2 pi].
 
@@ -62,7 +62,7 @@ def annulus_load_integral(u_inplane1_m_s, u_inplane2_m_s, w_axial_up_m_s, omega_
     )
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def rotor_turbulence_thrust_N(u_inplane1_m_s, u_inplane2_m_s, w_axial_up_m_s, omega_rad_s,
                               r_root_m, r_tip_m, rho_kg_m3, blades, mean_chord_m):
     """Turbulence thrust increment of one rotor, N (positive along the rotor's thrust).
