@@ -40,7 +40,7 @@ from sitl.jit import njit
 from sitl.acoustics.emission import (_corner_weights, _speed_scaling, _table_value, _tones_into as tones_into,
                                      _zeta_node, rotor_energy_into)
 from sitl.acoustics.geometry import rotation_matrices
-from sitl.vector_math import log_fast
+from sitl.vector_math import expm1_fast, log_fast
 
 U_STEP = 0.016  # node spacing in u = sqrt(1 - cos zeta), near cells (0.006 before: maps within 0.08 dB of it)
 U_STEP_FAR = 0.016  # and far cells (the directivity's curvature: < 0.03 dB of interpolation error)
@@ -84,18 +84,49 @@ def build_frames(ids, t_origin_s, frame_dt_s, step_s, position, quaternion_wxyz,
                  rpm_exponent) -> Frames:
     starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
     ends = np.r_[starts[1:], ids.shape[0]]
-    dur = np.add.reduceat(step_s, starts)
-    w = step_s[:, None]
-    k = 0.1 * rpm_exponent
-    rpm_eq = (np.add.reduceat(w * np.maximum(rpm, 0.0) ** k, starts, axis=0) / dur[:, None]) ** (1.0 / k)
-    thr = np.add.reduceat(w * thrust, starts, axis=0) / dur[:, None]
-    tor = np.add.reduceat(w * torque, starts, axis=0) / dur[:, None]
+    dur, rpm_eq, thr, tor = _frame_means(starts, ends, *(np.ascontiguousarray(a, dtype=float)
+                                                         for a in (step_s, rpm, thrust, torque)),
+                                         0.1 * rpm_exponent)
     mid = (starts + ends - 1) // 2
     fid = ids[starts]
     # A frame starts at its nominal start, or at the flight's start for the first one.
     t0 = np.maximum(t_origin_s + fid * frame_dt_s, t_origin_s)
     return Frames(fid, t0, dur, np.ascontiguousarray(position[mid]), rotation_matrices(quaternion_wxyz[mid]),
                   np.ascontiguousarray(rpm_eq), np.ascontiguousarray(thr), np.ascontiguousarray(tor))
+
+
+@njit(cache=True, error_model="numpy")
+def _frame_means(starts, ends, step_s, rpm, thrust, torque, k):
+    """Per frame [starts[f], ends[f]): duration (s), the energy-equivalent rpm (time mean of rpm^k,
+    to the power 1/k; rpm <= 0 counts as silent, NaN stays NaN), mean thrust and torque.
+
+    One pass, rpm^k as exp(k ln rpm) with the branch-free log and exp (to ~1e-16): numpy's
+    power and reduceat were ~5 ms of a 150-s flight's ~70 ms of maps."""
+    nf = starts.shape[0]
+    nr = rpm.shape[1]
+    dur = np.zeros(nf)
+    rpm_eq = np.zeros((nf, nr))
+    thr = np.zeros((nf, nr))
+    tor = np.zeros((nf, nr))
+    inv_k = 1.0 / k
+    for f in range(nf):
+        d = 0.0
+        for i in range(starts[f], ends[f]):
+            w = step_s[i]
+            d += w
+            for r in range(nr):
+                x = rpm[i, r]
+                on = x > 0.0
+                p = expm1_fast(k * log_fast(x if on else 1.0)) + 1.0
+                rpm_eq[f, r] += w * (p if on else (x if math.isnan(x) else 0.0))
+                thr[f, r] += w * thrust[i, r]
+                tor[f, r] += w * torque[i, r]
+        dur[f] = d
+        for r in range(nr):
+            rpm_eq[f, r] = (rpm_eq[f, r] / d) ** inv_k
+            thr[f, r] /= d
+            tor[f, r] /= d
+    return dur, rpm_eq, thr, tor
 
 
 @njit(cache=True)
@@ -237,11 +268,14 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
     cz = np.empty((max_cells, n_rot))  # near cells: u per rotor
     dist = np.empty((max_cells, n_rot))
     on = np.zeros((BLOCK_FRAMES, max_cells), dtype=np.bool_)
-    ub = np.empty((BLOCK_FRAMES, max_cells))  # far cells: u and distance from the centre, per frame
+    ub = np.empty((BLOCK_FRAMES, max_cells))  # far cells: u / U_STEP_FAR and distance from the centre, per frame
+    kb = np.empty((BLOCK_FRAMES, max_cells))  # floor(ub) and ub - floor(ub)
+    wb = np.empty((BLOCK_FRAMES, max_cells))
     db = np.empty((BLOCK_FRAMES, max_cells))
     gb = np.empty((BLOCK_FRAMES, max_cells))  # far cells: spherical spreading 1 / (4 pi d^2)
     cell_i = np.empty(max_cells, dtype=np.int64)
     cell_j = np.empty(max_cells, dtype=np.int64)
+    box = np.empty(max_cells, dtype=np.int64)  # a reached cell's index in the block's bounding box
     n_nodes = int(math.sqrt(2.0) / U_STEP) + 4
     node_tab = np.zeros((n_rot, n_nodes, nb))  # near cells: per rotor
     veh_tab = np.zeros((n_nodes, nb))
@@ -278,41 +312,61 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                 for i in range(3):
                     hub[r, i] = pos[f0, i] + rot[f0, i, 0] * rotors_body[r, 0] + rot[f0, i, 1] * rotors_body[r, 1] \
                         + rot[f0, i, 2] * rotors_body[r, 2]
-        m = 0
-        n_near = 0
-        umin, umax, dmin, dmax = 2.0, 0.0, 1e300, 0.0
-        for i in range(i_lo, i_hi + 1):
-            cx = x0 + i * spacing
-            for j in range(j_lo, j_hi + 1):
-                cy = y0 + j * spacing
-                hit = False
-                for fi in range(nf):
-                    f = f0 + fi
-                    vx, vy, vz = cx - pos[f, 0], cy - pos[f, 1], zr - pos[f, 2]
+        # The frames' geometry over the block's bounding box, row by row (cells of a row are
+        # contiguous, so these loops vectorise: the square roots and the division are most of the
+        # cost), indexed by box cell; then the cells some frame reaches, in order.
+        nj = j_hi - j_lo + 1
+        for fi in range(nf):
+            f = f0 + fi
+            px, py, vz = pos[f, 0], pos[f, 1], zr - pos[f, 2]
+            ax, ay, az = rot[f, 0, 2], rot[f, 1, 2], rot[f, 2, 2]
+            vz2 = vz * vz
+            for i in range(i_lo, i_hi + 1):
+                vx = x0 + i * spacing - px
+                row = (i - i_lo) * nj
+                for jj in range(nj):
+                    vy = y0 + (j_lo + jj) * spacing - py
                     h2 = vx * vx + vy * vy
-                    on[fi, m] = h2 <= r2
-                    if not on[fi, m]:
-                        continue
-                    hit = True
-                    inv_d2 = 1.0 / (h2 + vz * vz)
+                    inv_d2 = 1.0 / (h2 + vz2)
                     inv_d = math.sqrt(inv_d2)
-                    db[fi, m] = (h2 + vz * vz) * inv_d
-                    gb[fi, m] = inv_4pi * inv_d2
+                    on[fi, row + jj] = h2 <= r2
+                    db[fi, row + jj] = (h2 + vz2) * inv_d
+                    gb[fi, row + jj] = inv_4pi * inv_d2
                     # The hubs' spread about the axis smears the angle: on the axis every rotor is
                     # seen at ~rho / d, where the centre's direction would give 0 (the emission has a
                     # slope at zeta = 0); far from it the smear is of second order.
-                    ub[fi, m] = math.sqrt(max(0.0, 1.0 - (vx * rot[f, 0, 2] + vy * rot[f, 1, 2] + vz * rot[f, 2, 2]) * inv_d)
-                                          + half_rho2 * inv_d2)
+                    us = math.sqrt(max(0.0, 1.0 - (vx * ax + vy * ay + vz * az) * inv_d)
+                                   + half_rho2 * inv_d2) / U_STEP_FAR
+                    # u in far-table nodes, split here (vectorised) into node and fraction: the far
+                    # table starts at an integer node, so x - far_lo splits into the same k and w
+                    ub[fi, row + jj] = us
+                    fl = np.floor(us)
+                    kb[fi, row + jj] = fl
+                    wb[fi, row + jj] = us - fl
+        m = 0
+        n_near = 0
+        umin, umax, dmin, dmax = 1e300, 0.0, 1e300, 0.0
+        for i in range(i_lo, i_hi + 1):
+            cx = x0 + i * spacing
+            for j in range(j_lo, j_hi + 1):
+                bq = (i - i_lo) * nj + (j - j_lo)
+                hit = False
+                for fi in range(nf):
+                    if on[fi, bq]:
+                        hit = True
+                        break
                 if not hit:
                     continue
+                cy = y0 + j * spacing
                 cells[m] = i * n + j
                 cell_i[m] = i
                 cell_j[m] = j
+                box[m] = bq
                 # Multi-frame blocks have no near cells; near the ground every receiver is grazing.
-                near[m] = nf == 1 and (db[0, m] < NEAR_M or zr - pos[f0, 2] < GRAZING_M)
+                near[m] = nf == 1 and (db[0, bq] < NEAR_M or zr - pos[f0, 2] < GRAZING_M)
                 if near[m]:
                     n_near += 1
-                    dcen[m] = db[0, m]
+                    dcen[m] = db[0, bq]
                     ax, ay, az = rot[f0, 0, 2], rot[f0, 1, 2], rot[f0, 2, 2]
                     for r in range(n_rot):
                         wx, wy, wz = cx - hub[r, 0], cy - hub[r, 1], zr - hub[r, 2]
@@ -321,15 +375,15 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                         dist[m, r] = max(dr, 1.0)  # near-field floor (propagation.MIN_DISTANCE_M)
                 else:
                     for fi in range(nf):
-                        if on[fi, m]:
-                            umin, umax = min(umin, ub[fi, m]), max(umax, ub[fi, m])
-                            dmin, dmax = min(dmin, db[fi, m]), max(dmax, db[fi, m])
+                        if on[fi, bq]:
+                            umin, umax = min(umin, ub[fi, bq]), max(umax, ub[fi, bq])
+                            dmin, dmax = min(dmin, db[fi, bq]), max(dmax, db[fi, bq])
                 m += 1
         far_lo = 0
         inv_span = 0.0
         if m > n_near:  # the vehicle's table for the far cells, contracted with absorption and A weights
-            far_lo = int(math.floor(umin / U_STEP_FAR))
-            k_hi = int(math.ceil(umax / U_STEP_FAR)) + 1
+            far_lo = int(math.floor(umin))  # umin, umax: in nodes of U_STEP_FAR
+            k_hi = int(math.ceil(umax)) + 1
             _emission_rows(veh_tab, tone_tmp, far_lo, k_hi, U_STEP_FAR, all_rotors, rpm[blk], thrust[blk], torque[blk], with_tones, table,
                            zstep, shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0,
                            band_lo, band_hi)
@@ -394,21 +448,21 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
             # The cell's accumulators stay in registers over the block's frames.
             acc_z, acc_a, mz, ma = e_z[ci, cj], e_a[ci, cj], lz_max[ci, cj], la_max[ci, cj]
             y, yt, ymax = laf_y[ci, cj], laf_t[ci, cj], laf_max[ci, cj]
+            bq = box[q]
             for fi in range(nf):
-                if not on[fi, q]:
+                if not on[fi, bq]:
                     continue
                 f = f0 + fi
                 if near[q]:
                     ez, ea = ez_near, ea_near
                 else:  # the vehicle's spectrum toward the cell in this frame, its spreading and power
-                    x = ub[fi, q] / U_STEP_FAR - far_lo
-                    k = int(math.floor(x))
-                    w = x - k
-                    xd = (db[fi, q] - dmin) * inv_span
+                    k = int(kb[fi, bq]) - far_lo
+                    w = wb[fi, bq]
+                    xd = (db[fi, bq] - dmin) * inv_span
                     l0 = 2.0 * (xd - 0.5) * (xd - 1.0)
                     l1 = -4.0 * xd * (xd - 1.0)
                     l2 = 2.0 * xd * (xd - 0.5)
-                    g = gb[fi, q] * s_f[f]
+                    g = gb[fi, bq] * s_f[f]
                     ez = g * ((1.0 - w) * (l0 * far_tab[k, 0] + l1 * far_tab[k, 1] + l2 * far_tab[k, 2])
                               + w * (l0 * far_tab[k + 1, 0] + l1 * far_tab[k + 1, 1] + l2 * far_tab[k + 1, 2]))
                     ea = g * ((1.0 - w) * (l0 * far_tab[k, 3] + l1 * far_tab[k, 4] + l2 * far_tab[k, 5])
@@ -448,7 +502,7 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
         if keep_series:
             for fi in range(nf):
                 for q in range(m):
-                    if on[fi, q]:
+                    if on[fi, box[q]]:
                         ser_cell[nnz] = cells[q]
                         ser_lp[nnz] = ser_lp_tmp[fi, q]
                         ser_la[nnz] = ser_la_tmp[fi, q]
