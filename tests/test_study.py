@@ -120,12 +120,15 @@ def test_a_killed_and_resumed_study_gives_the_same_report(study, tmp_path):
     p = subprocess.Popen([*TUNER, "study", "--config", str(cfg), "--out", str(out), "--quiet", "--workers", "2"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     deadline = time.monotonic() + 300
-    # WHEN the study is SIGKILLed (with its workers) mid-campaign
+    # WHEN the study is SIGKILLed (with its workers) mid-campaign: one has flown some of its
+    # evaluations and not yet written its summary (a window of a whole campaign: the 1-3-lines
+    # window alone is ~0.15 s at today's evaluation speed, which a loaded machine's polling can miss)
     while time.monotonic() < deadline and p.poll() is None:
-        lines = [len(h.read_bytes().splitlines()) for h in out.glob("campaigns/*/*/history.jsonl")]
-        if any(0 < n < 4 for n in lines):
+        if any(h.read_bytes().count(b"\n") > 0 and not (h.parent / "summary.json").exists()
+               for h in out.glob("campaigns/*/*/history.jsonl")):
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
+    assert p.poll() is None, "the study finished before it could be killed mid-campaign"
     os.killpg(p.pid, signal.SIGKILL)
     p.wait()
     assert not (out / "study.json").exists()
