@@ -69,6 +69,10 @@ class Simulation:
     def _bind(self):
         self.fp, self.bp = bind(self.params, self.airframe, wind_on=self.wind,
                                 stall_timeout_s=self._stall_timeout_s)
+        self._bind_mission()
+
+    def _bind_mission(self):
+        """The mission as the kernel reads it (with NAV_ACC_RAD and MPC_XY_CRUISE)."""
         self._mission_array = self.mission.to_array(self.params["NAV_ACC_RAD"], self.params["MPC_XY_CRUISE"])
 
     def set_param(self, name: str, value) -> float:
@@ -112,7 +116,7 @@ class Simulation:
         # Only the stall timeout and the mission array depend on the mission: a whole _bind() is ~1 ms
         # of parameter look-ups, once per tuner evaluation.
         self.fp = self.fp._replace(stall_timeout_s=float(self._stall_timeout_s))
-        self._mission_array = self.mission.to_array(self.params["NAV_ACC_RAD"], self.params["MPC_XY_CRUISE"])
+        self._bind_mission()
         commander.write_new_mission(self.state.nav)
 
     # Arming and mode writes go through the commander (sitl.control.commander), as in PX4.
@@ -172,16 +176,8 @@ class Simulation:
             self._buf = grow_buffers(self._buf, min(self.max_record_rows, max(need, cap + max(GROW_ROWS, cap // 2))))
 
     def _step_chunk(self, n_steps: int) -> int:
-        self._reserve(self._rows + n_steps)
-        # Noise drawn for steps that did not run stays queued for the next call, so the
-        # turbulence is a function of simulated time only, whatever the chunking.
-        short = n_steps - self._pending_noise.shape[0]
-        if short > 0:
-            self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
-        done = _kernel()(n_steps, self.state, self.fp, self.bp, self._mission_array, self.surrogate,
-                         self._pending_noise[:n_steps], self._buf, self._rows, self._scratch, self.full_record)
-        self._pending_noise = self._pending_noise[done:]
-        self._rows += done
+        done = _kernel()(n_steps, *self._kernel_args(n_steps))
+        self._advance(done)
         return done
 
     def step_with(self, driver, n_steps: int, *extra):
@@ -194,16 +190,25 @@ class Simulation:
         time. Noise and record rows are handled as step() handles them.
         """
         self.check_record_room(n_steps)
+        out = driver(n_steps, *self._kernel_args(n_steps), *extra)
+        self._advance(int(out[0]))
+        return out
+
+    def _kernel_args(self, n_steps: int) -> tuple:
+        """run_steps's arguments after n_steps, with record room and turbulence noise for n_steps."""
         self._reserve(self._rows + n_steps)
+        # Noise drawn for steps that did not run stays queued for the next call, so the
+        # turbulence is a function of simulated time only, whatever the chunking.
         short = n_steps - self._pending_noise.shape[0]
         if short > 0:
             self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
-        out = driver(n_steps, self.state, self.fp, self.bp, self._mission_array, self.surrogate,
-                     self._pending_noise[:n_steps], self._buf, self._rows, self._scratch, self.full_record, *extra)
-        done = int(out[0])
+        return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, self._pending_noise[:n_steps],
+                self._buf, self._rows, self._scratch, self.full_record)
+
+    def _advance(self, done: int) -> None:
+        """The kernel ran ``done`` steps: their noise is used, their rows are recorded."""
         self._pending_noise = self._pending_noise[done:]
         self._rows += done
-        return out
 
     def run(self, duration_s: float) -> int:
         n = int(round(duration_s / self.dt_s))
