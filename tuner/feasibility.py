@@ -89,7 +89,6 @@ class AbortMonitor:
         self.start = np.ascontiguousarray(start_ned_m, dtype=float).reshape(3)
         self.reason: str | None = None
         self.abort_time_s: float | None = None
-        self._rows_seen = 0
         # largest displacement from the start so far; 1.0 once the first item was reached
         self._carry = np.array([0.0, 1.0 if len(self.targets) == 0 else 0.0])
         self._d0 = np.full(len(self.targets), np.nan)  # item -> distance to its target when it became active
@@ -101,23 +100,31 @@ class AbortMonitor:
         """
         if self.reason is not None or not self.spec.enabled:
             return None
-        from tuner.abort_rows import REASONS, first_failure
+        from tuner.abort_rows import first_failure
 
         t = np.asarray(t_s, dtype=float)
         n = len(t)
         if n == 0:
             return None
-        s = self.spec
         row, code = first_failure(t, np.asarray(position_ned_m, dtype=float).reshape(n, 3),
-                                  np.asarray(mission_item, dtype=float), self.start, self.targets, self._d0,
-                                  self._carry, s.no_movement_after_s, s.min_displacement_m,
-                                  s.first_waypoint_timeout_s, s.diverge_margin_m)
-        self._rows_seen += n
+                                  np.asarray(mission_item, dtype=float), *self._check_args())
         if row < 0:
             return None
-        self.reason = REASONS[code]
-        self.abort_time_s = float(t[row])
+        self._failed(code, float(t[row]))
         return int(row)
+
+    def _check_args(self) -> tuple:
+        """first_failure's arguments after the rows: where the flight started, the targets, the state
+        carried from block to block, the thresholds."""
+        s = self.spec
+        return (self.start, self.targets, self._d0, self._carry, s.no_movement_after_s, s.min_displacement_m,
+                s.first_waypoint_timeout_s, s.diverge_margin_m)
+
+    def _failed(self, code: int, t_s: float) -> None:
+        from tuner.abort_rows import REASONS
+
+        self.reason = REASONS[code]
+        self.abort_time_s = t_s
 
     def fly(self, sim, n_steps: int, chunk_steps: int) -> int | None:
         """Fly ``sim`` (a :class:`sitl.sim.simulation.Simulation`) up to n_steps, checking every
@@ -129,18 +136,11 @@ class AbortMonitor:
         if self.reason is not None or not self.spec.enabled:
             sim.step(n_steps)
             return None
-        from tuner.abort_rows import REASONS, fly_checked
+        from tuner.abort_rows import fly_checked
 
-        s = self.spec
         r0 = sim.rows
-        ran, row, code = sim.step_with(fly_checked, n_steps, int(chunk_steps), self.start, self.targets, self._d0,
-                                       self._carry, s.no_movement_after_s, s.min_displacement_m,
-                                       s.first_waypoint_timeout_s, s.diverge_margin_m)
+        _, row, code = sim.step_with(fly_checked, n_steps, int(chunk_steps), *self._check_args())
         if row < 0:
-            self._rows_seen += ran
             return None
-        self._rows_seen += row + 1
-        self.reason = REASONS[code]
-        self.abort_time_s = float(sim.view("t_s", r0 + row, r0 + row + 1)[0])
+        self._failed(code, float(sim.view("t_s", r0 + row, r0 + row + 1)[0]))
         return int(row)
-
