@@ -226,10 +226,12 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
     prev = np.asarray(start_ned_m, dtype=float).reshape(3)
     # Rows flown after waypoint j was reached, before j+1 was (item == j + 1), for every j from one
     # stable sort rather than a comparison of every row per waypoint. Items are usually reached in
-    # order: then the sort is the identity and each waypoint's rows are a slice (no gather: 3x faster).
-    in_order = bool(np.all(item[1:] >= item[:-1]))
-    order = None if in_order else np.argsort(item, kind="stable")
-    sorted_item = item if in_order else item[order]
+    # order: then the sort, the identity, is skipped and each waypoint's rows are a slice (no gather: 3x faster).
+    if np.all(item[1:] >= item[:-1]):
+        sorted_item, sorted_pos = item, pos
+    else:
+        order = np.argsort(item, kind="stable")
+        sorted_item, sorted_pos = item[order], pos[order]
     counts = np.arange(1, n + 1, dtype=float)
     lo = np.searchsorted(sorted_item, counts, side="left")
     hi = np.searchsorted(sorted_item, counts, side="right")
@@ -240,7 +242,7 @@ def overshoot_per_waypoint(position_ned_m: np.ndarray, mission_item: np.ndarray,
         if hi[j] == lo[j]:
             continue
         nxt = targets[j + 1] - p if j + 1 < n else np.zeros(3)
-        rel = (pos[lo[j]:hi[j]] if in_order else pos[order[lo[j]:hi[j]]]) - p
+        rel = sorted_pos[lo[j]:hi[j]] - p
         excess = []
         for axes in (slice(0, 2), slice(2, 3)):
             a = approach[axes]
