@@ -268,8 +268,8 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
     cz = np.empty((max_cells, n_rot))  # near cells: u per rotor
     dist = np.empty((max_cells, n_rot))
     on = np.zeros((BLOCK_FRAMES, max_cells), dtype=np.bool_)
-    ub = np.empty((BLOCK_FRAMES, max_cells))  # far cells: u / U_STEP_FAR and distance from the centre, per frame
-    kb = np.empty((BLOCK_FRAMES, max_cells))  # floor(ub) and ub - floor(ub)
+    # far cells, per frame: u in nodes of U_STEP_FAR split into node and fraction, distance from the centre
+    kb = np.empty((BLOCK_FRAMES, max_cells))
     wb = np.empty((BLOCK_FRAMES, max_cells))
     db = np.empty((BLOCK_FRAMES, max_cells))
     gb = np.empty((BLOCK_FRAMES, max_cells))  # far cells: spherical spreading 1 / (4 pi d^2)
@@ -339,13 +339,12 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                                    + half_rho2 * inv_d2) / U_STEP_FAR
                     # u in far-table nodes, split here (vectorised) into node and fraction: the far
                     # table starts at an integer node, so x - far_lo splits into the same k and w
-                    ub[fi, row + jj] = us
                     fl = np.floor(us)
                     kb[fi, row + jj] = fl
                     wb[fi, row + jj] = us - fl
         m = 0
         n_near = 0
-        umin, umax, dmin, dmax = 1e300, 0.0, 1e300, 0.0
+        klo, khi, dmin, dmax = 1e300, 0.0, 1e300, 0.0  # far cells' nodes (floor u, ceil u) and distances
         for i in range(i_lo, i_hi + 1):
             cx = x0 + i * spacing
             for j in range(j_lo, j_hi + 1):
@@ -376,14 +375,15 @@ def map_kernel(bounds, pos, rot, rpm, thrust, torque, t_start, dur, s_f, rotors_
                 else:
                     for fi in range(nf):
                         if on[fi, bq]:
-                            umin, umax = min(umin, ub[fi, bq]), max(umax, ub[fi, bq])
+                            klo = min(klo, kb[fi, bq])
+                            khi = max(khi, kb[fi, bq] + (1.0 if wb[fi, bq] > 0.0 else 0.0))
                             dmin, dmax = min(dmin, db[fi, bq]), max(dmax, db[fi, bq])
                 m += 1
         far_lo = 0
         inv_span = 0.0
         if m > n_near:  # the vehicle's table for the far cells, contracted with absorption and A weights
-            far_lo = int(math.floor(umin))  # umin, umax: in nodes of U_STEP_FAR
-            k_hi = int(math.ceil(umax)) + 1
+            far_lo = int(klo)
+            k_hi = int(khi) + 1
             _emission_rows(veh_tab, tone_tmp, far_lo, k_hi, U_STEP_FAR, all_rotors, rpm[blk], thrust[blk], torque[blk], with_tones, table,
                            zstep, shift_min, rpm_ref, kexp, share, n_harm, n_blades, r_eff, blade_vol, c0, rho0,
                            band_lo, band_hi)
