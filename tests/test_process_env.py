@@ -36,15 +36,22 @@ def test_a_vehicle_and_study_workers_started_by_the_tuner_inherit_it(monkeypatch
     from tuner.backends import sitl_process as sp
     from tuner.study.schedule import make_pool, stop_pool
 
+    # The environment handed to Popen, not /proc/PID/environ: some CI sandboxes show an empty environ.
+    launched = {}
+    real_popen = subprocess.Popen
+
+    def record_popen(cmd, **kwargs):
+        launched.update(cmd=cmd, env=kwargs["env"])
+        return real_popen([sys.executable, "-c", "pass"], stdin=subprocess.DEVNULL)
+
     monkeypatch.delenv(BLAS_THREADS_VARIABLE, raising=False)
+    monkeypatch.setattr(sp.subprocess, "Popen", record_popen)
     proc, log = sp._spawn(["--seed", "3"], sp.free_udp_port())
-    try:
-        environ = Path(f"/proc/{proc.pid}/environ").read_bytes().split(b"\0")
-        assert f"{BLAS_THREADS_VARIABLE}=1".encode() in environ
-    finally:
-        proc.kill()
-        proc.wait()
-        log.close()
+    monkeypatch.undo()
+    proc.wait()
+    log.close()
+    assert "tuner.backends.sitl_process" in launched["cmd"]
+    assert launched["env"][BLAS_THREADS_VARIABLE] == "1"
     monkeypatch.delenv(BLAS_THREADS_VARIABLE, raising=False)
     pool = make_pool(1)
     try:
