@@ -38,21 +38,13 @@ def test_a_vehicle_and_study_workers_started_by_the_tuner_inherit_it(monkeypatch
 
     # The environment handed to Popen, not /proc/PID/environ: some CI sandboxes show an empty environ.
     launched = {}
-    real_popen = subprocess.Popen
-
-    def record_popen(cmd, **kwargs):
-        launched.update(cmd=cmd, env=kwargs["env"])
-        return real_popen([sys.executable, "-c", "pass"], stdin=subprocess.DEVNULL)
-
     monkeypatch.delenv(BLAS_THREADS_VARIABLE, raising=False)
-    monkeypatch.setattr(sp.subprocess, "Popen", record_popen)
-    proc, log = sp._spawn(["--seed", "3"], sp.free_udp_port())
-    monkeypatch.undo()
-    proc.wait()
+    with monkeypatch.context() as m:
+        m.setattr(sp.subprocess, "Popen", lambda cmd, **kwargs: launched.update(cmd=cmd, env=kwargs["env"]))
+        _, log = sp._spawn(["--seed", "3"], sp.free_udp_port())
     log.close()
     assert "tuner.backends.sitl_process" in launched["cmd"]
     assert launched["env"][BLAS_THREADS_VARIABLE] == "1"
-    monkeypatch.delenv(BLAS_THREADS_VARIABLE, raising=False)
     pool = make_pool(1)
     try:
         assert pool.submit(os.getenv, BLAS_THREADS_VARIABLE).result(timeout=60) == "1"
