@@ -7,6 +7,7 @@ backend all drive this class, so they fly the same numbers.
 """
 from __future__ import annotations
 
+import copy
 from collections import ChainMap
 from pathlib import Path
 
@@ -190,16 +191,23 @@ class Simulation:
             table[start:] = sig
         self.state = self.state._replace(excitation=table)
 
-    def snapshot(self):
-        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), for
-        :meth:`restore`: experiments flown one after the other from the same instant (the readiness
-        check's steps). Parameters, mission and the record are not part of it."""
-        return _copy_state(self.state)
+    def snapshot(self) -> "Snapshot":
+        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line) and of
+        where its turbulence and IMU noise streams are, for :meth:`restore`: experiments flown one after the
+        other from the same instant (the readiness check's steps and its twin flights without a step) draw
+        the same noise, as the noise is a function of simulated time. Parameters, mission and the record are
+        not part of it."""
+        return Snapshot(_copy_state(self.state), _noise_position(self))
 
-    def restore(self, snap) -> None:
-        """Back to the state of ``snap`` (:meth:`snapshot`), in place; the record keeps growing (its rows
-        after this carry the restored time), the excitation table is the one set now."""
-        _copy_into(self.state, snap)
+    def restore(self, snap: "Snapshot") -> None:
+        """Back to the state of ``snap`` (:meth:`snapshot`), in place, its noise streams included; the
+        record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
+        _copy_into(self.state, snap.state)
+        rng_state, pending, imu_state, pending_imu = snap.noise
+        self._rng.bit_generator.state = rng_state
+        self._pending_noise = pending.copy()
+        self._imu_rng.bit_generator.state = imu_state
+        self._pending_imu = pending_imu.copy()
 
     @property
     def steps(self) -> int:
@@ -389,6 +397,24 @@ class Simulation:
             "params": self.params.as_dict(),
         }
 
+
+
+class Snapshot:
+    """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state; its fields read
+    through, ``snap.x``) and ``noise`` (the turbulence and IMU generators' states and their queued draws)."""
+
+    __slots__ = ("state", "noise")
+
+    def __init__(self, state, noise: tuple):
+        self.state, self.noise = state, noise
+
+    def __getattr__(self, name):
+        return getattr(object.__getattribute__(self, "state"), name)
+
+
+def _noise_position(sim) -> tuple:
+    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(),
+            copy.deepcopy(sim._imu_rng.bit_generator.state), sim._pending_imu.copy())
 
 
 def _copy_state(x):
