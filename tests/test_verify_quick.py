@@ -218,3 +218,58 @@ def test_perturbation_factors_are_the_delay_and_the_lag_ratio():
     assert np.allclose(perturbation_factor("inertia_-30", f, dt, tau), 1 / 0.7)
     with pytest.raises(ValueError, match="no loop factor"):
         perturbation_factor("sensor_noise_x3", f, dt, tau)
+
+
+# The x500's GWO best of configs/campaigns/tune_x500.yaml (seed 42, history #291, over the preset's ZN file): nominal
+# rate GM 8.6 dB / PM 53 deg. Before the snapshot replayed the noise streams tuner verify read its rate steps on the
+# perturbed vehicles at 27-36 % (noise peaks: the twin flight drew other noise) and the quick check at 18-22 %.
+X500_ZN = read_params_file(REPO / "configs/baselines/zn_x500.params")
+X500_GWO_BEST = {"MPC_XY_P": 0.062247362, "MPC_Z_P": 0.9225886, "MPC_XY_VEL_P_ACC": 3.1132274,
+                 "MPC_XY_VEL_I_ACC": 15.311542, "MPC_XY_VEL_D_ACC": 1.000265, "MPC_Z_VEL_P_ACC": 8.153416,
+                 "MPC_Z_VEL_I_ACC": 1.9177504, "MPC_Z_VEL_D_ACC": 0.562094, "MC_ROLL_P": 4.0107555,
+                 "MC_ROLLRATE_P": 0.10135532, "MC_ROLLRATE_I": 0.7106354, "MC_ROLLRATE_D": 0.0018369453,
+                 "IMU_GYRO_CUTOFF": 39.034954, "IMU_DGYRO_CUTOFF": 44.1248}
+X500_NOISE = ("SIM_GYRO_NOISE", "SIM_ACC_NOISE", "SIM_VIB_GYR_1P", "SIM_VIB_GYR_BP", "SIM_VIB_ACC_1P", "SIM_VIB_ACC_BP")
+
+
+def _x500_steps(params, crit, vehicle: str) -> dict:
+    """tuner verify's rate-step overshoots (roll, pitch) on the x500 perturbed as ``vehicle``, flown as that vehicle."""
+    from sitl.vehicle.perturbations import perturbed_params
+
+    flown = {**params, **perturbed_params(K._effective(params, "x500"), vehicle)}
+    steps, _ = K.measure_steps(flown, "x500", crit)
+    return {lp: steps[lp]["overshoot_pct"] for lp in ("roll_rate", "pitch_rate")}
+
+
+@pytest.fixture(scope="module")
+def x500_best(crit):
+    tied = {**X500_GWO_BEST, **{k.replace("ROLL", "PITCH"): v for k, v in X500_GWO_BEST.items() if "ROLL" in k}}
+    params = {**X500_ZN, **tied}
+    return params, quick_margins(params, "x500", crit)
+
+
+def test_x500_rate_steps_agree_with_full_verify(x500_best, crit):
+    """GIVEN the x500's GWO best, THEN the quick check's rate-step overshoots (one axis at a time, each
+    relative to a twin flight replaying the same noise, the vehicle switched at the step) are tuner verify's
+    within 3 points on the nominal vehicle and on inertia -30 %, motor lag x1.5 and sensor noise x3 (each
+    flown there as its own vehicle), and it sees sensor_noise_x3's steps at all."""
+    _, q = x500_best
+    assert q.error is None and "sensor_noise_x3" in q.perturbed
+    for v in ("nominal", "inertia_-30", "motor_tau_x1.5", "sensor_noise_x3"):
+        full = _x500_steps(x500_best[0], crit, v)
+        quick = q.steps if v == "nominal" else q.perturbed[v]["steps"]
+        for loop, f in full.items():
+            assert abs(quick[loop]["overshoot_pct"] - f) <= 3.0, (v, loop, quick[loop], f)
+
+
+def test_verify_rate_steps_do_not_read_the_gyro_noise(x500_best, crit):
+    """GIVEN the x500's GWO best on sensor_noise_x3, WHEN tuner verify's rate steps are flown at two SIM_SEEDs,
+    THEN they agree within 1 point, and with the noise-free vehicle's within 1.5 (the twin flight replays the
+    step flight's noise: before, one seed read 16 %, the other 52 %, the step's own being 15 %)."""
+    params, _ = x500_best
+    a = _x500_steps({**params, "SIM_SEED": 0}, crit, "sensor_noise_x3")
+    b = _x500_steps({**params, "SIM_SEED": 1}, crit, "sensor_noise_x3")
+    quiet = _x500_steps({**params, **{k: 0.0 for k in X500_NOISE}}, crit, "nominal")
+    for loop in a:
+        assert abs(a[loop] - b[loop]) <= 1.0, (loop, a, b)
+        assert abs(a[loop] - quiet[loop]) <= 1.5, (loop, a, quiet)

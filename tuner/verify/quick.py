@@ -4,8 +4,8 @@
 ~13k control steps, plus steps and hover flights, on six vehicles: ~0.3 s a vehicle). A search
 that must know, for every candidate, how far its margins are from the limits cannot afford that
 against a ~30-ms evaluation. This check buys the same nominal-vehicle margins, the rate steps and the
-roll/pitch rate loops of two perturbed vehicles for ~3.4k steps (~8 ms of CPU; ~6.5 ms with the nominal
-margins and the yaw step alone, measured side by side):
+roll/pitch rate loops of the perturbed vehicles for ~3.4k control steps (CPU a candidate, mean over 50 of a
+GWO history: paper_quad ~14 ms, x500 ~45 ms with its 4 physics steps a control step):
 
 * **Frequency interleaving.** One multisine period, its harmonic lines log-spaced over the band
   and dealt out round-robin to the five breaks (each break gets every fifth line), all five
@@ -20,11 +20,14 @@ margins and the yaw step alone, measured side by side):
 * **A 6-s unexcited tail**: margins measured over one period assume a stable closed loop; a slowly
   growing mode (seen: 0.75 Hz, e-fold in ~9 s) shows as roll/pitch motion growing across the tail.
 * **Rate-setpoint steps in acro**, each flown from the same settled hover (a snapshot of the state
-  before the identification, restored for each): roll and pitch, then yaw, on the nominal vehicle, and
-  roll and pitch on each perturbed vehicle of :data:`PERTURBED` (the same airframe switched at the
-  step: the hover equilibrium does not depend on the motor lag or on the delay line, so the
-  small-signal response from there is the perturbed vehicle's; measured: ``tuner verify``'s step
-  figures to 0.1 point from its own 10-m hover). 62 steps each, ~250 in all.
+  and of the noise streams before the identification, restored for each), one axis at a time as
+  ``tuner verify`` steps them: roll, pitch and yaw on the nominal vehicle, roll and pitch on each
+  perturbed vehicle of :data:`PERTURBED` and, on a vehicle with IMU noise, on :data:`NOISE_VEHICLE`
+  (the same airframe switched at the step: the hover equilibrium does not depend on the motor lag,
+  the delay line or the noise level, so the small-signal response from there is the perturbed
+  vehicle's). On a noisy vehicle each response is relative to a twin flight without the step, which
+  replays the same noise, as tuner verify's. Measured against tuner verify on the x500's GWO bests:
+  0.3-1.9 points more overshoot (from the 2-m hover; ``tests/test_verify_quick.py``).
 * **Perturbed rate margins without another identification**: one more control step to the motors
   multiplies every roll/pitch break's loop by z^-1, and a motor lag tau -> k tau by the ratio of the
   two exact first-order lags (the kernel's own discretisation), both downstream of the break and
@@ -61,7 +64,6 @@ N_LINES = 150  # all breaks together (30 each)
 WARMUP_PERIODS, PERIODS = 2, 1  # two: one leaves the slower modes of a well-damped set ringing (measured: PM +5-8 deg off)
 FADE_IN = False
 STEP_GAP_S = 0.5
-STEP_NOISE_FACTOR = 50.0  # rate-step amplitude at least this x SIM_GYRO_NOISE (one sample's std)
 TAIL_S = 6.0  # unexcited, after the steps: long enough to see a slow closed-loop instability grow
 GROWTH_RATIO, GROWTH_FLOOR_RAD = 1.0, 1e-4
 NOISE_JITTER_FACTOR = 3.0
@@ -74,6 +76,9 @@ MAX_RATE_RAD_S = 3.0
 # inertia +-30 %: what binds on a real-inertia vehicle (x500: a GWO best at nominal rate PM 41 deg had
 # PM 14 deg, overshoot 38 % at inertia -30 %, which the quick check did not see).
 PERTURBED = ("extra_delay", "motor_tau_x1.5", "inertia_+30", "inertia_-30")
+# tuner verify's sensor_noise_x3, on a vehicle with IMU noise: its rate steps only (the small-signal loops, and
+# so the margins, do not depend on the noise level).
+NOISE_VEHICLE = "sensor_noise_x3"
 PERTURBED_LOOPS = ("roll_rate", "pitch_rate")  # yaw: the rotors' reaction torque makes its motor-lag factor inexact
 
 
@@ -225,7 +230,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
         if isinstance(out, str):
             return fail(out)
         margins, responses, lowest = out
-    steps, sim_ok = _rate_steps(sim, crit, hover, float(effective.get("SIM_GYRO_NOISE", 0.0)))
+    steps, sim_ok = _rate_steps(sim, crit, hover, _noisy(sim))
     if not sim_ok:
         return fail(f"crashed during the rate steps ({sim.crash_reason})")
     perturbed, total = {}, deficit_of(margins, limits) + overshoot_deficit(steps.get("nominal", {}), limits)
@@ -241,6 +246,10 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
             p_m[lp] = _margin_dict(m)
         perturbed[v] = {"margins": p_m, "steps": steps.get(v, {})}
         total += deficit_of(p_m, p_lim) + overshoot_deficit(steps.get(v, {}), p_lim)
+    if NOISE_VEHICLE in steps:  # its steps alone (NOISE_VEHICLE)
+        p_lim = search_limits(C.limits_for(crit, NOISE_VEHICLE), PERTURBED_SEARCH_MARGIN)
+        perturbed[NOISE_VEHICLE] = {"margins": {}, "steps": steps[NOISE_VEHICLE]}
+        total += overshoot_deficit(steps[NOISE_VEHICLE], p_lim)
     nominal_steps = steps.get("nominal", {})
     if growth is not None:  # the margins are reported, but a growing closed loop is not flyable whatever they say
         return QuickResult(margins=margins, deficit=UNFLYABLE, error=growth, steps=nominal_steps, perturbed=perturbed)
@@ -395,20 +404,19 @@ def overshoot_deficit(steps: dict, limits: dict) -> float:
     return sum(max(0.0, s["overshoot_pct"] / lim - 1.0) for s in steps.values())
 
 
-def _rate_steps(sim, crit: dict, snap, gyro_noise_rad_s: float = 0.0):
+def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
     """Rate-setpoint steps in acro (outer loops held), as ``tuner verify``'s: each from the hover state
-    ``snap`` (Simulation.snapshot/restore), relative to the body rates there: roll, pitch and yaw on the nominal vehicle, roll and pitch on each of PERTURBED (switched in flight:
-    the hover equilibrium does not depend on the motor lag or the delay line). Over the step's window
-    only: the overshoot and rise are the up-step's. ({vehicle: {loop: figures}}, flown without a crash)."""
+    ``snap`` (Simulation.snapshot/restore, its noise streams included), one axis at a time: roll, pitch and
+    yaw on the nominal vehicle, roll and pitch on each of PERTURBED and, on a vehicle with IMU noise, on
+    :data:`NOISE_VEHICLE` (each switched in flight: the hover equilibrium does not depend on the motor lag,
+    the delay line or the noise level). Over the step's window only: the overshoot and rise are the
+    up-step's. ({vehicle: {loop: figures}}, flown without a crash)."""
     from sitl.sim.state import EXCITATION_COLUMNS
     from tuner.verify.flights import bench
     from tuner.verify.step_response import step_metrics
 
     st = crit["steps"]
-    # tuner verify subtracts a twin flight from a fresh start (the same noise draws); a restored snapshot
-    # draws new gyro noise, so on a noisy vehicle the step is made large against it instead (the small-signal
-    # response is linear: x500/m300 at 0.5 rad/s use ~6 % of their torque authority; paper_quad: unchanged).
-    amp = max(float(st["rate_rad_s"]), STEP_NOISE_FACTOR * gyro_noise_rad_s)
+    amp = float(st["rate_rad_s"])
     n = int(round(st["rate_window_s"] / sim.dt_s))
     nominal = sim.fp
     acro = bench(nominal, acro=True)
@@ -417,30 +425,41 @@ def _rate_steps(sim, crit: dict, snap, gyro_noise_rad_s: float = 0.0):
 
     nominal_bp = sim.bp
 
-    def fly(v: str, axes: tuple) -> np.ndarray | None:
+    def fly(v: str, axis: int | None) -> np.ndarray | None:
         sim.restore(snap)
         sim.fp = _perturbed_fp(sim, acro, v)
         sim.bp = _perturbed_bp(nominal_bp, v)
         table = np.zeros((n, EXCITATION_COLUMNS))
-        table[:, [3 + a for a in axes]] = amp
+        if axis is not None:
+            table[:, 3 + axis] = amp
         sim.set_excitation(table, sim.steps)
         sim.step(n)
         return None if sim.crashed else np.array(sim.view("rates_body_rad_s", sim.rows - n, sim.rows))
 
+    vehicles = (("nominal", (0, 1, 2)),) + tuple((p, (0, 1)) for p in PERTURBED)
+    if noisy:
+        vehicles += ((NOISE_VEHICLE, (0, 1)),)
     try:
-        # Roll and pitch stepped in one flight: in the small signal they hardly couple (measured: within
-        # 0.1 point of one axis at a time; a yaw step beside them moves the pitch overshoot 0.4-0.7 point).
-        # No twin flight: from the settled hover it moves no figure by 0.1 point (measured on ZN and 2 front points).
+        # One axis at a time, as tuner verify steps them: roll and pitch in one flight read 1 point more
+        # overshoot on the x500 (its motors' up/down lags differ, so the diagonal pair a combined step drives
+        # couples through yaw), 3 points on its motor_tau_x1.5 (measured).
+        # The response is relative to a twin flight without the step from the same snapshot, which draws
+        # the same IMU noise (the difference is the step's own effect, as tuner verify's): a single noisy
+        # flight reads the noise's peaks as overshoot (x500 #291: 13-27 % over four SIM_SEEDs where the
+        # step's own is 15 %, 16-52 % at noise x3). On a vehicle without noise the hover's rates stand in
+        # for the twin (from the settled hover it moves no figure by 0.1 point: ZN and 2 front points).
         rates0 = np.array(snap.rate)
-        for v, flights in (("nominal", ((0, 1), (2,))),) + tuple((p, ((0, 1),)) for p in PERTURBED):
-            for axes in flights:
-                rates = fly(v, axes)
+        for v, axes in vehicles:
+            twin = fly(v, None) if noisy else rates0[None, :]
+            if twin is None:
+                return out, False
+            for axis in axes:
+                rates = fly(v, axis)
                 if rates is None:
                     return out, False
-                for axis in axes:
-                    m = step_metrics(t, np.r_[0.0, rates[:, axis] - rates0[axis]], amp)
-                    out.setdefault(v, {})[("roll_rate", "pitch_rate", "yaw_rate")[axis]] = {
-                        "overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
+                m = step_metrics(t, np.r_[0.0, rates[:, axis] - twin[:, axis]], amp)
+                out.setdefault(v, {})[("roll_rate", "pitch_rate", "yaw_rate")[axis]] = {
+                    "overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
     finally:
         sim.set_excitation(None)
         sim.fp = nominal
@@ -462,6 +481,10 @@ def _perturbed_fp(sim, fp, name: str):
 
     if name == "nominal" or name.startswith("inertia_"):  # the inertia: _perturbed_bp
         return fp
+    if name == NOISE_VEHICLE:  # IMU white noise and vibration x 3 (sitl.vehicle.perturbations)
+        imu = fp.imu
+        return fp._replace(imu=imu._replace(gyro_noise_rad_s=3.0 * imu.gyro_noise_rad_s,
+                                            acc_noise_m_s2=3.0 * imu.acc_noise_m_s2, vib=3.0 * imu.vib))
     mot = fp.motor
     over = perturbed_params({"SIM_MOT_TAU_UP": mot.tau_up_s, "SIM_MOT_TAU_DN": mot.tau_down_s,
                              "SIM_LOOP_DELAY": fp.loop_delay_steps}, name)
