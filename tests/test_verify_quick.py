@@ -273,3 +273,24 @@ def test_verify_rate_steps_do_not_read_the_gyro_noise(x500_best, crit):
     for loop in a:
         assert abs(a[loop] - b[loop]) <= 1.0, (loop, a, b)
         assert abs(a[loop] - quiet[loop]) <= 1.5, (loop, a, quiet)
+
+
+def test_x500_inertia_minus_30_rate_margins_agree_with_full_verify(x500_best, crit):
+    """GIVEN the x500's GWO best (rate loop at 400 Hz, record at 100 Hz), THEN the quick check's inertia -30 %
+    roll/pitch rate margins -- identified in flight on the airframe switched at the hover -- are tuner verify's
+    (the vehicle flown as itself) within 3 deg / 1 dB, where the nominal lines x 1/0.7 read the PM 6-9 deg high."""
+    from sitl.vehicle.perturbations import perturbed_params
+    from tuner.verify.margins import loop_margins
+    from tuner.verify.quick import FLOWN_PERTURBED
+
+    params, q = x500_best
+    assert "inertia_-30" in FLOWN_PERTURBED
+    full, _ = K.measure_loops({**params, **perturbed_params(K._effective(params, "x500"), "inertia_-30")}, "x500", crit)
+    _, nominal_responses = K.measure_loops(params, "x500", crit)
+    for loop in ("roll_rate", "pitch_rate"):
+        m, f = q.perturbed["inertia_-30"]["margins"][loop], full[loop]
+        assert abs(m["phase_margin_deg"] - f["phase_margin_deg"]) <= 3.0, (loop, m, f)
+        assert abs(m["gain_margin_dB"] - f["gain_margin_dB"]) <= 1.0, (loop, m, f)
+        # the loop factor, even on tuner verify's own dense nominal lines, would not have been
+        fr = nominal_responses[loop]
+        assert loop_margins(fr.f_hz, fr.response / 0.7).phase_margin_deg > f["phase_margin_deg"] + 4.0

@@ -32,7 +32,9 @@ GWO history: paper_quad ~14 ms, x500 ~45 ms with its 4 physics steps a control s
   multiplies every roll/pitch break's loop by z^-1, and a motor lag tau -> k tau by the ratio of the
   two exact first-order lags (the kernel's own discretisation), both downstream of the break and
   linear in the small signal; so the perturbed loops are the nominal lines times a known factor.
-  ``tests/test_verify_quick.py`` holds them to the full check's perturbed flights.
+  ``tests/test_verify_quick.py`` holds them to the full check's perturbed flights. Except where the
+  rate loop runs faster than the record (SIM_SUBSTEPS > 1): there inertia -30 % is identified in
+  flight, its two rate breaks alone (:data:`FLOWN_PERTURBED`: the sampled loop does not scale by 1/k).
 
 The price is line density: each break has ~1/5 of the lines of ``tuner verify``'s, interpolated
 in log frequency between them (:mod:`tuner.verify.margins`). ``tests/test_verify_quick.py`` holds
@@ -80,6 +82,15 @@ PERTURBED = ("extra_delay", "motor_tau_x1.5", "inertia_+30", "inertia_-30")
 # so the margins, do not depend on the noise level).
 NOISE_VEHICLE = "sensor_noise_x3"
 PERTURBED_LOOPS = ("roll_rate", "pitch_rate")  # yaw: the rotors' reaction torque makes its motor-lag factor inexact
+# Perturbed vehicles whose roll/pitch rate breaks are identified in flight (the airframe switched at the hover)
+# where the rate loop runs faster than the record (SIM_SUBSTEPS > 1: x500, m300) instead of taken as the
+# nominal lines x a loop factor. There the break is seen in the record's samples only, and the loop so
+# sampled does not scale as the loop itself does: x500, inertia -30 %, the identified loop is the nominal
+# one x 1.50-1.60 at -3..-5 deg over 4-20 Hz, not x 1/0.7 = 1.43 at 0 (with one physics step a record row:
+# x 1.43-1.44 at +0.3..+0.9 deg), so the factor read that PM 6-9 deg high (16 quick-feasible sets of a GWO
+# run: 33-41 deg where tuner verify read 25-33). The other factors held there (within 0.8 dB / 3 deg).
+FLOWN_PERTURBED = ("inertia_-30",)
+PERTURBED_WARMUP_PERIODS = 2  # one: within 1 deg on 6 of 7 sets, 3 deg and 3 dB high on the 7th
 
 
 @dataclass
@@ -105,26 +116,27 @@ class QuickResult:
                               for v, p in (self.perturbed or {}).items()}}
 
 
-def _lines(n: int, dt_s: float) -> dict[str, np.ndarray]:
-    """Harmonics of an n-step period log-spaced over the band, dealt out round-robin to the loops."""
+def _lines(n: int, dt_s: float, order: tuple = DEAL_ORDER) -> dict[str, np.ndarray]:
+    """Harmonics of an n-step period log-spaced over the band, dealt out round-robin to the loops of ``order``."""
     from tuner.verify.excitation import max_line_hz
 
     k_min = max(1, int(math.ceil(F_MIN_HZ * n * dt_s)))
     k_max = min(n // 2 - 1, int(math.floor(max_line_hz(F_MAX_HZ, dt_s) * n * dt_s)))
     k = np.unique(np.round(np.geomspace(k_min, k_max, N_LINES)).astype(int))
-    dealt = {lp: k[j::len(DEAL_ORDER)] for j, lp in enumerate(DEAL_ORDER)}
-    return {lp: dealt[lp] for lp in LOOPS}
+    dealt = {lp: k[j::len(order)] for j, lp in enumerate(order)}
+    return {lp: dealt[lp] for lp in LOOPS if lp in dealt}
 
 
-def design(dt_s: float, crit: dict, effective: dict, period_steps: int = PERIOD_STEPS):
-    """loop -> Multisine of its own lines, amplitudes of configs/verify.yaml's identification scaled to
-    the vehicle of effective parameters ``effective`` (tuner.verify.amplitudes, as tuner verify's)."""
+def design(dt_s: float, crit: dict, effective: dict, period_steps: int = PERIOD_STEPS, order: tuple = DEAL_ORDER):
+    """loop -> Multisine of its own lines (the breaks of ``order``), amplitudes of configs/verify.yaml's
+    identification scaled to the vehicle of effective parameters ``effective`` (tuner.verify.amplitudes, as
+    tuner verify's)."""
     from tuner.verify.amplitudes import loop_rms
     from tuner.verify.excitation import Multisine
 
-    amplitude = loop_rms(crit, effective, LOOPS, noise_gain=False)
+    amplitude = loop_rms(crit, effective, tuple(order), noise_gain=False)
     out = {}
-    for lp, lines in _lines(period_steps, dt_s).items():
+    for lp, lines in _lines(period_steps, dt_s, tuple(order)).items():
         rms = amplitude[lp]
         out[lp] = Multisine(dt_s=float(dt_s), period_steps=int(period_steps), lines=lines, rms=float(rms))
     return out
@@ -233,11 +245,22 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
     steps, sim_ok = _rate_steps(sim, crit, hover, _noisy(sim))
     if not sim_ok:
         return fail(f"crashed during the rate steps ({sim.crash_reason})")
+    flown = {}
+    if sim.fp.substeps > 1:
+        for v in FLOWN_PERTURBED:
+            out = _identify_perturbed(sim, crit, effective, hover, v)
+            if isinstance(out, str):
+                return fail(f"{v}: {out}")
+            flown[v] = out
     perturbed, total = {}, deficit_of(margins, limits) + overshoot_deficit(steps.get("nominal", {}), limits)
     for v in PERTURBED:
-        p_lim = search_limits(C.limits_for(crit, v), PERTURBED_SEARCH_MARGIN)
+        # a flown break is measured as closely as the nominal ones (1-3 deg low on the x500): the nominal margin
+        p_lim = search_limits(C.limits_for(crit, v), SEARCH_MARGIN if v in flown else PERTURBED_SEARCH_MARGIN)
         p_m = {}
         for lp in PERTURBED_LOOPS:
+            if v in flown:
+                p_m[lp] = flown[v][lp]
+                continue
             f_hz, resp = responses[lp]
             try:
                 m = loop_margins(f_hz, resp * perturbation_factor(v, f_hz, sim.fp.dt_phys_s, _motor_tau_s(sim.fp)))
@@ -256,6 +279,25 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
     return QuickResult(margins=margins, deficit=total, steps=nominal_steps, perturbed=perturbed)
 
 
+def _identify_perturbed(sim, crit: dict, effective: dict, snap, name: str):
+    """The roll/pitch rate breaks identified on perturbed vehicle ``name`` (the airframe switched at the hover
+    ``snap``, as the steps are): loop -> margins, or why it failed. The lines are dealt to those two breaks
+    alone, over PERTURBED_WARMUP_PERIODS + PERIODS periods."""
+    from sitl.vehicle.perturbations import perturbed_params
+
+    nominal_bp, nominal_fp = sim.bp, sim.fp
+    try:
+        sim.restore(snap)
+        sim.fp = _perturbed_fp(sim, nominal_fp, name)
+        sim.bp = _perturbed_bp(nominal_bp, name)
+        out = _identify(sim, crit, {**effective, **perturbed_params(effective, name)}, PERIOD_STEPS,
+                        PERTURBED_LOOPS, PERTURBED_WARMUP_PERIODS)
+    finally:
+        sim.set_excitation(None)
+        sim.fp, sim.bp = nominal_fp, nominal_bp
+    return out if isinstance(out, str) else out[0]
+
+
 LOW_BAND_FACTOR = 4  # the second identification's period, in first periods (m300: 20.5 s, 0.05-Hz harmonics)
 
 
@@ -266,21 +308,23 @@ def _covered(m: dict, second_line_hz: float) -> bool:
     return all(not (f < second_line_hz) for f in (m["crossover_hz"], m["phase_crossover_hz"]))
 
 
-def _identify(sim, crit: dict, effective: dict, period_steps: int):
-    """Fly the interleaved multisine (warm-up + measured periods of ``period_steps``) from the hover ``sim`` is
-    in: (loop -> margins, loop -> (f_hz, L), loop -> its second line's frequency), or why it failed."""
+def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple = DEAL_ORDER,
+              warmup: int = WARMUP_PERIODS):
+    """Fly the interleaved multisine (``warmup`` + measured periods of ``period_steps``, the breaks of
+    ``order``) from the hover ``sim`` is in: (loop -> margins, loop -> (f_hz, L), loop -> its second line's
+    frequency), or why it failed."""
     from sitl.sim.state import EXCITATION_COLUMNS
     from tuner.verify.flights import LOOPS as BREAKS
     from tuner.verify.margins import loop_margins
 
-    ex = design(sim.dt_s, crit, effective, period_steps)
-    n = (WARMUP_PERIODS + PERIODS) * period_steps
+    ex = design(sim.dt_s, crit, effective, period_steps, order)
+    n = (warmup + PERIODS) * period_steps
     table = np.zeros((n, EXCITATION_COLUMNS))
     for lp, ms in ex.items():
-        table[:, BREAKS[lp][0]] = ms.signal(WARMUP_PERIODS + PERIODS)
+        table[:, BREAKS[lp][0]] = ms.signal(warmup + PERIODS)
     # Faded in over the warm-up (half a Hann window): switched on at once, the excitation starts the
     # loops' free responses, which ring for seconds on a lightly damped loop; faded in, they hardly start.
-    w = WARMUP_PERIODS * period_steps
+    w = warmup * period_steps
     if FADE_IN and w:
         table[:w] *= (0.5 - 0.5 * np.cos(np.pi * np.arange(w) / w))[:, None]
     start, row0 = sim.steps, sim.rows  # the excitation counts steps since the reset, the record its rows (a restore rewinds the one)
@@ -289,7 +333,7 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int):
     if sim.crashed:
         return f"crashed during the identification ({sim.crash_reason})"
     rec = sim.record(copy=False)
-    a, b = row0 + WARMUP_PERIODS * period_steps, row0 + n
+    a, b = row0 + warmup * period_steps, row0 + n
     rates = np.asarray(rec.rates_body_rad_s[a:b])
     if not np.all(np.isfinite(rates)) or np.max(np.abs(rates)) > MAX_RATE_RAD_S:
         return f"body rates beyond {MAX_RATE_RAD_S:g} rad/s under small-signal excitation (a limit cycle)"
