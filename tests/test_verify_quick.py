@@ -294,3 +294,13 @@ def test_x500_inertia_minus_30_rate_margins_agree_with_full_verify(x500_best, cr
         # the loop factor, even on tuner verify's own dense nominal lines, would not have been
         fr = nominal_responses[loop]
         assert loop_margins(fr.f_hz, fr.response / 0.7).phase_margin_deg > f["phase_margin_deg"] + 4.0
+
+
+def test_a_margin_that_could_not_be_read_is_a_shortfall_not_a_pass():
+    from tuner.verify.quick import deficit_of
+
+    lim = {"min_gain_margin_dB": 6.0, "min_phase_margin_deg": 45.0}
+    ok = {"gain_margin_dB": 8.0, "phase_margin_deg": 50.0, "crossover_below_band": False}
+    assert deficit_of({"roll_rate": ok}, lim) == 0.0
+    assert deficit_of({"roll_rate": {**ok, "phase_margin_deg": float("nan")}}, lim) == 1.0
+    assert deficit_of({"roll_rate": {**ok, "gain_margin_dB": float("inf")}}, lim) == 0.0

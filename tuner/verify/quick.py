@@ -171,7 +171,7 @@ def deficit_of(margins: dict, limits: dict) -> float:
         for v, lim in ((m["gain_margin_dB"], gm_min), (m["phase_margin_deg"], pm_min)):
             if lim is None or lim <= 0 or math.isinf(v):
                 continue
-            total += max(0.0, 1.0 - v / lim)
+            total += 1.0 if math.isnan(v) else max(0.0, 1.0 - v / lim)  # max(0, nan) would be 0: a pass
     return total
 
 
