@@ -54,9 +54,9 @@ from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_T
 from sitl.frames import quat_to_dcm, quat_to_euler, quat_to_yaw
 from sitl.units import rad_s_to_rpm
 from sitl.vehicle.dynamics import STATE_SIZE, rk4_step
-from sitl.vehicle.electrics import battery_current, battery_open_circuit_V, electric_motor_update
+from sitl.vehicle.electrics import battery_current, battery_open_circuit_V, electric_motor_update_held
 from sitl.vehicle.imu import accel_sample, advance_rotor_phases, gyro_sample
-from sitl.vehicle.motors import motor_lag_up_down, rotor_speed_command
+from sitl.vehicle.motors import motor_lag_decay, motor_lag_up_down_held, rotor_speed_command
 from sitl.wind.dryden_filter import dryden_step
 from sitl.wind.dryden_parameters import mean_wind_m_s
 from sitl.wind.rotor_gust import rotor_turbulence_thrust_N
@@ -162,6 +162,9 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
     react = mot.react
     electric = mot.electric
     v_open = v_bus = p_bus = 0.0
+    # the motor lag's factor per direction: the physics step is fixed, so one exp each per call, not per rotor-step
+    decay_up = motor_lag_decay(dt_phys, mot.tau_up_s)
+    decay_down = motor_lag_decay(dt_phys, mot.tau_down_s)
 
     steps = 0
     for k in range(n_steps):
@@ -169,13 +172,21 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             break
         j = nav.steps  # this control step's excitation row
         excite = j < n_excite
+        # where the physics steps since the reset stand in each loop's period: counted on, not divided per step
+        pos_phase = 0
+        rate_phase = 0
+        if multi_rate:
+            tick0 = nav.steps * n_sub
+            pos_phase = tick0 % pos_div
+            rate_phase = tick0 % rate_div
         for sub in range(n_sub):
             pos_tick = True
             rate_tick = True
             if multi_rate:
-                tick = nav.steps * n_sub + sub  # physics steps since the reset
-                pos_tick = tick % pos_div == 0
-                rate_tick = tick % rate_div == 0
+                pos_tick = pos_phase == 0
+                rate_tick = rate_phase == 0
+                pos_phase = pos_phase + 1 if pos_phase + 1 < pos_div else 0
+                rate_phase = rate_phase + 1 if rate_phase + 1 < rate_div else 0
             armed = nav.armed
             contact = nav.contact
 
@@ -275,11 +286,12 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             moment[1] = 0.0
             moment[2] = 0.0
             hz = 0.0
-            for i in range(4):
-                rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
-                # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
-                v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
-                rpm_i[i] = rad_s_to_rpm(st.omega_rotor[i])
+            if sub == 0 or sub == n_sub - 1:  # the surrogate's inputs, and the record's rotor speeds
+                for i in range(4):
+                    rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
+                    # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
+                    v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
+                    rpm_i[i] = rad_s_to_rpm(st.omega_rotor[i])
             if sub == 0:
                 # The four rotors in one call (one pass of the batch evaluation, not four calls).
                 surrogate_loads_batch_into(surrogate, rpm_i, v_axial_i, thrust_i, torque_i, power_i, aero_work)
@@ -328,12 +340,13 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
                 u_i = thrust_model_signal(u_i, fp.thr_mdl_fac)
                 om = st.omega_rotor[i]
                 if electric:
-                    w_new, _, p_esc = electric_motor_update(u_i, om, torque_i[i], v_bus, dt_phys, mot,
-                                                            fp.rotor_inertia_kg_m2, fp.omega_max_rad_s)
+                    w_new, _, p_esc = electric_motor_update_held(u_i, om, torque_i[i], v_bus, dt_phys, mot,
+                                                                 fp.rotor_inertia_kg_m2, fp.omega_max_rad_s,
+                                                                 decay_up, decay_down)
                     p_bus += p_esc
                 else:
-                    w_new = motor_lag_up_down(om, rotor_speed_command(u_i, fp.omega_max_rad_s), dt_phys,
-                                              mot.tau_up_s, mot.tau_down_s)
+                    w_new = motor_lag_up_down_held(om, rotor_speed_command(u_i, fp.omega_max_rad_s), mot.tau_up_s,
+                                                   mot.tau_down_s, decay_up, decay_down)
                 if react:
                     st.omega_dot[i] = (w_new - om) / dt_phys
                 st.omega_rotor[i] = w_new

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 from sitl.jit import njit
-from sitl.vehicle.motors import motor_lag_up_down
+from sitl.vehicle.motors import motor_lag_decay, motor_lag_up_down_held
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -107,10 +107,19 @@ def electric_motor_update(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_k
     """One rotor over one step with the electrical model: the ESC's speed target at signal x, the up/down
     lag towards it, the current (limited) it takes. Returns (rotor speed at the end of the step, rad/s;
     motor current, A; power the ESC draws from the bus, W). mot: sitl.vehicle.motor_model.MotorModel."""
+    return electric_motor_update_held(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_kg_m2, omega_max_rad_s,
+                                      motor_lag_decay(dt, mot.tau_up_s), motor_lag_decay(dt, mot.tau_down_s))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def electric_motor_update_held(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_kg_m2, omega_max_rad_s,
+                               decay_up, decay_down):
+    """:func:`electric_motor_update` with the lag's factors for this dt computed once
+    (sitl.vehicle.motors.motor_lag_decay of mot.tau_up_s and mot.tau_down_s): the step loop's form."""
     x = min(max(x, 0.0), 1.0)
     w_cmd = esc_speed_target(x, v_bus_V, torque_Nm, omega_rad_s, mot.kv_rad_s_per_V, mot.r_ohm, mot.i0_A,
                              omega_max_rad_s)
-    w_new = motor_lag_up_down(omega_rad_s, w_cmd, dt, mot.tau_up_s, mot.tau_down_s)
+    w_new = motor_lag_up_down_held(omega_rad_s, w_cmd, mot.tau_up_s, mot.tau_down_s, decay_up, decay_down)
     w_new, current, p_motor = motor_step(omega_rad_s, w_new, dt, torque_Nm, j_rotor_kg_m2, mot.kv_rad_s_per_V,
                                          mot.r_ohm, mot.i0_A, mot.i_max_A, v_bus_V)
     return w_new, current, esc_input_power(p_motor, mot.esc_eff)

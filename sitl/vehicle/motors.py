@@ -30,3 +30,21 @@ def motor_lag_up_down(omega_rad_s, omega_cmd_rad_s, dt, tau_up_s, tau_down_s):
     """:func:`motor_lag` with τ = tau_up_s towards a higher speed, tau_down_s towards a lower one."""
     tau = tau_up_s if omega_cmd_rad_s > omega_rad_s else tau_down_s
     return motor_lag(omega_rad_s, omega_cmd_rad_s, dt, tau)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def motor_lag_decay(dt, tau_s):
+    """exp(-dt/tau_s), the factor :func:`motor_lag` applies over one step of dt (0 for tau_s <= 0: no lag)."""
+    if tau_s <= 0.0:
+        return 0.0
+    return math.exp(-dt / tau_s)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def motor_lag_up_down_held(omega_rad_s, omega_cmd_rad_s, tau_up_s, tau_down_s, decay_up, decay_down):
+    """:func:`motor_lag_up_down` with each direction's :func:`motor_lag_decay` computed once for the fixed
+    step: the same numbers without an exp per rotor per step (the step loop's dt never changes)."""
+    up = omega_cmd_rad_s > omega_rad_s
+    if (tau_up_s if up else tau_down_s) <= 0.0:
+        return omega_cmd_rad_s
+    return omega_cmd_rad_s + (omega_rad_s - omega_cmd_rad_s) * (decay_up if up else decay_down)
