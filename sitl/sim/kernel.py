@@ -282,9 +282,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             p_, q_, r_ = rate[0], rate[1], rate[2]
             thrust_total = 0.0
             power = 0.0
-            moment[0] = 0.0
-            moment[1] = 0.0
-            moment[2] = 0.0
+            m0 = m1 = m2 = 0.0  # the body moments, summed in locals (stored once: moment may alias)
             hz = 0.0
             if sub == 0 or sub == n_sub - 1:  # the surrogate's inputs, and the record's rotor speeds
                 for i in range(4):
@@ -310,13 +308,16 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
                 thrust_i[i] = t_i
                 thrust_total += t_i
                 power += p_i
-                moment[0] += -ry * t_i
-                moment[1] += rx * t_i
-                moment[2] += fp.rotor_spin[i] * q_i
+                m0 += -ry * t_i
+                m1 += rx * t_i
+                m2 += fp.rotor_spin[i] * q_i
                 if react:  # the motor's torque on the body also accelerates the rotor: + J_r dΩ/dt (spin axis)
-                    moment[2] += fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * st.omega_dot[i]
+                    m2 += fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * st.omega_dot[i]
                 # Spin vector: CCW seen from above points up, i.e. -z body.
                 hz += -fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * om
+            moment[0] = m0
+            moment[1] = m1
+            moment[2] = m2
             h_rotor[0] = 0.0
             h_rotor[1] = 0.0
             h_rotor[2] = hz

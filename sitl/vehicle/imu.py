@@ -103,23 +103,29 @@ def _blade_pass_sine(cs, sn, blades):
 def gyro_sample(imu, rate, phase, omega_rad_s, noise, k, col, out):
     """What the gyro reads (3,) into out: the true body rates plus vibration and the noise in
     noise[k, col:col + 3] (standard normals)."""
-    for i in range(3):
-        out[i] = rate[i]
+    # Summed in locals, in the order of the terms, and stored once: through out[] every term would wait
+    # on the previous store (out may alias the other arrays), with the same sums.
+    g0, g1, g2 = rate[0], rate[1], rate[2]
     if imu.vib_on:
         a1p, abp = imu.vib[0], imu.vib[1]
         for r in range(4):
             s = omega_rad_s[r] / imu.omega_max_rad_s
             s2 = s * s
             cs, sn = phase[r, 0], phase[r, 1]
-            out[0] += a1p * s2 * sn
-            out[1] += a1p * s2 * cs
+            g0 += a1p * s2 * sn
+            g1 += a1p * s2 * cs
             bp = abp * s2 * _blade_pass_sine(cs, sn, imu.blades)
             # thrust ripple at the rotor's arm: roll from its y offset, pitch from its x offset (FRD)
-            out[0] -= bp * imu.arm_dir[r, 1]
-            out[1] += bp * imu.arm_dir[r, 0]
+            g0 -= bp * imu.arm_dir[r, 1]
+            g1 += bp * imu.arm_dir[r, 0]
     if imu.noise_on:
-        for i in range(3):
-            out[i] += imu.gyro_noise_rad_s * noise[k, col + i]
+        gn = imu.gyro_noise_rad_s
+        g0 += gn * noise[k, col]
+        g1 += gn * noise[k, col + 1]
+        g2 += gn * noise[k, col + 2]
+    out[0] = g0
+    out[1] = g1
+    out[2] = g2
 
 
 @njit(cache=True, _nrt=False, inline="always")
