@@ -70,16 +70,29 @@ def draw_imu_noise(rng: np.random.Generator, n_steps: int, substeps: int) -> np.
     return rng.standard_normal((int(n_steps), noise_columns(substeps)))
 
 
+# Taylor coefficients of sin d / d and cos d in d^2, to d^17 and d^16: within _SERIES_MAX_RAD the truncation
+# is below 1e-12 (the next terms: 1.6^19/19! = 6e-14, 1.6^18/18! = 7e-13), the rounding near 1e-16.
+_SIN_C = (-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0, -1.0 / 39916800.0, 1.0 / 6227020800.0,
+          -1.0 / 1307674368000.0, 1.0 / 355687428096000.0)
+_COS_C = (-1.0 / 2.0, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40320.0, -1.0 / 3628800.0, 1.0 / 479001600.0,
+          -1.0 / 87178291200.0, 1.0 / 20922789888000.0)
+_SERIES_MAX_RAD = 1.6  # a rotor at SIM_RPM_MAX turns 1.49 rad per 400-Hz step on the x500, 1.02 on the m300
+
+
 @njit(cache=True, _nrt=False, inline="always")
 def advance_rotor_phases(phase, omega_rad_s, dt):
     """Turn each rotor's blade-angle phasor phase[i] = (cos, sin) by omega dt: a rotation, with the
-    angle's sine and cosine from their series where it is small (the usual step: no libm call)."""
+    angle's sine and cosine from their series up to 1.6 rad per step (every step of the presets' rotors
+    at 400 Hz: no libm call, which cost more than the rest of the vibration lines), libm's beyond."""
     for i in range(4):
         d = omega_rad_s[i] * dt
-        if abs(d) < 0.6:  # series to d^11 / d^10: error < 3e-12 rad per step
+        if abs(d) < _SERIES_MAX_RAD:
             d2 = d * d
-            sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0 * (1.0 - d2 / 110.0)))))
-            cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))))
+            sc, cc = _SIN_C, _COS_C
+            sd = d * (1.0 + d2 * (sc[0] + d2 * (sc[1] + d2 * (sc[2] + d2 * (sc[3] + d2 * (sc[4] + d2 * (
+                sc[5] + d2 * (sc[6] + d2 * sc[7]))))))))
+            cd = 1.0 + d2 * (cc[0] + d2 * (cc[1] + d2 * (cc[2] + d2 * (cc[3] + d2 * (cc[4] + d2 * (
+                cc[5] + d2 * (cc[6] + d2 * cc[7])))))))
         else:
             sd, cd = math.sin(d), math.cos(d)
         c, s = phase[i, 0], phase[i, 1]
