@@ -29,5 +29,7 @@ def thrust_model_signal(u, fac):
     As PX4, a factor outside (eps, 1] and a command within eps of 0 pass through unchanged."""
     if fac <= _FLT_EPSILON or fac > 1.0 or u <= _FLT_EPSILON:
         return u
+    if fac == 1.0:  # the pure quadratic: the general form below gives -0.0 + sqrt(0.0 + u / 1.0), i.e. this
+        return math.sqrt(u)
     b = 1.0 - fac
     return -b / (2.0 * fac) + math.sqrt(b * b / (4.0 * fac * fac) + u / fac)

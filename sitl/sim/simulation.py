@@ -291,7 +291,7 @@ class Simulation:
         # turbulence is a function of simulated time only, whatever the chunking.
         short = n_steps - self._pending_noise.shape[0]
         if short > 0:
-            self._pending_noise = np.concatenate([self._pending_noise, draw_dryden_noise(self._rng, short)])
+            self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
         noise = self._pending_noise[:n_steps]
         if self.fp.imu.noise_on:  # the IMU's normals beside the turbulence's (sitl.sim.kernel.run_steps)
             cols = noise_columns(self.fp.substeps)
@@ -299,8 +299,7 @@ class Simulation:
                 self._pending_imu = np.zeros((0, cols))
             short = n_steps - self._pending_imu.shape[0]
             if short > 0:
-                self._pending_imu = np.concatenate([self._pending_imu,
-                                                    draw_imu_noise(self._imu_rng, short, self.fp.substeps)])
+                self._pending_imu = _queue(self._pending_imu, draw_imu_noise(self._imu_rng, short, self.fp.substeps))
             noise = np.hstack([noise, self._pending_imu[:n_steps]])
         return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, noise,
                 self._buf, self._rows, self._scratch, self.full_record)
@@ -389,6 +388,12 @@ class Simulation:
             "params": self.params.as_dict(),
         }
 
+
+
+def _queue(pending: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+    """The queued draws, then the new ones (the new array itself when none are queued: the usual case, and a
+    copy of an x500 flight's 15000 x 15 IMU normals saved)."""
+    return drawn if pending.shape[0] == 0 else np.concatenate([pending, drawn])
 
 
 def _copy_state(x):

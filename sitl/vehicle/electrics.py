@@ -41,6 +41,9 @@ def esc_speed_target(x, v_bus_V, torque_Nm, omega_rad_s, kv_rad_s_per_V, r_ohm, 
     return min(w, omega_max_rad_s)
 
 
+_WELL_INSIDE = 1.0 - 1e-9  # motor_step: a current this far below a limit is below it whatever the rounding
+
+
 @njit(cache=True, _nrt=False, inline="always")
 def motor_step(omega_rad_s, omega_next_rad_s, dt, torque_Nm, j_rotor_kg_m2, kv_rad_s_per_V, r_ohm, i0_A, i_max_A,
                v_bus_V):
@@ -59,8 +62,13 @@ def motor_step(omega_rad_s, omega_next_rad_s, dt, torque_Nm, j_rotor_kg_m2, kv_r
     hi = i_max_A if i_max_A > 0.0 else math.inf
     lo = -hi
     if r_ohm > 0.0:
-        hi = min(hi, (v_bus_V - emf) / r_ohm)
-        lo = max(lo, -emf / r_ohm)
+        head = v_bus_V - emf
+        # The winding's two limits are divisions that only matter when the current can reach them: a motor
+        # current in [0, hi], turning forwards, well below (V_bus - emf)/R (the margin outweighs the roundings)
+        # is inside both, so they are computed only otherwise (the clip below then never fires: same numbers).
+        if not (0.0 <= current <= hi and emf >= 0.0 and current * r_ohm < _WELL_INSIDE * head):
+            hi = min(hi, head / r_ohm)
+            lo = max(lo, -emf / r_ohm)
     if current > hi or current < lo:
         current = hi if current > hi else lo
         if j_rotor_kg_m2 > 0.0:
