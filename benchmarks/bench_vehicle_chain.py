@@ -8,7 +8,8 @@ fly turbulence, 150 s simulated (the vehicle loiters after the mission), a lean 
 evaluations do; interleaved, median of N after a warm-up each. Wall and CPU time (the process's: on a
 shared machine the wall time also counts the waits for a core). The chain vehicle flies the gains its
 preset ships unless ``--params FILE`` (e.g. configs/baselines/zn_x500.params); whether it completed the
-mission is printed.
+mission is printed, and whether the kernels ran from the ahead-of-time build or under numba's JIT (after
+an edit to sitl/ without ``python -m sitl.aot build``: other machine code, not the figures to report).
 
 Usage: python benchmarks/bench_vehicle_chain.py [--vehicle NAME|FILE] [--params FILE] [--runs N] [--full-record]
 """
@@ -24,6 +25,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from sitl.control.nav_state import MODE_MISSION  # noqa: E402
+from sitl.jit import aot_active  # noqa: E402
 from sitl.sim.simulation import Simulation  # noqa: E402
 
 MISSION = REPO / "configs" / "missions" / "composite_train.yaml"
@@ -78,7 +80,11 @@ def main(argv=None) -> None:
               f"{med[name] / (n * sub) * 1e6:.2f} us each), rate loop {f_rate:g} Hz, position loop {f_pos:g} Hz"
               + (", CRASHED" if crashed else "") + f", mission {completed}")
     print(f"ratio chain / paper_quad: {med['chain'] / med['paper_quad']:.2f} wall, "
-          f"{med_cpu['chain'] / med_cpu['paper_quad']:.2f} CPU (target <= 2)")
+          f"{med_cpu['chain'] / med_cpu['paper_quad']:.2f} CPU (target <= 2); of the minima "
+          f"{min(times['chain']) / min(times['paper_quad']):.2f} wall, "
+          f"{min(cpu['chain']) / min(cpu['paper_quad']):.2f} CPU")
+    print("kernels: " + ("ahead-of-time build (sitl.aot)" if aot_active() else
+                         "numba JIT (no AOT build for these sources: run python -m sitl.aot build)"))
 
 
 if __name__ == "__main__":

@@ -72,8 +72,8 @@ def first_failure(t_s, pos_ned_m, mission_item, start_ned_m, targets_ned_m, d0_m
 
 
 @njit(cache=True)
-def fly_checked(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch, full_record, chunk_steps,
-                start_ned_m, targets_ned_m, d0_m, carry, no_movement_after_s, min_displacement_m,
+def fly_checked(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, row0, scratch, full_record,
+                chunk_steps, start_ned_m, targets_ned_m, d0_m, carry, no_movement_after_s, min_displacement_m,
                 first_waypoint_timeout_s, diverge_margin_m):
     """``run_steps`` for up to n_steps in chunks of chunk_steps, :func:`first_failure` over each chunk.
 
@@ -86,7 +86,8 @@ def fly_checked(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scrat
     while done < n_steps:
         n = min(chunk_steps, n_steps - done)
         r0 = row0 + done
-        ran = run_steps(n, st, fp, bp, mission, surrogate, noise[done:done + n], rec, r0, scratch, full_record)
+        ran = run_steps(n, st, fp, bp, mission, surrogate, noise[done:done + n], imu_noise[done:done + n], rec, r0,
+                        scratch, full_record)
         done += ran
         if ran > 0:
             r1 = r0 + ran

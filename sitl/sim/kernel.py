@@ -117,14 +117,14 @@ def _scale_rotor_loads(omega, hold, thrust, torque, power):
 
 
 @njit(cache=True, _nrt=False)
-def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch, full_record):
+def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, row0, scratch, full_record):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
-    noise: (n_steps, 3) standard normals for the turbulence of these steps, then, when the IMU has
-    noise (fp.imu.noise_on), 3 for the accelerometer and 3 per physics step for the gyro
-    (sitl.vehicle.imu.noise_columns); scratch: sitl.sim.state.StepScratch, the vehicle's own from its
-    reset on; full_record False: only the lean fields are written (the rest of
-    each row is left as it was; 10 % of the step's time, measured).
+    noise: (n_steps, 3) standard normals for the turbulence of these steps; imu_noise: when the IMU has
+    noise (fp.imu.noise_on), (n_steps, sitl.vehicle.imu.noise_columns) standard normals, 3 for the
+    accelerometer and 3 per physics step for the gyro (not read otherwise: any 2-D array);
+    scratch: sitl.sim.state.StepScratch, the vehicle's own from its reset on; full_record False: only the
+    lean fields are written (the rest of each row is left as it was; 10 % of the step's time, measured).
     st.excitation (n, 6), when it has rows: row j is added in the control step counted j since the reset
     (nav.steps), at each rate-loop run in it: columns 0-2 to the rate controller's torque output (the
     plant input, normalised) and 3-5 to the body-rate setpoint (rad/s); the record holds the setpoints
@@ -212,7 +212,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             yaw_sp = nav.yaw_cmd_rad
 
             # --- the gyro sample through PX4's filter chain: the filtered rate and its filtered derivative
-            gyro_sample(fp.imu, rate, st.rotor_phase, st.omega_rotor, noise, k, 6 + 3 * sub, st.gyro)
+            gyro_sample(fp.imu, rate, st.rotor_phase, st.omega_rotor, imu_noise, k, 3 + 3 * sub, st.gyro)
             gyro_chain_step(fp.gyro, st.gyro_z, st.gyro, dt_phys, st.rate_f, st.rate_prev, st.ang_acc)
 
             if armed and nav.mode != MODE_IDLE:
@@ -443,7 +443,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             f0, f1, f2 = st.acc_ned[0], st.acc_ned[1], st.acc_ned[2] - fp.g_m_s2
             for i in range(3):
                 st.accel[i] = rbody[0, i] * f0 + rbody[1, i] * f1 + rbody[2, i] * f2
-            accel_sample(fp.imu, st.accel, st.rotor_phase, st.omega_rotor, noise, k, 3, st.accel)
+            accel_sample(fp.imu, st.accel, st.rotor_phase, st.omega_rotor, imu_noise, k, 0, st.accel)
             for i in range(3):
                 rec.gyro_body_rad_s[r, i] = st.gyro[i]
                 rec.rates_filtered_rad_s[r, i] = st.rate_f[i]

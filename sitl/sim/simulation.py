@@ -293,15 +293,14 @@ class Simulation:
         if short > 0:
             self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
         noise = self._pending_noise[:n_steps]
-        if self.fp.imu.noise_on:  # the IMU's normals beside the turbulence's (sitl.sim.kernel.run_steps)
+        if self.fp.imu.noise_on:  # the IMU's normals, their own array (sitl.sim.kernel.run_steps): no copy
             cols = noise_columns(self.fp.substeps)
             if self._pending_imu.shape[1] != cols:  # SIM_SUBSTEPS changed: the queued draws no longer fit
                 self._pending_imu = np.zeros((0, cols))
             short = n_steps - self._pending_imu.shape[0]
             if short > 0:
                 self._pending_imu = _queue(self._pending_imu, draw_imu_noise(self._imu_rng, short, self.fp.substeps))
-            noise = np.hstack([noise, self._pending_imu[:n_steps]])
-        return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, noise,
+        return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, noise, self._pending_imu[:n_steps],
                 self._buf, self._rows, self._scratch, self.full_record)
 
     def _advance(self, done: int) -> None:
