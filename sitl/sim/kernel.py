@@ -54,9 +54,9 @@ from sitl.control.nav_state import (CRASH_IMPACT, CRASH_NAN, CRASH_NONE, CRASH_T
 from sitl.frames import quat_to_dcm, quat_to_euler, quat_to_yaw
 from sitl.units import rad_s_to_rpm
 from sitl.vehicle.dynamics import STATE_SIZE, rk4_step
-from sitl.vehicle.electrics import battery_current, battery_open_circuit_V, electric_motor_update
+from sitl.vehicle.electrics import battery_current, battery_open_circuit_V, electric_motor_update_held
 from sitl.vehicle.imu import accel_sample, advance_rotor_phases, gyro_sample
-from sitl.vehicle.motors import motor_lag_up_down, rotor_speed_command
+from sitl.vehicle.motors import motor_lag_decay, motor_lag_up_down_held, rotor_speed_command
 from sitl.wind.dryden_filter import dryden_step
 from sitl.wind.dryden_parameters import mean_wind_m_s
 from sitl.wind.rotor_gust import rotor_turbulence_thrust_N
@@ -117,14 +117,14 @@ def _scale_rotor_loads(omega, hold, thrust, torque, power):
 
 
 @njit(cache=True, _nrt=False)
-def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch, full_record):
+def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, row0, scratch, full_record):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
-    noise: (n_steps, 3) standard normals for the turbulence of these steps, then, when the IMU has
-    noise (fp.imu.noise_on), 3 for the accelerometer and 3 per physics step for the gyro
-    (sitl.vehicle.imu.noise_columns); scratch: sitl.sim.state.StepScratch, the vehicle's own from its
-    reset on; full_record False: only the lean fields are written (the rest of
-    each row is left as it was; 10 % of the step's time, measured).
+    noise: (n_steps, 3) standard normals for the turbulence of these steps; imu_noise: when the IMU has
+    noise (fp.imu.noise_on), (n_steps, sitl.vehicle.imu.noise_columns) standard normals, 3 for the
+    accelerometer and 3 per physics step for the gyro (not read otherwise: any 2-D array);
+    scratch: sitl.sim.state.StepScratch, the vehicle's own from its reset on; full_record False: only the
+    lean fields are written (the rest of each row is left as it was; 10 % of the step's time, measured).
     st.excitation (n, 6), when it has rows: row j is added in the control step counted j since the reset
     (nav.steps), at each rate-loop run in it: columns 0-2 to the rate controller's torque output (the
     plant input, normalised) and 3-5 to the body-rate setpoint (rad/s); the record holds the setpoints
@@ -162,6 +162,9 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
     react = mot.react
     electric = mot.electric
     v_open = v_bus = p_bus = 0.0
+    # the motor lag's factor per direction: the physics step is fixed, so one exp each per call, not per rotor-step
+    decay_up = motor_lag_decay(dt_phys, mot.tau_up_s)
+    decay_down = motor_lag_decay(dt_phys, mot.tau_down_s)
 
     steps = 0
     for k in range(n_steps):
@@ -169,13 +172,21 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             break
         j = nav.steps  # this control step's excitation row
         excite = j < n_excite
+        # where the physics steps since the reset stand in each loop's period: counted on, not divided per step
+        pos_phase = 0
+        rate_phase = 0
+        if multi_rate:
+            tick0 = nav.steps * n_sub
+            pos_phase = tick0 % pos_div
+            rate_phase = tick0 % rate_div
         for sub in range(n_sub):
             pos_tick = True
             rate_tick = True
             if multi_rate:
-                tick = nav.steps * n_sub + sub  # physics steps since the reset
-                pos_tick = tick % pos_div == 0
-                rate_tick = tick % rate_div == 0
+                pos_tick = pos_phase == 0
+                rate_tick = rate_phase == 0
+                pos_phase = pos_phase + 1 if pos_phase + 1 < pos_div else 0
+                rate_phase = rate_phase + 1 if rate_phase + 1 < rate_div else 0
             armed = nav.armed
             contact = nav.contact
 
@@ -201,7 +212,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             yaw_sp = nav.yaw_cmd_rad
 
             # --- the gyro sample through PX4's filter chain: the filtered rate and its filtered derivative
-            gyro_sample(fp.imu, rate, st.rotor_phase, st.omega_rotor, noise, k, 6 + 3 * sub, st.gyro)
+            gyro_sample(fp.imu, rate, st.rotor_phase, st.omega_rotor, imu_noise, k, 3 + 3 * sub, st.gyro)
             gyro_chain_step(fp.gyro, st.gyro_z, st.gyro, dt_phys, st.rate_f, st.rate_prev, st.ang_acc)
 
             if armed and nav.mode != MODE_IDLE:
@@ -271,15 +282,14 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             p_, q_, r_ = rate[0], rate[1], rate[2]
             thrust_total = 0.0
             power = 0.0
-            moment[0] = 0.0
-            moment[1] = 0.0
-            moment[2] = 0.0
+            m0 = m1 = m2 = 0.0  # the body moments, summed in locals (stored once: moment may alias)
             hz = 0.0
-            for i in range(4):
-                rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
-                # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
-                v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
-                rpm_i[i] = rad_s_to_rpm(st.omega_rotor[i])
+            if sub == 0 or sub == n_sub - 1:  # the surrogate's inputs, and the record's rotor speeds
+                for i in range(4):
+                    rx, ry = fp.rotor_pos_m[i, 0], fp.rotor_pos_m[i, 1]
+                    # Axial inflow (climb positive): hub velocity along -z body, including omega x r.
+                    v_axial_i[i] = -(vb2 + p_ * ry - q_ * rx)
+                    rpm_i[i] = rad_s_to_rpm(st.omega_rotor[i])
             if sub == 0:
                 # The four rotors in one call (one pass of the batch evaluation, not four calls).
                 surrogate_loads_batch_into(surrogate, rpm_i, v_axial_i, thrust_i, torque_i, power_i, aero_work)
@@ -298,13 +308,16 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
                 thrust_i[i] = t_i
                 thrust_total += t_i
                 power += p_i
-                moment[0] += -ry * t_i
-                moment[1] += rx * t_i
-                moment[2] += fp.rotor_spin[i] * q_i
+                m0 += -ry * t_i
+                m1 += rx * t_i
+                m2 += fp.rotor_spin[i] * q_i
                 if react:  # the motor's torque on the body also accelerates the rotor: + J_r dΩ/dt (spin axis)
-                    moment[2] += fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * st.omega_dot[i]
+                    m2 += fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * st.omega_dot[i]
                 # Spin vector: CCW seen from above points up, i.e. -z body.
                 hz += -fp.rotor_spin[i] * fp.rotor_inertia_kg_m2 * om
+            moment[0] = m0
+            moment[1] = m1
+            moment[2] = m2
             h_rotor[0] = 0.0
             h_rotor[1] = 0.0
             h_rotor[2] = hz
@@ -328,12 +341,13 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
                 u_i = thrust_model_signal(u_i, fp.thr_mdl_fac)
                 om = st.omega_rotor[i]
                 if electric:
-                    w_new, _, p_esc = electric_motor_update(u_i, om, torque_i[i], v_bus, dt_phys, mot,
-                                                            fp.rotor_inertia_kg_m2, fp.omega_max_rad_s)
+                    w_new, _, p_esc = electric_motor_update_held(u_i, om, torque_i[i], v_bus, dt_phys, mot,
+                                                                 fp.rotor_inertia_kg_m2, fp.omega_max_rad_s,
+                                                                 decay_up, decay_down)
                     p_bus += p_esc
                 else:
-                    w_new = motor_lag_up_down(om, rotor_speed_command(u_i, fp.omega_max_rad_s), dt_phys,
-                                              mot.tau_up_s, mot.tau_down_s)
+                    w_new = motor_lag_up_down_held(om, rotor_speed_command(u_i, fp.omega_max_rad_s), mot.tau_up_s,
+                                                   mot.tau_down_s, decay_up, decay_down)
                 if react:
                     st.omega_dot[i] = (w_new - om) / dt_phys
                 st.omega_rotor[i] = w_new
@@ -429,7 +443,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, rec, row0, scratch
             f0, f1, f2 = st.acc_ned[0], st.acc_ned[1], st.acc_ned[2] - fp.g_m_s2
             for i in range(3):
                 st.accel[i] = rbody[0, i] * f0 + rbody[1, i] * f1 + rbody[2, i] * f2
-            accel_sample(fp.imu, st.accel, st.rotor_phase, st.omega_rotor, noise, k, 3, st.accel)
+            accel_sample(fp.imu, st.accel, st.rotor_phase, st.omega_rotor, imu_noise, k, 0, st.accel)
             for i in range(3):
                 rec.gyro_body_rad_s[r, i] = st.gyro[i]
                 rec.rates_filtered_rad_s[r, i] = st.rate_f[i]

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 
 from sitl.jit import njit
-from sitl.vehicle.motors import motor_lag_up_down
+from sitl.vehicle.motors import motor_lag_decay, motor_lag_up_down_held
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -41,6 +41,9 @@ def esc_speed_target(x, v_bus_V, torque_Nm, omega_rad_s, kv_rad_s_per_V, r_ohm, 
     return min(w, omega_max_rad_s)
 
 
+_WELL_INSIDE = 1.0 - 1e-9  # motor_step: a current this far below a limit is below it whatever the rounding
+
+
 @njit(cache=True, _nrt=False, inline="always")
 def motor_step(omega_rad_s, omega_next_rad_s, dt, torque_Nm, j_rotor_kg_m2, kv_rad_s_per_V, r_ohm, i0_A, i_max_A,
                v_bus_V):
@@ -59,8 +62,13 @@ def motor_step(omega_rad_s, omega_next_rad_s, dt, torque_Nm, j_rotor_kg_m2, kv_r
     hi = i_max_A if i_max_A > 0.0 else math.inf
     lo = -hi
     if r_ohm > 0.0:
-        hi = min(hi, (v_bus_V - emf) / r_ohm)
-        lo = max(lo, -emf / r_ohm)
+        head = v_bus_V - emf
+        # The winding's two limits are divisions that only matter when the current can reach them: a motor
+        # current in [0, hi], turning forwards, well below (V_bus - emf)/R (the margin outweighs the roundings)
+        # is inside both, so they are computed only otherwise (the clip below then never fires: same numbers).
+        if not (0.0 <= current <= hi and emf >= 0.0 and current * r_ohm < _WELL_INSIDE * head):
+            hi = min(hi, head / r_ohm)
+            lo = max(lo, -emf / r_ohm)
     if current > hi or current < lo:
         current = hi if current > hi else lo
         if j_rotor_kg_m2 > 0.0:
@@ -107,10 +115,19 @@ def electric_motor_update(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_k
     """One rotor over one step with the electrical model: the ESC's speed target at signal x, the up/down
     lag towards it, the current (limited) it takes. Returns (rotor speed at the end of the step, rad/s;
     motor current, A; power the ESC draws from the bus, W). mot: sitl.vehicle.motor_model.MotorModel."""
+    return electric_motor_update_held(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_kg_m2, omega_max_rad_s,
+                                      motor_lag_decay(dt, mot.tau_up_s), motor_lag_decay(dt, mot.tau_down_s))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def electric_motor_update_held(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_rotor_kg_m2, omega_max_rad_s,
+                               decay_up, decay_down):
+    """:func:`electric_motor_update` with the lag's factors for this dt computed once
+    (sitl.vehicle.motors.motor_lag_decay of mot.tau_up_s and mot.tau_down_s): the step loop's form."""
     x = min(max(x, 0.0), 1.0)
     w_cmd = esc_speed_target(x, v_bus_V, torque_Nm, omega_rad_s, mot.kv_rad_s_per_V, mot.r_ohm, mot.i0_A,
                              omega_max_rad_s)
-    w_new = motor_lag_up_down(omega_rad_s, w_cmd, dt, mot.tau_up_s, mot.tau_down_s)
+    w_new = motor_lag_up_down_held(omega_rad_s, w_cmd, mot.tau_up_s, mot.tau_down_s, decay_up, decay_down)
     w_new, current, p_motor = motor_step(omega_rad_s, w_new, dt, torque_Nm, j_rotor_kg_m2, mot.kv_rad_s_per_V,
                                          mot.r_ohm, mot.i0_A, mot.i_max_A, v_bus_V)
     return w_new, current, esc_input_power(p_motor, mot.esc_eff)
