@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_noise_front.py logs/<noise_front run>     # the acceptance
     .venv/bin/python benchmarks/bench_noise_front.py --params FILE.params      # any gains against ZN
     .venv/bin/python benchmarks/bench_noise_front.py --bound [--space FILE] [--free NAME ...] [--evals N]
+    .venv/bin/python benchmarks/bench_noise_front.py --power logs/<run> [--pool 3000-3039] [--n 10]
 
 Acceptance (a run directory of `tuner run --config configs/campaigns/noise_front.yaml`):
 ZN is flown on the run's training mission on the run's flight seeds (its mission time, the
@@ -19,7 +20,17 @@ optimistic bound, flown on --search-seeds, then re-flown on --seeds). One-at-a-t
 every free parameter over its range (the others at the warm start), then CMA-ES (the tuner's
 ask/tell) minimising g = max(dLAmax / 3 dB, dSEL / 2 dB) against ZN with the mission time
 within +15 % and completion as penalties: g <= -1 meets both targets; the best point (and the
-lowest-LAmax one) re-flown on --seeds against ZN. The line reference: the same objectives for
+lowest-LAmax one) re-flown on --seeds against ZN.
+
+Power (--power RUN): can a claim on --n (10) held-out seeds show the front's effect? ZN and every
+front point of RUN (verified ones first) fly the unseen mission in turbulence on --pool (default
+3000-3039; refused if the run flew any of them). Per point: the mean paired difference of the max
+receiver LAmax with its 95 % t interval on the pool, its paired sd, the half-width a 10-seed interval
+has at that sd (t(0.975, 9) sd / sqrt 10), the probability that 10 seeds pass the acceptance (mean
+<= -1 dB and the interval excluding 0; tuner.objectives.seed_power: normal law, and resampling the
+measured differences) and the seeds 80 % needs. Then ZN's seed-to-seed sd, the effect 10 seeds need
+at the front's paired sd, the largest reduction any point within +15 % time gives, the windless
+flights and the line reference, and per seed what sets the max (when, how high, one event or not). The line reference: the same objectives for
 the waypoint lines flown level at hover rpm without turbulence (line_reference). The mechanism lines say
 what sets each figure: the receiver with the max LAmax, when the vehicle passes it, how high,
 at what rotor speed; the share of the summed receiver exposure flown below 10 m, in climb
@@ -43,6 +54,7 @@ ZN = REPO / "configs/baselines/zn_paper_quad.params"
 EXTENDED = REPO / "configs/search_spaces/noise_extended.yaml"
 TIME_FACTOR = 1.15  # the issue's +15 % mission time
 TARGET_DB = {"lamax_max_dBA": -3.0, "sel_energy_mean_dBA": -2.0}  # the issue's acceptance
+EVENT_GAP_S = 5.0  # mechanism(): receivers passed this far apart in time count as another moment of the flight
 COLUMNS = ("mission_time_s", "completed", "lamax_max_dBA", "sel_energy_mean_dBA", "exposed_area_m2", "energy_J",
            "avg_swl_dB")
 
@@ -103,6 +115,15 @@ def _table_line(seed, who: str, r: dict) -> str:
             f"{r['sel_energy_mean_dBA']:7.2f} {r['exposed_area_m2']:8.0f} {r['energy_J']:9.0f} {r['avg_swl_dB']:7.2f}")
 
 
+def paired_line(d) -> str:
+    """Mean paired difference with its 95 % t interval (the acceptance's statistic), and Hodges-Lehmann beside it."""
+    from tuner.objectives.paired_stats import hodges_lehmann, paired_t
+
+    t, hl = paired_t(d), hodges_lehmann(d)
+    return (f"{t['estimate']:+.2f} [{t['low']:+.2f}, {t['high']:+.2f}] (paired t, sd {t['sd']:.2f}, {len(d)} seeds); "
+            f"Hodges-Lehmann {hl['estimate']:+.2f} [{hl['low']:+.2f}, {hl['high']:+.2f}]")
+
+
 def print_comparison(seeds, zn_rows, cand_rows, label: str) -> bool:
     print(f"{'seed':>6} {'who':>5} {'time s':>7} {'done':>5} {'LAmax':>7} {'SEL':>7} {'area m2':>8} {'energy J':>9} "
           f"{'SWL':>7}")
@@ -116,6 +137,8 @@ def print_comparison(seeds, zn_rows, cand_rows, label: str) -> bool:
     print(f"difference ({label} - ZN): mission time {100 * d['mission_time']:+.1f} %, LAmax max {d['lamax_max_dBA']:+.2f} dB, "
           f"SEL energy mean {d['sel_energy_mean_dBA']:+.2f} dB, exposed area {d['exposed_area_m2']:+.0f} m2, "
           f"energy {100 * d['energy']:+.1f} %, mean SWL {d['avg_swl_dB']:+.2f} dB")
+    for key, name in (("lamax_max_dBA", "LAmax max"), ("mission_time_s", "mission time")):
+        print(f"  paired {name}: {paired_line([c[key] - z[key] for z, c in zip(zn_rows, cand_rows)])}")
     checks = verdict(zn, cand)
     for name, ok in checks.items():
         print(f"  {'PASS' if ok else 'FAIL'}  {name}")
@@ -183,7 +206,22 @@ def mechanism(params: dict, mission, seed: int) -> dict:
     row = np.clip(np.searchsorted(t, res.frame_t_s), 0, len(t) - 1)
     height, climb = -pos[row, 2], -rec.velocity_ned_m_s[row, 2]
     share = lambda m: float(energy[m].sum() / energy.sum())  # noqa: E731
+    # Is the max one event? The loudest receiver passed (closest approach) at least EVENT_GAP_S apart from it.
+    ki, kj = np.nonzero(keep)
+    sub = slice(None, None, 10)
+    pt, tt = pos[sub], t[sub]
+    tca = np.empty(len(ki))
+    for c0 in range(0, len(ki), 500):
+        c = slice(c0, c0 + 500)
+        d2 = ((pt[None, :, 0] - g.north_m[ki[c]][:, None]) ** 2 + (pt[None, :, 1] - g.east_m[kj[c]][:, None]) ** 2
+              + pt[None, :, 2] ** 2)
+        tca[c] = tt[np.argmin(d2, axis=1)]
+    lv = res.lafmax_dB[ki, kj]
+    apart = np.abs(tca - t[k]) >= EVENT_GAP_S
+    nxt = int(np.argmax(np.where(apart, lv, -np.inf))) if apart.any() else None
     return {"lamax_dBA": float(res.lafmax_dB[i, j]), "receiver_ne_m": (float(g.north_m[i]), float(g.east_m[j])),
+            "next_dBA": math.nan if nxt is None else float(lv[nxt]), "next_t_s": math.nan if nxt is None else float(tca[nxt]),
+            "flight_time_s": float(t[-1]),
             "t_s": float(t[k]), "height_m": float(-pos[k, 2]), "slant_m": float(slant[k]),
             "speed_m_s": float(np.linalg.norm(rec.velocity_ned_m_s[k])), "rpm": float(rec.rotor_rpm[k].mean()),
             "swl_dBA": float(rec.arrays["source_swl_dBA"][k]), "hover_rpm_mean": float(rec.rotor_rpm.mean()),
@@ -195,7 +233,8 @@ def print_mechanism(label: str, m: dict) -> None:
           f"passed at t = {m['t_s']:.1f} s, {m['height_m']:.1f} m up ({m['slant_m']:.1f} m slant), {m['speed_m_s']:.1f} m/s, "
           f"{m['rpm']:.0f} rpm, source {m['swl_dBA']:.1f} dBA (flight mean {m['hover_rpm_mean']:.0f} rpm); "
           f"exposure below 10 m {100 * m['below_10m']:.0f} %, in climb {100 * m['climb']:.0f} %, "
-          f"in descent {100 * m['descent']:.0f} %")
+          f"in descent {100 * m['descent']:.0f} %; loudest other moment (>= {EVENT_GAP_S:g} s apart) "
+          f"{m['next_dBA']:.1f} dBA at t = {m['next_t_s']:.1f} s")
 
 
 # --- the line reference ----------------------------------------------------------------------------
@@ -368,6 +407,124 @@ def compare(params: dict, seeds: list[int], workers: int, label: str) -> bool:
     return print_comparison(seeds, rows[:len(seeds)], rows[len(seeds):], label)
 
 
+# --- the power bound: can 10 seeds show it? ---------------------------------------------------------
+
+def run_seeds(run: Path, snapshot: dict) -> set[int]:
+    """Every seed the run flew: its flight seeds and its validation seeds (validation.json, else the config)."""
+    used = set(run_flight_seeds(snapshot))
+    vpath = run / "validation.json"
+    if vpath.is_file():
+        used |= {int(s) for s in json.loads(vpath.read_text(encoding="utf-8")).get("seeds", [])}
+    v = snapshot.get("validation") or {}
+    if isinstance(v, dict) and isinstance(v.get("seeds"), dict):
+        first, count = int(v["seeds"].get("first", 1000)), int(v["seeds"].get("count", 10))
+        used |= set(range(first, first + count))
+    return used
+
+
+def verified(run: Path) -> dict[int, bool]:
+    """index -> passed, for the sets `tuner verify` checked after the search (summary.json)."""
+    path = run / "summary.json"
+    if not path.is_file():
+        return {}
+    res = (json.loads(path.read_text(encoding="utf-8")).get("readiness") or {}).get("results") or []
+    return {int(r["index"]): bool(r.get("passed")) for r in res if "index" in r}
+
+
+def run_power(args) -> None:
+    """What a 10-seed claim on the unseen mission can show, from flights on a pool of seeds no search used."""
+    from tuner.objectives.paired_stats import paired_t
+    from tuner.objectives.pareto import read_front
+    from tuner.objectives.seed_power import (bootstrap_pass_rate, effect_for_power, half_width, pass_probability,
+                                             seeds_needed)
+    from tuner.runs.run_dir import read_config_snapshot
+
+    run = Path(args.power)
+    snapshot = read_config_snapshot(run)
+    pool, n = args.pool, args.n
+    clash = run_seeds(run, snapshot) & set(pool)
+    if clash:
+        raise SystemExit(f"bench_noise_front: error: --pool seeds {sorted(clash)} were flown by the run {run}")
+    zn = _zn_params()
+    rows = read_front(run / "front.jsonl")
+    checked = verified(run)
+    # verified sets first, then the rest by their training LAmax
+    rows.sort(key=lambda r: (not checked.get(r.index, False), r.objectives.get("lamax_max_dBA", math.inf)))
+    rows = rows[: args.max_points] if args.max_points else rows
+    sets = [("ZN", zn)] + [(f"#{r.index}", {**zn, **snapshot.get("fixed_params", {}), **r.params}) for r in rows]
+    mission = str(UNSEEN)
+    flown = fly_all([(p, mission, s) for _, p in sets for s in pool], args.workers)
+    k = len(pool)
+    per = {name: flown[i * k:(i + 1) * k] for i, (name, _) in enumerate(sets)}
+    zl = np.array([r["lamax_max_dBA"] for r in per["ZN"]])
+    zt = float(np.mean([r["mission_time_s"] for r in per["ZN"]]))
+    print(f"{run}: {len(rows)} front points (verified by tuner verify: "
+          f"{', '.join(f'#{i} ' + ('pass' if ok else 'FAIL') for i, ok in checked.items()) or 'none'}); "
+          f"unseen mission in turbulence on {k} pool seeds {pool[0]}-{pool[-1]} (none flown by the run); "
+          f"claims on n = {n} seeds")
+    print(f"ZN: max LAmax {zl.mean():.2f} dBA, seed-to-seed sd {zl.std(ddof=1):.2f} dB "
+          f"({zl.min():.1f}-{zl.max():.1f}), mission time {zt:.1f} s")
+    print(f"{'set':>7} {'verify':>6} {'time':>7} {'dLAmax [95 % t, pool]':>26} {'sd':>5} {'hw' + str(n):>5} "
+          f"{'P(pass)':>7} {'boot':>5} {'seeds80':>7}")
+    table = []
+    for name, _ in sets[1:]:
+        r = per[name]
+        d = np.array([c["lamax_max_dBA"] for c in r]) - zl
+        dt = float(np.mean([c["mission_time_s"] for c in r])) / zt - 1.0
+        done = all(c["completed"] for c in r)
+        st = paired_t(d)
+        idx = int(name[1:])
+        row = {"name": name, "d": d, "dt": dt, "ok": done and dt <= TIME_FACTOR - 1.0 + 1e-12, "t": st,
+               "hw": half_width(st["sd"], n), "p": pass_probability(st["estimate"], st["sd"], n),
+               "boot": bootstrap_pass_rate(d, n), "need": seeds_needed(st["estimate"], st["sd"]),
+               "verify": {True: "pass", False: "FAIL"}.get(checked.get(idx), "-")}
+        table.append(row)
+        print(f"{name:>7} {row['verify']:>6} {100 * dt:+6.1f}% {st['estimate']:+6.2f} [{st['low']:+5.2f}, {st['high']:+5.2f}]"
+              f"{'' if row['ok'] else ' (slow/failed)':>10} {st['sd']:5.2f} {row['hw']:5.2f} {row['p']:7.2f} "
+              f"{row['boot']:5.2f} {row['need'] if row['need'] else 'never':>7}")
+    fast = [r for r in table if r["ok"]]
+    if not fast:
+        print("no front point completes the unseen mission within +15 % of ZN's time")
+        return
+    best = min(fast, key=lambda r: r["t"]["estimate"])
+    sds = np.array([r["t"]["sd"] for r in fast])
+    sd = float(np.median(sds))
+    print(f"paired sd of the {len(fast)} points within +15 %: median {sd:.2f} dB ({sds.min():.2f}-{sds.max():.2f}); "
+          f"a {n}-seed 95 % interval's half-width at that sd: t(0.975,{n - 1}) sd / sqrt({n}) = {half_width(sd, n):.2f} dB")
+    e50, e80 = effect_for_power(sd, n, 0.5), effect_for_power(sd, n, 0.8)
+    print(f"to pass (mean <= -1 dB, interval excluding 0) on {n} seeds at that sd a point needs a true mean of "
+          f"{e50:+.2f} dB (half the draws pass) or {e80:+.2f} dB (80 % pass)")
+    bt = best["t"]
+    print(f"largest mean reduction within +15 %: {best['name']} ({best['verify']}) {bt['estimate']:+.2f} dB "
+          f"[{bt['low']:+.2f}, {bt['high']:+.2f}] on the {k} pool seeds, sd {bt['sd']:.2f}, time {100 * best['dt']:+.1f} %")
+    print(f"  on {n} seeds it passes with probability {best['p']:.2f} (normal), {best['boot']:.2f} (resampling its "
+          f"{k} differences); 80 % needs {best['need'] or 'no number of'} seeds")
+    # windless: what the gusts add, and the line reference (waypoint lines, level, hover rpm, no gusts)
+    bp = dict(sets)[best["name"]]
+    calm = fly_all([(zn, mission, 0, False), (bp, mission, 0, False)], args.workers)
+    line = line_reference(mission, zn, zt)
+    slow = line_reference(mission, zn, TIME_FACTOR * zt)
+    print(f"windless (no turbulence): ZN {calm[0]['lamax_max_dBA']:.2f} dBA, {best['name']} {calm[1]['lamax_max_dBA']:.2f} dBA "
+          f"({calm[1]['lamax_max_dBA'] - calm[0]['lamax_max_dBA']:+.2f} dB); line reference (the waypoint lines level "
+          f"at hover rpm in ZN's time) {line['lamax_max_dBA']:.2f} dBA, {line['lamax_max_dBA'] - zl.mean():+.2f} dB under "
+          f"ZN's turbulent mean ({slow['lamax_max_dBA'] - zl.mean():+.2f} dB in +15 % of its time)")
+    # what sets the scatter: the moment of each seed's max, and whether it is one event
+    m = min(args.mech_seeds, k)
+    for name, params in (("ZN", zn), (best["name"], bp)):
+        mech = [mechanism(params, mission, s) for s in pool[:m]]
+        lv = np.array([x["lamax_dBA"] for x in mech])
+        gap = np.array([x["lamax_dBA"] - x["next_dBA"] for x in mech])
+        late = np.mean([x["t_s"] > x["flight_time_s"] - 15.0 for x in mech])
+        rpm = np.array([x["rpm"] for x in mech])
+        print(f"  {name} on {m} pool seeds: the max in the last 15 s (final descent to the landing) on {100 * late:.0f} % "
+              f"of seeds, at {np.median([x['height_m'] for x in mech]):.1f} m median height; above the loudest other "
+              f"moment by {np.median(gap):.1f} dB median ({gap.min():.1f}-{gap.max():.1f}); corr(max LAmax, rotor rpm "
+              f"there) {np.corrcoef(lv, rpm)[0, 1]:+.2f}")
+    verdict_line = ("reachable" if best["p"] >= 0.5 else "not reliably reachable")
+    print(f"verdict: '>= 1 dB with the 95 % interval excluding 0 on {n} seeds' is {verdict_line} with this front "
+          f"(best point: P = {best['p']:.2f})")
+
+
 # --- command line ------------------------------------------------------------------------------
 
 def seed_list(text: str) -> list[int]:
@@ -392,7 +549,16 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep-points", type=int, default=5, help="--bound: points per one-at-a-time sweep (0: none)")
     ap.add_argument("--seed", type=int, default=0, help="--bound: CMA-ES seed")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--power", metavar="RUN", help="can n held-out seeds show the front's effect? (see above)")
+    ap.add_argument("--pool", type=seed_list, default=seed_list("3000-3039"),
+                    help="--power: seeds to measure the scatter on (3000-3039; none the run flew)")
+    ap.add_argument("--n", type=int, default=10, help="--power: seeds of the claim (10)")
+    ap.add_argument("--max-points", type=int, default=0, help="--power: at most this many front points (0: all)")
+    ap.add_argument("--mech-seeds", type=int, default=10, help="--power: pool seeds for the mechanism lines (10)")
     args = ap.parse_args(argv)
+    if args.power:
+        run_power(args)
+        return 0
     if args.bound:
         run_bound(args)
         return 0

@@ -4,7 +4,7 @@
 # heard on the ground, the max over receivers of LAFmax (dBA; receivers within 20 m of
 # take-off and landing left out, configs/acoustics.yaml). Hard constraints: the mission is
 # completed, and no slower than +15 % of the Ziegler-Nichols baseline (the warm start,
-# evaluation #0), and flyable (the readiness constraint: the quick check's margins and rate steps, nominal and on extra_delay / motor_tau_x1.5). Every candidate flies the same two turbulence realisations (robust scoring,
+# evaluation #0), and flyable (the readiness constraint: the quick check's margins and rate steps, nominal and on extra_delay / motor_tau_x1.5). Every candidate flies the same six turbulence realisations (robust scoring,
 # mean over them); the acceptance re-flies the chosen point on the unseen mission and on
 # seeds never used here: benchmarks/bench_noise_front.py logs/<run>.
 # Pick a point: tuner pick logs/<run> --min lamax_max_dBA --max mission_time=SECONDS --out FILE.params
@@ -15,7 +15,7 @@ search_space: ../search_spaces/noise_extended.yaml
 cost: ../cost.yaml
 fixed_params: ../baselines/zn_paper_quad.params
 wind: true
-flight_seeds: [0, 1]
+flight_seeds: [0, 1, 2, 3, 4, 5]   # why 6, and the mean: README "Noise-aware tuning" (measured scatter of lamax_max_dBA)
 aggregate: mean
 objectives: [mission_time, energy, lamax_max_dBA]
 constraints:
