@@ -218,3 +218,36 @@ def test_perturbation_factors_are_the_delay_and_the_lag_ratio():
     assert np.allclose(perturbation_factor("inertia_-30", f, dt, tau), 1 / 0.7)
     with pytest.raises(ValueError, match="no loop factor"):
         perturbation_factor("sensor_noise_x3", f, dt, tau)
+
+
+# An m300 GWO best (tune_m300.yaml, an earlier run) that passes all 154 criteria of tuner verify: after the
+# identification its attitude rings at a slow, decaying mode whose 2-s windows read 1.3e-3 -> 1.7e-3 rad,
+# then 1.3e-3, 9.9e-4 ... back to the hover's 3e-4 rad jitter. The tail's last two windows alone called it
+# a growing oscillation.
+M300_DECAYING = {"MC_ROLLRATE_K": 0.5622502902330899, "MPC_XY_P": 0.38507038, "MPC_Z_P": 0.87619674,
+                 "MPC_XY_VEL_P_ACC": 2.5245774, "MPC_XY_VEL_I_ACC": 3.5969718, "MPC_XY_VEL_D_ACC": 1.68556,
+                 "MPC_Z_VEL_P_ACC": 5.5658035, "MPC_Z_VEL_I_ACC": 2.3356411, "MPC_Z_VEL_D_ACC": 0.7062331,
+                 "MC_ROLL_P": 1.3722798, "MC_ROLLRATE_P": 0.23743044, "MC_ROLLRATE_I": 0.25859216,
+                 "MC_ROLLRATE_D": 0.01}
+
+
+def test_a_decaying_transient_in_the_tail_is_not_growth(crit):
+    zn = read_params_file(REPO / "configs/baselines/zn_m300.params")
+    params = {**zn, **M300_DECAYING}
+    for k in list(M300_DECAYING):
+        if "ROLL" in k:
+            params[k.replace("ROLL", "PITCH")] = M300_DECAYING[k]
+    q = quick_margins(params, "m300", crit)
+    assert q.error is None, q.error
+    assert q.deficit < 1.0  # measured: rate PM 45-47 deg against the search's 48 (tuner verify: 48, a pass)
+
+
+def test_growth_needs_the_later_window_still_louder():
+    from tuner.verify.quick import is_growing
+
+    floor = 3e-4
+    assert is_growing(1.0e-3, 1.25e-3, 1.9e-3, floor)  # e-fold in ~9 s: still growing two windows on
+    assert is_growing(1.0e-3, 1.05e-3, 1.02e-3, floor)  # sustained ringing well above the noise: not decaying
+    assert not is_growing(1.3e-3, 1.7e-3, 9.9e-4, floor)  # the m300 transient above: decayed below the first window
+    assert not is_growing(2e-4, 2.8e-4, 2.9e-4, floor)  # the hover's own noise jitter
+    assert not is_growing(1.7e-3, 1.3e-3, 1.9e-3, floor)  # quieter in the second window: not even a candidate

@@ -64,6 +64,10 @@ STEP_GAP_S = 0.5
 STEP_NOISE_FACTOR = 50.0  # rate-step amplitude at least this x SIM_GYRO_NOISE (one sample's std)
 TAIL_S = 6.0  # unexcited, after the steps: long enough to see a slow closed-loop instability grow
 GROWTH_RATIO, GROWTH_FLOOR_RAD = 1.0, 1e-4
+# Windows flown on when the tail's last window rings louder than the one before: a growing mode still rings
+# louder there, a stable one's post-identification transient has decayed (m300, a GWO best that passes all
+# 154 criteria of tuner verify: 2-s windows 1.3e-3 -> 1.7e-3 rad, then 1.3e-3, 9.9e-4, ... 3e-4 rad).
+CONFIRM_WINDOWS = 2
 NOISE_JITTER_FACTOR = 3.0
 JITTER_WINDOW_S = 2.0  # the settled hover's last seconds whose attitude jitter sets that floor
 UNFLYABLE = 10.0  # the deficit of a set that can't even be identified (crash, no hover, oscillating)
@@ -365,27 +369,36 @@ def _free_growth(sim, jitter_rad: float = 0.0) -> str | None:
     margins measured over one short period do not show, since they assume a stable closed loop) rings
     louder in the later window; a stable one decays. None: not growing."""
     n = int(round(TAIL_S / sim.dt_s))
+    w = n // 3
     k0 = sim.rows
     sim.step(n)
     if sim.crashed:
         return f"crashed after the identification ({sim.crash_reason})"
-    eul = np.asarray(sim.record(copy=False).euler_rad[k0:k0 + n, :2])
-    w = n // 3
 
-    def rms(a):  # about a straight line: the slow drift back to the hover point is not an oscillation
-        k = np.arange(len(a), dtype=float)
-        slope, offset = np.polyfit(k, a, 1)
-        a = a - (np.outer(k, slope) + offset)
-        return float(np.sqrt(np.mean(a ** 2, axis=0)).max())
+    def window(j: int) -> float:  # about a straight line: the slow drift back to the hover point is not an oscillation
+        return _detrended_rms(np.asarray(sim.record(copy=False).euler_rad[k0 + j * w:k0 + (j + 1) * w, :2]))
 
-    early, late = rms(eul[w:2 * w]), rms(eul[2 * w:])
     # floor: above GROWTH_FLOOR_RAD and above NOISE_JITTER_FACTOR x the settled hover's own attitude jitter
     # (gyro noise and vibration keep a noisy vehicle's attitude moving ~1e-3 rad; windows of that
     # stationary jitter come out either way round: half the x500's stable candidates read as growing)
-    if late > max(GROWTH_FLOOR_RAD, NOISE_JITTER_FACTOR * jitter_rad) and late > GROWTH_RATIO * early:
-        return (f"a growing oscillation after the identification (roll/pitch attitude RMS {early:.2g} -> "
-                f"{late:.2g} rad over {TAIL_S / 3:g} s): the closed loop is unstable")
-    return None
+    floor = max(GROWTH_FLOOR_RAD, NOISE_JITTER_FACTOR * jitter_rad)
+    early, late = window(1), window(2)
+    if not (late > floor and late > GROWTH_RATIO * early):
+        return None
+    sim.step(CONFIRM_WINDOWS * w)
+    if sim.crashed:
+        return f"crashed after the identification ({sim.crash_reason})"
+    last = window(2 + CONFIRM_WINDOWS)
+    if not is_growing(early, late, last, floor):
+        return None
+    return (f"a growing oscillation after the identification (roll/pitch attitude RMS {early:.2g} -> {late:.2g} -> "
+            f"{last:.2g} rad over {(1 + CONFIRM_WINDOWS) * TAIL_S / 3:g} s): the closed loop is unstable")
+
+
+def is_growing(early: float, late: float, last: float, floor: float) -> bool:
+    """Attitude RMS of tail windows (rad): louder in the second than in the first, and still louder than the
+    first CONFIRM_WINDOWS windows on (a decaying transient is back below it), above the noise ``floor``."""
+    return late > floor and late > GROWTH_RATIO * early and last > floor and last > GROWTH_RATIO * early
 
 
 def overshoot_deficit(steps: dict, limits: dict) -> float:
