@@ -4,6 +4,10 @@
     .venv/bin/python benchmarks/bench_noise_front.py --params FILE.params      # any gains against ZN
     .venv/bin/python benchmarks/bench_noise_front.py --bound [--space FILE] [--free NAME ...] [--evals N]
 
+Vehicle: --vehicle NAME|FILE (default: the run's campaign ``vehicle:``, else paper_quad) and its
+baseline --baseline FILE (default configs/baselines/zn_<preset>.params), e.g.
+``--params knee.params --vehicle m300 --seeds 2000-2009`` flies an m300 set against zn_m300.params.
+
 Acceptance (a run directory of `tuner run --config configs/campaigns/noise_front.yaml`):
 ZN is flown on the run's training mission on the run's flight seeds (its mission time, the
 cost's ``mission_time``, aggregated as the run aggregates); the chosen point is the front's (front.jsonl) lowest
@@ -11,7 +15,8 @@ cost's ``mission_time``, aggregated as the run aggregates); the chosen point is 
 It and ZN then fly the unseen test mission in turbulence on ``--seeds`` (default 1000-1009,
 checked disjoint from the run's flight seeds); per seed and mean: mission time, completion,
 max receiver LAmax, energy-mean SEL, exposed area, energy, mean source SWL, and the
-differences. Pass: the chosen point completes every flight, its mean mission time is within
+differences, and the paired differences with 95 % intervals (tuner.objectives.paired_stats:
+paired t and Hodges-Lehmann, which one decides as the campaign's validation decides). Pass: the chosen point completes every flight, its mean mission time is within
 +15 % of ZN's, max LAmax is >= 3 dB lower and energy-mean SEL >= 2 dB lower (means over seeds).
 
 Bound (--bound): what any setting of a search space can give on the unseen mission itself (so an
@@ -39,8 +44,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 UNSEEN = REPO / "configs/missions/unseen_test.yaml"
-ZN = REPO / "configs/baselines/zn_paper_quad.params"
-EXTENDED = REPO / "configs/search_spaces/noise_extended.yaml"
+BASELINES = REPO / "configs/baselines"
+SPACES = REPO / "configs/search_spaces"
 TIME_FACTOR = 1.15  # the issue's +15 % mission time
 TARGET_DB = {"lamax_max_dBA": -3.0, "sel_energy_mean_dBA": -2.0}  # the issue's acceptance
 COLUMNS = ("mission_time_s", "completed", "lamax_max_dBA", "sel_energy_mean_dBA", "exposed_area_m2", "energy_J",
@@ -116,10 +121,36 @@ def print_comparison(seeds, zn_rows, cand_rows, label: str) -> bool:
     print(f"difference ({label} - ZN): mission time {100 * d['mission_time']:+.1f} %, LAmax max {d['lamax_max_dBA']:+.2f} dB, "
           f"SEL energy mean {d['sel_energy_mean_dBA']:+.2f} dB, exposed area {d['exposed_area_m2']:+.0f} m2, "
           f"energy {100 * d['energy']:+.1f} %, mean SWL {d['avg_swl_dB']:+.2f} dB")
+    print_paired(zn_rows, cand_rows)
     checks = verdict(zn, cand)
     for name, ok in checks.items():
         print(f"  {'PASS' if ok else 'FAIL'}  {name}")
     return all(checks.values())
+
+
+PAIRED = (("lamax_max_dBA", "lamax_max_dBA", "dB"), ("mission_time", "mission_time_s", "s"),
+          ("energy", "energy_J", "J"), ("sel_energy_mean_dBA", "sel_energy_mean_dBA", "dB"))
+
+
+def paired_rows(zn_rows: list[dict], cand_rows: list[dict]) -> dict:
+    """objective -> tuner.objectives.paired_stats.compare of the per-seed rows (candidate - ZN)."""
+    from tuner.objectives.paired_stats import compare as paired
+
+    return {name: paired(name, [z[col] for z in zn_rows], [c[col] for c in cand_rows]) for name, col, _ in PAIRED}
+
+
+def print_paired(zn_rows: list[dict], cand_rows: list[dict]) -> None:
+    """Per objective: the deciding statistic's line, then both intervals."""
+    from tuner.objectives.paired_stats import describe
+
+    print("paired differences (candidate - ZN, 95 % intervals):")
+    for (name, _, unit), row in zip(PAIRED, paired_rows(zn_rows, cand_rows).values()):
+        print(f"  {describe(name, row, unit)}")
+        if row.get("difference") is None:
+            continue
+        t, hl = row["paired_t"], row["hodges_lehmann"]
+        print(f"      paired t {t['estimate']:+.4g} [{t['low']:+.4g}, {t['high']:+.4g}], "
+              f"Hodges-Lehmann {hl['estimate']:+.4g} [{hl['low']:+.4g}, {hl['high']:+.4g}]")
 
 
 # --- the front's point -----------------------------------------------------------------------
@@ -156,14 +187,14 @@ def zn_training_time(snapshot: dict, zn: dict) -> float:
 
 # --- mechanism ---------------------------------------------------------------------------------
 
-def mechanism(params: dict, mission, seed: int) -> dict:
+def mechanism(params: dict, mission, seed: int, vehicle=None) -> dict:
     """What sets the max LAmax and the SEL of one flight (see the module docstring)."""
     import sitl
     from sitl.acoustics import load_config
     from sitl.sim.api import add_acoustics
 
     cfg = dataclasses.replace(load_config(), keep_series=True)
-    rec = sitl.simulate(mission, params=params, seed=seed, acoustics=None)
+    rec = sitl.simulate(mission, params=params, seed=seed, acoustics=None, vehicle=vehicle)
     res = add_acoustics(rec, config=cfg)
     g, pos, t = res.grid, rec.position_ned_m, rec.t_s
     north, east = np.meshgrid(g.north_m, g.east_m, indexing="ij")
@@ -200,7 +231,7 @@ def print_mechanism(label: str, m: dict) -> None:
 
 # --- the line reference ----------------------------------------------------------------------------
 
-def line_reference(mission, zn: dict, time_s: float) -> dict:
+def line_reference(mission, zn: dict, time_s: float, vehicle=None) -> dict:
     """Receiver objectives of an ideal flight: the straight lines between the mission's waypoints
     at constant speed (total time ``time_s``), level, every rotor at the windless hover's rpm,
     thrust and torque (ZN gains on configs/missions/hover.yaml). Perfect tracking at hover thrust,
@@ -212,10 +243,10 @@ def line_reference(mission, zn: dict, time_s: float) -> dict:
     from sitl.acoustics.geometry import rotor_geometry
     from sitl.acoustics.receivers import receiver_objectives
 
-    hover = sitl.simulate(REPO / "configs/missions/hover.yaml", params=zn, wind=False, acoustics=None)
+    hover = sitl.simulate(REPO / "configs/missions/hover.yaml", params=zn, wind=False, acoustics=None, vehicle=vehicle)
     hold = (hover.t_s > 15.0) & (hover.t_s < 35.0)
     per_rotor = {k: np.median(getattr(hover, k)[hold], axis=0) for k in ("rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")}
-    meta = sitl.simulate(mission, params=zn, duration=0.1, acoustics=None).meta
+    meta = sitl.simulate(mission, params=zn, duration=0.1, acoustics=None, vehicle=vehicle).meta
     wps = np.vstack([np.zeros(3), np.array(meta["waypoints_ned_m"], dtype=float)])
     seg = np.linalg.norm(np.diff(wps, axis=0), axis=1)
     along = np.r_[0.0, np.cumsum(seg)]
@@ -233,7 +264,7 @@ def line_reference(mission, zn: dict, time_s: float) -> dict:
 
 # --- the bound ---------------------------------------------------------------------------------
 
-def bound_space(space_path: Path | None, free: list[str]):
+def bound_space(space_path: Path | None, free: list[str], zn: dict, vehicle=None):
     """The search space of the bound: a space file, plus ``free`` PX4 names over their table limits."""
     from sitl.params.table import PARAMS
     from tuner.campaign.config import load_space_data, load_yaml
@@ -242,7 +273,6 @@ def bound_space(space_path: Path | None, free: list[str]):
     data = {"parameters": {}}
     if space_path is not None:
         data = load_space_data(load_yaml(space_path, "search space file"), space_path, "search space")
-    zn = _zn_params()
     for spec in free:
         name, _, rng = spec.partition("=")
         if name not in PARAMS:
@@ -250,24 +280,46 @@ def bound_space(space_path: Path | None, free: list[str]):
         lo, hi = (float(v) for v in rng.split(":")) if rng else (PARAMS[name].min, PARAMS[name].max)
         data["parameters"][name] = {"lower": lo, "upper": hi}
     warm = dict(data.get("warm_start") or {})
-    base = {**_vehicle_defaults(), **zn}
+    base = {**_vehicle_defaults(vehicle), **zn}
     for name, r in data["parameters"].items():
         warm.setdefault(name, min(max(base[name], r["lower"]), r["upper"]))
     data["warm_start"] = warm
     return SearchSpace.from_dict(data, source=str(space_path or "--free"))
 
 
-def _zn_params() -> dict:
+def baseline_path(vehicle, baseline: str | None) -> Path:
+    """--baseline, else the preset's shipped Ziegler-Nichols file configs/baselines/zn_<preset>.params."""
+    if baseline:
+        return Path(baseline)
+    from sitl.vehicle.airframe import resolve_vehicle
+
+    path = BASELINES / f"zn_{resolve_vehicle(vehicle).stem}.params"
+    if not path.is_file():
+        raise SystemExit(f"bench_noise_front: error: no baseline {path.relative_to(REPO)} for vehicle {vehicle!r}: "
+                         "give --baseline FILE")
+    return path
+
+
+def _zn_params(path: Path) -> dict:
     from sitl.params.store import read_params_file
 
-    return read_params_file(ZN)
+    return read_params_file(path)
 
 
-def _vehicle_defaults() -> dict:
+def default_space(vehicle) -> Path | None:
+    """The vehicle's noise-extended space: noise_extended_<preset>.yaml, paper_quad's noise_extended.yaml."""
+    from sitl.vehicle.airframe import resolve_vehicle
+
+    stem = resolve_vehicle(vehicle).stem
+    path = SPACES / ("noise_extended.yaml" if stem == "paper_quad" else f"noise_extended_{stem}.yaml")
+    return path if path.is_file() else None
+
+
+def _vehicle_defaults(vehicle=None) -> dict:
     from sitl.params.table import PARAMS
     from sitl.vehicle.airframe import load_airframe
 
-    return {**{k: p.default for k, p in PARAMS.items()}, **load_airframe(None).params}
+    return {**{k: p.default for k, p in PARAMS.items()}, **load_airframe(vehicle).params}
 
 
 def target_ratio(zn: dict, cand: dict) -> float:
@@ -281,19 +333,20 @@ def target_ratio(zn: dict, cand: dict) -> float:
 def run_bound(args) -> None:
     from tuner.optimizers import make_optimizer
 
-    space_path = Path(args.space) if args.space else (EXTENDED if EXTENDED.is_file() else None)
-    space = bound_space(space_path, args.free)
-    zn = _zn_params()
+    vehicle = args.vehicle
+    space_path = Path(args.space) if args.space else default_space(vehicle)
+    zn = _zn_params(baseline_path(vehicle, args.baseline))
+    space = bound_space(space_path, args.free, zn, vehicle)
     mission = str(UNSEEN)
     seeds = args.search_seeds
-    zn_rows = fly_all([(zn, mission, s) for s in seeds], args.workers)
+    zn_rows = fly_all([(zn, mission, s, True, vehicle) for s in seeds], args.workers)
     zn_mean = mean_row(zn_rows)
     print(f"bound on {UNSEEN.name} in turbulence, search seeds {seeds}, space {space_path or '(none)'} + {args.free}: "
           f"{space.dim} free parameters")
     print(f"ZN: mission time {zn_mean['mission_time_s']:.2f} s, LAmax max {zn_mean['lamax_max_dBA']:.2f} dBA, "
           f"SEL energy mean {zn_mean['sel_energy_mean_dBA']:.2f} dBA, energy {zn_mean['energy_J']:.0f} J")
-    print_mechanism("ZN", mechanism(zn, mission, seeds[0]))
-    floor = line_reference(mission, zn, zn_mean["mission_time_s"])
+    print_mechanism("ZN", mechanism(zn, mission, seeds[0], vehicle))
+    floor = line_reference(mission, zn, zn_mean["mission_time_s"], vehicle)
     print(f"line reference (the waypoint lines in ZN's time, level, at the hover's {floor['hover_rpm']:.0f} rpm): "
           f"LAmax max {floor['lamax_max_dBA']:.2f} dBA ({floor['lamax_max_dBA'] - zn_mean['lamax_max_dBA']:+.2f} dB vs ZN), "
           f"SEL energy mean {floor['sel_energy_mean_dBA']:.2f} dBA "
@@ -311,7 +364,7 @@ def run_bound(args) -> None:
                 x = warm.copy()
                 x[k] = u
                 p = cand_params(x)
-                jobs.append((p, mission, seeds[0]))
+                jobs.append((p, mission, seeds[0], True, vehicle))
                 labels.append((name, p[name]))
         z0 = zn_rows[0]
         for (name, value), r in zip(labels, fly_all(jobs, args.workers)):
@@ -322,7 +375,7 @@ def run_bound(args) -> None:
     best = {"g": (math.inf, None, None), "lamax_max_dBA": (math.inf, None, None), "sel_energy_mean_dBA": (math.inf, None, None)}
     while opt.n_told < args.evals:
         cands = opt.ask()[: args.evals - opt.n_told]
-        jobs = [(cand_params(c.x), mission, s) for c in cands for s in seeds]
+        jobs = [(cand_params(c.x), mission, s, True, vehicle) for c in cands for s in seeds]
         rows = fly_all(jobs, args.workers)
         scores = []
         for i, c in enumerate(cands):
@@ -347,24 +400,26 @@ def run_bound(args) -> None:
     if p is None:
         print("no evaluation completed within +15 % of ZN's mission time")
         return
-    faster = line_reference(mission, zn, zn_mean["mission_time_s"] * (1.0 + d["mission_time"]))
+    faster = line_reference(mission, zn, zn_mean["mission_time_s"] * (1.0 + d["mission_time"]), vehicle)
     print(f"line reference in the best point's time ({100 * d['mission_time']:+.1f} %): LAmax max "
           f"{faster['lamax_max_dBA'] - zn_mean['lamax_max_dBA']:+.2f} dB, SEL energy mean "
           f"{faster['sel_energy_mean_dBA'] - zn_mean['sel_energy_mean_dBA']:+.2f} dB vs ZN")
     print("best point for both targets (g = %.3f on the search seeds):" % g)
     print(json.dumps({k: round(float(p[k]), 6) for k in space.all_names}))
-    print_mechanism("best", mechanism(p, mission, seeds[0]))
+    print_mechanism("best", mechanism(p, mission, seeds[0], vehicle))
     print(f"re-flown on unseen seeds {args.seeds}:")
-    compare(p, args.seeds, args.workers, "bound")
+    compare(p, args.seeds, args.workers, "bound", zn, vehicle)
     quiet = best["lamax_max_dBA"][1]
     if quiet is not p:
         print(f"the lowest-LAmax point of the search, re-flown on unseen seeds {args.seeds}:")
-        compare(quiet, args.seeds, args.workers, "quiet")
+        compare(quiet, args.seeds, args.workers, "quiet", zn, vehicle)
 
 
-def compare(params: dict, seeds: list[int], workers: int, label: str) -> bool:
-    zn = _zn_params()
-    rows = fly_all([(zn, str(UNSEEN), s) for s in seeds] + [(params, str(UNSEEN), s) for s in seeds], workers)
+def compare(params: dict, seeds: list[int], workers: int, label: str, zn: dict, vehicle=None) -> bool:
+    """``params`` and the baseline ``zn`` on the unseen mission in turbulence on ``seeds``, side by side."""
+    mission = str(UNSEEN)
+    rows = fly_all([(zn, mission, s, True, vehicle) for s in seeds] + [(params, mission, s, True, vehicle) for s in seeds],
+                   workers)
     return print_comparison(seeds, rows[:len(seeds)], rows[len(seeds):], label)
 
 
@@ -385,7 +440,10 @@ def main(argv=None) -> int:
     ap.add_argument("--bound", action="store_true", help="the physical bound on the unseen mission (see above)")
     ap.add_argument("--seeds", type=seed_list, default=seed_list("1000-1009"), help="unseen turbulence seeds (1000-1009)")
     ap.add_argument("--search-seeds", type=seed_list, default=seed_list("900,901"), help="--bound: seeds of the search")
-    ap.add_argument("--space", help=f"--bound: search space file (default {EXTENDED.relative_to(REPO)} if present)")
+    ap.add_argument("--space", help="--bound: search space file (default configs/search_spaces/noise_extended.yaml, "
+                                    "noise_extended_<preset>.yaml for another preset)")
+    ap.add_argument("--vehicle", help="preset name or vehicle YAML (default: the run's campaign vehicle, else paper_quad)")
+    ap.add_argument("--baseline", help="baseline .params flown against (default configs/baselines/zn_<preset>.params)")
     ap.add_argument("--free", action="append", default=[], metavar="NAME[=LO:HI]",
                     help="--bound: also search this PX4 parameter (default range: its table limits)")
     ap.add_argument("--evals", type=int, default=240, help="--bound: CMA-ES evaluations (240)")
@@ -393,13 +451,27 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="--bound: CMA-ES seed")
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
+    from sitl.errors import ConfigError
+
+    try:
+        return _main(ap, args)
+    except ConfigError as exc:  # a vehicle that does not exist, a bad vehicle file
+        print(f"bench_noise_front: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _main(ap, args) -> int:
     if args.bound:
         run_bound(args)
         return 0
     if args.params:
         from sitl.params.store import read_params_file
 
-        return 0 if compare({**_zn_params(), **read_params_file(args.params)}, args.seeds, args.workers, "cand") else 1
+        zn = _zn_params(baseline_path(args.vehicle, args.baseline))
+        print(f"--params {args.params} over {baseline_path(args.vehicle, args.baseline).relative_to(REPO)} "
+              f"(vehicle {args.vehicle or 'paper_quad'}) against it on {UNSEEN.name}, seeds {args.seeds}")
+        return 0 if compare({**zn, **read_params_file(args.params)}, args.seeds, args.workers, "cand", zn,
+                            args.vehicle) else 1
     if not args.run:
         ap.error("give a run directory, --params FILE or --bound")
     from tuner.objectives.pareto import read_front
@@ -410,16 +482,17 @@ def main(argv=None) -> int:
     used = set(run_flight_seeds(snapshot))
     if used & set(args.seeds):
         ap.error(f"--seeds {sorted(used & set(args.seeds))} were used in the search (flight seeds {sorted(used)})")
-    zn = _zn_params()
+    vehicle = args.vehicle or snapshot.get("vehicle")
+    zn = _zn_params(baseline_path(vehicle, args.baseline))
     zn_time = zn_training_time(snapshot, zn)
     rows = read_front(run / "front.jsonl")
     row = quietest(rows, zn_time)
     print(f"{run}: {len(rows)} front points; ZN's training mission time {zn_time:.2f} s (flight seeds {sorted(used)}); "
           f"quietest within +15 %: #{row.index} {json.dumps({k: round(v, 4) for k, v in row.objectives.items()})}")
     params = {**zn, **snapshot.get("fixed_params", {}), **row.params}
-    print_mechanism("ZN", mechanism(zn, str(UNSEEN), args.seeds[0]))
-    print_mechanism(f"#{row.index}", mechanism(params, str(UNSEEN), args.seeds[0]))
-    return 0 if compare(params, args.seeds, args.workers, f"#{row.index}") else 1
+    print_mechanism("ZN", mechanism(zn, str(UNSEEN), args.seeds[0], vehicle))
+    print_mechanism(f"#{row.index}", mechanism(params, str(UNSEEN), args.seeds[0], vehicle))
+    return 0 if compare(params, args.seeds, args.workers, f"#{row.index}", zn, vehicle) else 1
 
 
 if __name__ == "__main__":

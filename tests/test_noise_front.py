@@ -62,3 +62,44 @@ def test_noise_front_campaign_loads():
     assert all(warm[k] == pytest.approx(v, rel=1e-5) for k, v in zn.items() if k in warm)
     # The acceptance flies seeds the search never saw.
     assert not set(cfg.flight_seeds) & set(_bench().seed_list("1000-1009"))
+
+
+def test_m300_front_campaign_loads_warm_started_on_its_zn():
+    from sitl.params.store import read_params_file
+    from tuner.campaign.config import load_campaign
+
+    cfg = load_campaign(ROOT / "configs" / "campaigns" / "noise_front_m300.yaml")
+    assert cfg.objectives == ["mission_time", "energy", "lamax_max_dBA"] and "flyable" in cfg.constraints
+    space = cfg.space()
+    warm = space.to_params(space.warm_start)
+    zn = read_params_file(ROOT / "configs" / "baselines" / "zn_m300.params")
+    # the time constraint's baseline is evaluation #0: the m300's own Ziegler-Nichols gains, not paper_quad's
+    assert all(warm[k] == pytest.approx(v, rel=1e-5) for k, v in zn.items() if k in warm)
+    assert cfg.fixed_params and all(cfg.fixed_params[k] == pytest.approx(zn[k]) for k in cfg.fixed_params)
+
+
+def test_the_bench_flies_each_vehicle_against_its_own_baseline(capsys):
+    bench = _bench()
+    assert bench.baseline_path("m300", None) == ROOT / "configs/baselines/zn_m300.params"
+    assert bench.baseline_path(None, None) == ROOT / "configs/baselines/zn_paper_quad.params"
+    assert bench.baseline_path("m300", "x.params") == Path("x.params")
+    assert bench.default_space("m300") == ROOT / "configs/search_spaces/noise_extended_m300.yaml"
+    assert bench.default_space(None) == ROOT / "configs/search_spaces/noise_extended.yaml"
+    assert bench.default_space("x500") is None
+    # a vehicle that does not exist: one line, exit 2
+    assert bench.main(["--params", "x.params", "--vehicle", "no_such_vehicle"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no_such_vehicle" in err[0]
+
+
+def test_paired_rows_are_candidate_minus_baseline():
+    bench = _bench()
+    zn = [{"lamax_max_dBA": 80.0 + s, "mission_time_s": 100.0, "energy_J": 3e4, "sel_energy_mean_dBA": 62.0}
+          for s in range(10)]
+    cand = [dict(r, lamax_max_dBA=r["lamax_max_dBA"] - 1.0 - 0.1 * (s % 3), mission_time_s=90.0 + 0.1 * s)
+            for s, r in enumerate(zn)]
+    rows = bench.paired_rows(zn, cand)
+    assert rows["lamax_max_dBA"]["statistic"] == "hodges_lehmann" and rows["lamax_max_dBA"]["significant"]
+    assert rows["lamax_max_dBA"]["high"] < -0.9
+    assert rows["mission_time"]["paired_t"]["estimate"] == pytest.approx(-9.55)
+    assert rows["energy"]["verdict"] == "no difference"
