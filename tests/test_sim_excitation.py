@@ -81,13 +81,13 @@ def test_a_restored_snapshot_flies_the_same_steps_bit_for_bit():
     sim = _hover()
     sim.step(400)
     snap = sim.snapshot()
-    x0 = np.array(snap.x)
+    x0 = np.array(snap.state.x)
     k0 = sim.steps
     sim.step(100)
     first = np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows)), np.array(sim.view("motor_cmd_norm", sim.rows - 100, sim.rows))
     sim.set_excitation(np.full((50, 6), 0.01), sim.steps)  # something else in between
     sim.step(300)
-    assert not np.array_equal(sim.state.x, x0) and np.array_equal(snap.x, x0)
+    assert not np.array_equal(sim.state.x, x0) and np.array_equal(snap.state.x, x0)
     sim.set_excitation(None)
     sim.restore(snap)
     assert sim.steps == k0 and np.array_equal(sim.state.x, x0)
@@ -95,3 +95,28 @@ def test_a_restored_snapshot_flies_the_same_steps_bit_for_bit():
     again = np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows)), np.array(sim.view("motor_cmd_norm", sim.rows - 100, sim.rows))
     assert np.array_equal(first[0], again[0]) and np.array_equal(first[1], again[1])
     assert np.any(first[0] != 0.0)
+
+
+def test_a_restored_snapshot_replays_the_noise_on_a_noisy_vehicle_in_turbulence():
+    """GIVEN the m300 (gyro and accelerometer noise, vibration lines) hovering in turbulence and a snapshot,
+    WHEN the same 200 steps are flown twice from it with 300 other steps between, THEN the gyro record and
+    the wind are identical: the noise still to come is part of the snapshot (a twin flight without a step
+    then cancels the noise in tuner verify's step responses; before, each replay drew the next noise)."""
+    sim = Simulation(vehicle="m300", wind=True)
+    sim.set_mission(MISSIONS / "hover.yaml")
+    sim.arm()
+    sim.set_mode(MODE_MISSION)
+    sim.step(1000)
+    snap = sim.snapshot()
+
+    def stretch():
+        sim.step(200)
+        return (np.array(sim.view("rates_body_rad_s", sim.rows - 200, sim.rows)),
+                np.array(sim.view("wind_ned_m_s", sim.rows - 200, sim.rows)))
+
+    first = stretch()
+    sim.step(300)
+    sim.restore(snap)
+    again = stretch()
+    assert np.array_equal(first[0], again[0]) and np.array_equal(first[1], again[1])
+    assert np.std(first[0][:, 0]) > 0 and np.std(first[1][:, 0]) > 0

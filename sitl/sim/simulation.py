@@ -7,8 +7,10 @@ backend all drive this class, so they fly the same numbers.
 """
 from __future__ import annotations
 
+import copy
 from collections import ChainMap
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -190,16 +192,24 @@ class Simulation:
             table[start:] = sig
         self.state = self.state._replace(excitation=table)
 
-    def snapshot(self):
-        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), for
-        :meth:`restore`: experiments flown one after the other from the same instant (the readiness
-        check's steps). Parameters, mission and the record are not part of it."""
-        return _copy_state(self.state)
+    def snapshot(self) -> "Snapshot":
+        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line) and
+        of its noise streams (the turbulence and IMU draws still to come), for :meth:`restore`:
+        experiments flown one after the other from the same instant (the readiness check's steps) see the
+        same noise, so a twin flight without the excitation cancels it. Parameters, mission and the
+        record are not part of it."""
+        return Snapshot(_copy_state(self.state), copy.deepcopy(self._rng.bit_generator.state),
+                        self._pending_noise.copy(), copy.deepcopy(self._imu_rng.bit_generator.state),
+                        self._pending_imu.copy())
 
-    def restore(self, snap) -> None:
-        """Back to the state of ``snap`` (:meth:`snapshot`), in place; the record keeps growing (its rows
-        after this carry the restored time), the excitation table is the one set now."""
-        _copy_into(self.state, snap)
+    def restore(self, snap: "Snapshot") -> None:
+        """Back to the state and noise streams of ``snap`` (:meth:`snapshot`), in place; the record keeps
+        growing (its rows after this carry the restored time), the excitation table is the one set now."""
+        _copy_into(self.state, snap.state)
+        self._rng.bit_generator.state = copy.deepcopy(snap.wind_rng)
+        self._pending_noise = snap.pending_wind.copy()
+        self._imu_rng.bit_generator.state = copy.deepcopy(snap.imu_rng)
+        self._pending_imu = snap.pending_imu.copy()
 
     @property
     def steps(self) -> int:
@@ -389,6 +399,16 @@ class Simulation:
             "params": self.params.as_dict(),
         }
 
+
+
+class Snapshot(NamedTuple):
+    """What :meth:`Simulation.snapshot` keeps: the state and where each noise stream stands."""
+
+    state: tuple
+    wind_rng: dict  # the turbulence generator's bit-generator state
+    pending_wind: np.ndarray  # turbulence draws queued for the next steps
+    imu_rng: dict
+    pending_imu: np.ndarray
 
 
 def _copy_state(x):

@@ -418,9 +418,9 @@ def _rate_steps(sim, crit: dict, snap, gyro_noise_rad_s: float = 0.0):
     from tuner.verify.step_response import step_metrics
 
     st = crit["steps"]
-    # tuner verify subtracts a twin flight from a fresh start (the same noise draws); a restored snapshot
-    # draws new gyro noise, so on a noisy vehicle the step is made large against it instead (the small-signal
-    # response is linear: x500/m300 at 0.5 rad/s use ~6 % of their torque authority; paper_quad: unchanged).
+    # No twin flight here (tuner verify subtracts one: a restored snapshot replays the same noise draws), so on
+    # a noisy vehicle the step is made large against the noise instead (the small-signal response is linear:
+    # x500/m300 at 0.5 rad/s use ~6 % of their torque authority; paper_quad: unchanged).
     amp = max(float(st["rate_rad_s"]), STEP_NOISE_FACTOR * gyro_noise_rad_s)
     n = int(round(st["rate_window_s"] / sim.dt_s))
     nominal = sim.fp
@@ -444,7 +444,7 @@ def _rate_steps(sim, crit: dict, snap, gyro_noise_rad_s: float = 0.0):
         # Roll and pitch stepped in one flight: in the small signal they hardly couple (measured: within
         # 0.1 point of one axis at a time; a yaw step beside them moves the pitch overshoot 0.4-0.7 point).
         # No twin flight: from the settled hover it moves no figure by 0.1 point (measured on ZN and 2 front points).
-        rates0 = np.array(snap.rate)
+        rates0 = np.array(snap.state.rate)
         for v, flights in (("nominal", ((0, 1), (2,))),) + tuple((p, ((0, 1),)) for p in PERTURBED):
             for axes in flights:
                 rates = fly(v, axes)
