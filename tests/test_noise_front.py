@@ -2,6 +2,7 @@
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tuner.objectives.pareto import FrontRow, ParetoError
@@ -64,18 +65,30 @@ def test_noise_front_campaign_loads():
     assert not set(cfg.flight_seeds) & set(_bench().seed_list("1000-1009"))
 
 
-def test_m300_front_campaign_loads_warm_started_on_its_zn():
+def test_m300_front_is_warm_started_flyable_and_bound_to_zn_time():
+    from dataclasses import replace
+
     from sitl.params.store import read_params_file
+    from tuner.backends.base import EvalRequest
+    from tuner.backends.evaluation import evaluate_in_process, quick_readiness
     from tuner.campaign.config import load_campaign
+    from tuner.verify.check import verify_params
 
     cfg = load_campaign(ROOT / "configs" / "campaigns" / "noise_front_m300.yaml")
     assert cfg.objectives == ["mission_time", "energy", "lamax_max_dBA"] and "flyable" in cfg.constraints
     space = cfg.space()
-    warm = space.to_params(space.warm_start)
+    warm = {**cfg.fixed_params, **space.to_params(space.warm_start)}
+    # the warm start passes tuner verify, and the search's readiness constraint but for its margin (limits
+    # 3 deg inside verify's: deficit 0.04; the ZN gains, 15.5: from them a 2 007-evaluation run found no point)
+    assert quick_readiness(warm, "m300", None)["deficit"] < 0.1
+    assert verify_params(warm, "m300").passed
+    # the time bound is +15 % of the Ziegler-Nichols gains' training time on the campaign's seeds
+    bound = [c for c in cfg.constraints if c.startswith("mission_time <=")]
+    assert len(bound) == 1
     zn = read_params_file(ROOT / "configs" / "baselines" / "zn_m300.params")
-    # the time constraint's baseline is evaluation #0: the m300's own Ziegler-Nichols gains, not paper_quad's
-    assert all(warm[k] == pytest.approx(v, rel=1e-5) for k, v in zn.items() if k in warm)
-    assert cfg.fixed_params and all(cfg.fixed_params[k] == pytest.approx(zn[k]) for k in cfg.fixed_params)
+    setup = cfg.eval_setup()
+    times = [evaluate_in_process(replace(setup, seed=s), EvalRequest(0, zn)).raw["mission_time"] for s in cfg.flight_seeds]
+    assert float(bound[0].split("<=")[1]) == pytest.approx(1.15 * float(np.mean(times)), abs=0.01)
 
 
 def test_the_bench_flies_each_vehicle_against_its_own_baseline(capsys):

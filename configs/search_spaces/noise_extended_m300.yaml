@@ -11,8 +11,14 @@
 #   vertical acceleration within the thrust range (hover 0.453 of full thrust, thrust/weight 2.14:
 #   up to ~11 m/s^2 up);
 # - roll and pitch alike, as the paper ties them (integrator limits too).
-# Warm start: the Ziegler-Nichols gains of ../baselines/zn_m300.params (the same numbers; rerun
-# `tuner zn --vehicle m300` means updating them here) and PX4's defaults for the rest.
+# Warm start: a flight-ready gain set and PX4's defaults for the flight shaping. The Ziegler-Nichols
+# gains of ../baselines/zn_m300.params are not flyable on this vehicle (quick check deficit 15.5;
+# tuner verify: rate PM 20 deg, attitude GM 3 dB), and from them a 2 007-evaluation run found no point
+# that passes the readiness constraint (least deficit 2.9; 40 % of the space's random points hold a
+# horizontal limit cycle in hover). The gains are the GWO best (#296) of
+# `tuner run --config ../campaigns/tune_m300.yaml --backend local` (MC_ROLLRATE_D clipped to this
+# space's 0.0099), which passes all 154 criteria of `tuner verify --vehicle m300`. The campaign's
+# time constraint stays relative to Ziegler-Nichols (an absolute bound, ../campaigns/noise_front_m300.yaml).
 parameters:
   MPC_XY_P: {lower: 0.248183, upper: 2}
   MPC_Z_P: {lower: 0.5, upper: 1.5}
@@ -50,18 +56,18 @@ tied:
   MC_PITCHRATE_D: MC_ROLLRATE_D
   MC_PR_INT_LIM: MC_RR_INT_LIM
 warm_start:
-  MPC_XY_P: 0.7445480789836376
-  MPC_Z_P: 1.5
-  MPC_XY_VEL_P_ACC: 3.632672513896047
-  MPC_XY_VEL_I_ACC: 5.8717766927177
-  MPC_XY_VEL_D_ACC: 0.5618533488161328
-  MPC_Z_VEL_P_ACC: 15.0
-  MPC_Z_VEL_I_ACC: 3.0
-  MPC_Z_VEL_D_ACC: 1.5837755945755627
-  MC_ROLL_P: 2.533382150386485
-  MC_ROLLRATE_P: 0.15
-  MC_ROLLRATE_I: 0.6193353474317986
-  MC_ROLLRATE_D: 0.00908231707317404
+  MPC_XY_P: 0.2511299
+  MPC_Z_P: 0.8035762
+  MPC_XY_VEL_P_ACC: 1.9280639
+  MPC_XY_VEL_I_ACC: 3.3492715
+  MPC_XY_VEL_D_ACC: 1.68556
+  MPC_Z_VEL_P_ACC: 5.340087
+  MPC_Z_VEL_I_ACC: 1.9332379
+  MPC_Z_VEL_D_ACC: 0.7008608
+  MC_ROLL_P: 1.4165438
+  MC_ROLLRATE_P: 0.2149671
+  MC_ROLLRATE_I: 0.26480207
+  MC_ROLLRATE_D: 0.0099
   MC_YAW_P: 2.8
   MC_YAWRATE_P: 0.2
   MC_YAWRATE_I: 0.1
