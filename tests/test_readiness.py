@@ -364,6 +364,25 @@ def test_a_front_chooses_knee_and_quietest_on_validated_values_and_pick_exports_
     assert "no point passes tuner verify" in str(exc.value) and not out2.exists()
 
 
+def test_pick_exports_the_campaigns_fixed_parameters_under_the_point(tmp_path):
+    # GIVEN a front campaign with a fixed parameter outside its search space (as MC_ROLLRATE_K on m300)
+    run = tmp_path / "run"
+    cfg = campaign(tmp_path, "validation: false\n", budget=8, multi=True)
+    text = cfg.read_text().replace(f"fixed_params: {CONFIGS / 'baselines' / 'zn_paper_quad.params'}",
+                                   "fixed_params: {MC_ROLLRATE_K: 0.8, MC_PITCHRATE_K: 0.8}")
+    cfg.write_text(text)
+    run_campaign(cfg, run, Verifier(run, lambda p, h: False))
+    # WHEN tuner pick exports the knee
+    from tuner.campaign.pick import pick_and_export
+
+    out = tmp_path / "knee.params"
+    row = pick_and_export(run / "front.jsonl", out, knee=True, verifier=Verifier(run, lambda p, h: False))
+    # THEN the file is the set that was verified and flown: the fixed values and the point's own
+    got = read_params(out)
+    assert got["MC_ROLLRATE_K"] == pytest.approx(0.8) and got["MC_PITCHRATE_K"] == pytest.approx(0.8)
+    assert all(got[k] == pytest.approx(v, rel=1e-6) for k, v in row.params.items())
+
+
 def test_the_real_readiness_check_runs_on_a_campaign_when_installed(tmp_path):
     pytest.importorskip("tuner.verify")
     run = tmp_path / "run"

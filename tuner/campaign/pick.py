@@ -39,10 +39,13 @@ def pick_and_export(front_path: str | Path, out: str | Path, *, knee: bool = Fal
         raise ParetoError(f"{out}: folder {out.parent} does not exist")
     if out.is_dir():
         raise ParetoError(f"{out}: is a folder, not a .params file")
-    row = order[0]
+    row, fixed = order[0], {}
     if in_run:
         row = pick_verified(run_dir, order, verifier=verifier, log=log)
-    params = {k: validate(k, v, source=f"{front_path} (point #{row.index})") for k, v in row.params.items()}
+        # the set as verified and flown: the campaign's fixed parameters under the point's, as best.params
+        # holds them (m300: MC_ROLLRATE_K 0.56 is fixed; without it the file flies other rate gains)
+        fixed = CampaignConfig.from_snapshot(read_config_snapshot(run_dir), str(run_dir / "campaign.json")).fixed_params
+    params = {k: validate(k, v, source=f"{front_path} (point #{row.index})") for k, v in {**fixed, **row.params}.items()}
     write_params_file(out, params, names=list(params))
     return row
 
