@@ -60,14 +60,3 @@ def test_zn_on_the_simulation_gives_finite_gains_the_vehicle_accepts(tmp_path):
 
     s = summary(sitl.simulate(MISSIONS / "composite_train.yaml", params=res.params, wind=False))
     assert s["completed"] and not s["crashed"]
-
-
-def test_a_p_loop_that_never_oscillates_gets_its_hard_limit(monkeypatch):
-    """K_u not found up to BENCH_FACTOR x the hard limit means 0.5 K_u is above the limit too."""
-    from tuner.baseline import zn
-    from sitl.params.table import PARAMS
-
-    monkeypatch.setattr(zn, "find_ultimate", lambda loop, base, vehicle=None: (None, None, []))
-    res = zn.run_ziegler_nichols("paper_quad", loops=(zn.LOOPS[1],))
-    assert res.params["MC_ROLL_P"] == PARAMS["MC_ROLL_P"].max == res.params["MC_PITCH_P"]
-    assert res.loops[0].k_u is None and res.loops[0].clipped

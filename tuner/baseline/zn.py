@@ -276,7 +276,6 @@ def run_ziegler_nichols(vehicle=None, loops: tuple[Loop, ...] = LOOPS) -> ZNResu
     """Tune every loop, innermost first; the vehicle's defaults for everything else."""
     import sitl  # noqa: F401  (numba cache configuration)
     from sitl.params.store import ParamStore
-    from sitl.params.table import PARAMS
     from sitl.vehicle.airframe import load_airframe
 
     af = load_airframe(vehicle)
@@ -287,13 +286,9 @@ def run_ziegler_nichols(vehicle=None, loops: tuple[Loop, ...] = LOOPS) -> ZNResu
     for loop in loops:
         test_base = _zeroed(loop, {**base, **tuned})
         k_u, t_u, trials = find_ultimate(loop, test_base, vehicle)
-        if k_u is None and loop.rule == "p":
-            # No sustained oscillation up to BENCH_FACTOR x the hard limit: K_u lies above it, so
-            # 0.5 K_u does too and the P gain is the hard limit, as for any clipped loop. Keeping the
-            # default instead made x500's attitude gain hang on whether one bench flight crashed.
-            gains, clipped = zn_gains(loop, BENCH_FACTOR * PARAMS[loop.gain].max, 0.0, {**base, **tuned})
-        elif k_u is None:
-            # A PID loop needs T_u for I and D: without an oscillation it keeps the vehicle's gains.
+        if k_u is None:
+            # No sustained oscillation even far beyond the hard limit: no ZN value can be
+            # computed, and the loop keeps the vehicle's gains.
             gains = {n: base[n] for n in (loop.p, loop.i, loop.d, *loop.ties) if n}
             clipped = []
         else:
