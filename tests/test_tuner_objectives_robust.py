@@ -96,6 +96,31 @@ def test_receiver_objectives_are_cost_terms_only_when_weighted_or_named(tmp_path
     assert off.receiver_terms() == () and flight_cost(rec, off).metrics["noise_model"] == "off"
 
 
+def test_a_runaway_flight_is_heard_up_to_its_last_sound_row(tmp_path):
+    """GIVEN a flight whose position runs off to 1e127 m before its crash row (an x500 ZN validation flight
+    did), WHEN its receiver levels are computed, THEN they are those of the rows before the runaway, not a
+    receiver grid too large for numpy (the campaign's validation died on that)."""
+    import sitl
+    from tuner.scoring.noise_source import DIVERGED_POSITION_M, receiver_levels
+
+    (tmp_path / "hop.yaml").write_text(HOP.replace("x: 30", "x: 60"))
+    rec = sitl.simulate(str(tmp_path / "hop.yaml"), wind=False, acoustics=None)
+    n = len(rec.t_s)
+    sound = receiver_levels(rec, ("lamax_max_dBA",))
+    pos = np.array(rec.position_ned_m)
+    pos[n - 5:] = 1e127 * np.sign(pos[n - 5:] + 0.5)
+    class Runaway:  # the record with the run-off position
+        position_ned_m = pos
+
+        def __getattr__(self, name):
+            return getattr(rec, name)
+
+    runaway = Runaway()
+    assert np.abs(runaway.position_ned_m).max() > DIVERGED_POSITION_M
+    heard = receiver_levels(runaway, ("lamax_max_dBA",))
+    assert np.isfinite(heard["lamax_max_dBA"]) and abs(heard["lamax_max_dBA"] - sound["lamax_max_dBA"]) < 3.0
+
+
 def test_tuner_fly_reports_the_receiver_objectives_in_json_and_when_asked(tmp_path, capsys):
     from tuner.scoring.cost import RECEIVER_TERMS
 

@@ -101,15 +101,24 @@ def receiver_levels(rec, terms) -> dict | None:
 _RECEIVER_ARRAYS = ("t_s", "position_ned_m", "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm")
 
 
+# Beyond this distance from the origin the state has diverged numerically (the missions span < 1 km): an
+# x500 ZN flight in turbulence reached 1e127 m before its crash row, and a receiver grid sized on that
+# exceeded numpy's largest array.
+DIVERGED_POSITION_M = 1.0e4
+
+
 def _finite_rows(rec):
-    """``rec`` itself, or -- a flight that diverged (its crash row holds NaN: CRASH_NAN) -- the receiver
-    arrays up to its last finite row (None if fewer than two), so the receiver grid is not sized on NaN."""
+    """``rec`` itself, or -- a flight that diverged (its crash row holds NaN: CRASH_NAN, or its position ran
+    off beyond DIVERGED_POSITION_M first) -- the receiver arrays up to its last sound row (None if fewer than
+    two), so the receiver grid is not sized on NaN or on a runaway state."""
     import numpy as np
 
     arrays = {k: np.asarray(getattr(rec, k)) for k in _RECEIVER_ARRAYS}
     ok = np.ones(len(arrays["t_s"]), dtype=bool)
     for a in arrays.values():
         ok &= np.isfinite(a.reshape(len(a), -1)).all(axis=1)
+    with np.errstate(invalid="ignore"):
+        ok &= ~(np.abs(arrays["position_ned_m"]) > DIVERGED_POSITION_M).any(axis=1)
     if ok.all():
         return rec
     n = int(np.argmin(ok))  # the first non-finite row: the flight ended there
