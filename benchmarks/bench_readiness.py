@@ -1,24 +1,29 @@
-"""What the readiness rule and the held-out validation add to a campaign's wall time; the seeds' scatter.
+"""What the readiness rule adds to a campaign's wall time (issue 24: <= 15 %); the held-out seeds' scatter.
 
-Runs a campaign (default: the demo, ``configs/campaigns/demo.yaml``, over MAVLink as ``make demo``
-does; ``--backend local`` for the in-process one) to its end and prints
+The acceptance, measured as it reads: the same campaign run to its end with the rule (as configured)
+and without it (``verify: false``: no quick check during the search, no ``tuner verify`` after it),
+search + recommendation (``summary.json``'s ``wall_s`` + ``recommend_s``: the validation flights are in
+both), in alternated rounds (with/without, then without/with, ...) so that a drifting machine load
+falls on both alike. Prints each run (its load average when it started, search and recommendation
+times, the quick checks' and ``tuner verify``'s share), each round's overhead, and their median.
 
-* the search's wall time (the loop: ``summary.json`` ``wall_s``),
-* the time spent after it on the recommendation (``recommend_s``): each ``tuner verify`` call
-  (timed around the real verifier) and the validation flights (the rest),
-* the readiness overhead, verify time / search wall time (acceptance: <= 15 %), and the whole
-  recommendation's,
-* from ``validation.json``: the seed-to-seed scatter (sd over the held-out seeds) of the baseline's
-  and the recommended set's values, and each paired difference with its interval and statistic.
+Default: the demo (``configs/campaigns/demo.yaml``, over MAVLink as ``make demo`` does); ``--config``
+another campaign (test case 3: ``configs/campaigns/testcase3_warm_turbulence.yaml --budget 300``),
+``--backend local`` the in-process backend. ``--scatter``: afterwards, the last with-rule run's
+validation (seed-to-seed scatter of the baseline and the recommended set, and each paired difference).
 
-Run: .venv/bin/python benchmarks/bench_readiness.py [--config FILE] [--backend local] [--budget N] [--out DIR]
+Run: .venv/bin/python benchmarks/bench_readiness.py [--config FILE] [--backend local] [--budget N]
+     [--rounds N] [--scatter] [--out DIR]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,68 +43,100 @@ class TimedVerifier:
             self.seconds.append(time.perf_counter() - t0)
 
 
+def fly(cfg, run: Path, rule: bool) -> dict:
+    """One campaign to its end: its times, and with the rule its quick checks and tuner verify calls."""
+    from tuner.campaign.loop import Campaign
+
+    cfg = cfg if rule else replace(cfg, verify={**cfg.verify, "enabled": False})
+    verifier = TimedVerifier()
+    load = os.getloadavg()[0]
+    t0 = time.perf_counter()
+    summary = Campaign(cfg, run, progress=False, write_rrd=False, verifier=verifier).run()
+    command = time.perf_counter() - t0
+    hist = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
+    quick = [e["readiness"]["wall_s"] for e in hist if (e.get("readiness") or {}).get("wall_s") is not None]
+    return {"rule": rule, "load": load, "search_s": summary["wall_s"], "recommend_s": summary["recommend_s"],
+            "command_s": command, "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
+            "quick_s": quick, "skipped": sum(1 for e in hist if (e.get("readiness") or {}).get("skipped")),
+            "message": (summary.get("readiness") or {}).get("message"), "run": run}
+
+
+def line(r: dict) -> str:
+    total = r["search_s"] + r["recommend_s"]
+    s = (f"  {'with   ' if r['rule'] else 'without'} load {r['load']:4.1f}: search {r['search_s']:6.2f} s + "
+         f"recommendation {r['recommend_s']:5.2f} s = {total:6.2f} s (command {r['command_s']:6.2f} s)")
+    if r["rule"]:
+        q = r["quick_s"]
+        s += (f"; {len(q)} quick checks x {1e3 * sum(q) / max(1, len(q)):.1f} ms wall"
+              + (f" ({r['skipped']} not needed)" if r["skipped"] else "")
+              + f", tuner verify {len(r['verify_s'])} x = {sum(r['verify_s']):.2f} s")
+    return s
+
+
+def scatter(run: Path) -> None:
+    from tuner.objectives.paired_stats import describe
+
+    vpath = run / "validation.json"
+    if not vpath.is_file():
+        print("  (no validation.json)")
+        return
+    val = json.loads(vpath.read_text())
+    print(f"validation: {val['mission']}, seeds {val['seeds'][0]}..{val['seeds'][-1]} "
+          f"({len(val['seeds'])}), baseline {val['baseline']['source']}")
+    for key, s in val["sets"].items():
+        print(f"  #{key} ({', '.join(s['roles'])}):")
+        print(f"    {'value':>20} {'sd baseline':>12} {'sd candidate':>12} {'sd paired':>10}  "
+              f"paired difference (chosen statistic)  | paired t interval")
+        for k, row in s["comparison"].items():
+            sb, sc = row.get("baseline_scatter_sd"), row.get("candidate_scatter_sd")
+            t = row.get("paired_t") or {}
+            sd = t.get("sd")
+            tt = f"[{t['low']:+.4g}, {t['high']:+.4g}]" if t else "-"
+            print(f"    {k:>20} {'-' if sb is None else f'{sb:.4g}':>12} "
+                  f"{'-' if sc is None else f'{sc:.4g}':>12} {'-' if sd is None else f'{sd:.4g}':>10}  "
+                  f"{describe(k, row)}  | {tt}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(REPO / "configs/campaigns/demo.yaml"))
     ap.add_argument("--backend", help="override the campaign's backend")
     ap.add_argument("--budget", type=int, help="override the campaign's budget (evaluations)")
-    ap.add_argument("--out", help="run directory (default: a temporary one)")
+    ap.add_argument("--rounds", type=int, default=2, help="alternated with/without pairs (default 2)")
+    ap.add_argument("--scatter", action="store_true", help="print the last with-rule run's validation scatter")
+    ap.add_argument("--out", help="keep the runs under this directory (default: a temporary one)")
     args = ap.parse_args()
     from sitl.process_env import one_blas_thread
 
     one_blas_thread()
-    from tuner.campaign.loop import Campaign
     from tuner.campaign.config import load_campaign
 
     cfg = load_campaign(args.config).with_overrides(backend=args.backend, budget_evaluations=args.budget)
-    verifier = TimedVerifier()
+    if not cfg.verify.get("enabled"):
+        raise SystemExit(f"{args.config}: verify: false, nothing to compare")
+    print(f"{cfg.name}: budget {cfg.budget_evaluations} evaluations on {cfg.backend} with {cfg.workers} workers, "
+          f"{args.rounds} alternated rounds (overhead = with / without - 1, search + recommendation)")
+    overheads, last_with = [], None
     with tempfile.TemporaryDirectory() as tmp:
-        run = Path(args.out) if args.out else Path(tmp) / "bench"
-        t0 = time.perf_counter()
-        summary = Campaign(cfg, run, progress=False, write_rrd=False, verifier=verifier).run()
-        total = time.perf_counter() - t0
-        search, rec = summary["wall_s"], summary["recommend_s"]
-        verify_s = sum(verifier.seconds)
-        r = summary["readiness"]
-        print(f"{cfg.name}: {summary['evaluations']} evaluations on {cfg.backend} with {cfg.workers} workers")
-        print(f"  search (loop) wall time {search:.2f} s; command {total:.2f} s")
-        print(f"  tuner verify: {len(verifier.seconds)} call(s), {verify_s:.2f} s "
-              f"({', '.join(f'{s:.2f}' for s in verifier.seconds) or '-'} s each) = "
-              f"{100 * verify_s / search:.1f} % of the search (target <= 15 %)")
-        hist = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
-        quick = [e["readiness"]["wall_s"] for e in hist if (e.get("readiness") or {}).get("wall_s") is not None]
-        quick_s = sum(quick)
-        # Flown by the workers beside their flights on the local backend (in parallel), by the campaign
-        # process itself on the others (serially): the wall time they add is their sum over the workers there.
-        share = cfg.workers if cfg.backend == "local" else 1
-        where = f"in the {cfg.workers} workers" if share > 1 else "in the campaign process"
-        added = quick_s / share + verify_s
-        print(f"  quick margin checks during the search ({where}): {len(quick)} x "
-              f"{1e3 * quick_s / max(1, len(quick)):.1f} ms = {quick_s:.2f} s of their time, ~{quick_s / share:.2f} s "
-              f"of the search's wall time")
-        print(f"  readiness overall (quick checks + tuner verify) ~{added:.2f} s = {100 * added / search:.1f} % of the "
-              f"search wall time (target <= 15 %)")
-        print(f"  validation and verification together {rec:.2f} s = {100 * rec / search:.1f} % of the search")
-        print(f"  readiness: {r.get('message')}")
-        vpath = run / "validation.json"
-        if vpath.is_file():
-            val = json.loads(vpath.read_text())
-            print(f"  validation: {val['mission']}, seeds {val['seeds'][0]}..{val['seeds'][-1]} "
-                  f"({len(val['seeds'])}), baseline {val['baseline']['source']}")
-            for key, s in val["sets"].items():
-                print(f"  #{key} ({', '.join(s['roles'])}):")
-                print(f"    {'value':>20} {'sd baseline':>12} {'sd candidate':>12} {'sd paired':>10}  "
-                      f"paired difference (chosen statistic)  | paired t interval")
-                from tuner.objectives.paired_stats import describe
-
-                for k, row in s["comparison"].items():
-                    sb, sc = row.get("baseline_scatter_sd"), row.get("candidate_scatter_sd")
-                    t = row.get("paired_t") or {}
-                    sd = t.get("sd")
-                    tt = f"[{t['low']:+.4g}, {t['high']:+.4g}]" if t else "-"
-                    print(f"    {k:>20} {'-' if sb is None else f'{sb:.4g}':>12} "
-                          f"{'-' if sc is None else f'{sc:.4g}':>12} {'-' if sd is None else f'{sd:.4g}':>10}  "
-                          f"{describe(k, row)}  | {tt}")
+        base = Path(args.out) if args.out else Path(tmp)
+        for k in range(args.rounds):
+            order = (True, False) if k % 2 == 0 else (False, True)
+            runs = {}
+            for rule in order:
+                runs[rule] = fly(cfg, base / f"round{k + 1}-{'with' if rule else 'without'}", rule)
+            w, wo = runs[True], runs[False]
+            over = (w["search_s"] + w["recommend_s"]) / (wo["search_s"] + wo["recommend_s"]) - 1.0
+            overheads.append(over)
+            print(f"round {k + 1} ({'with first' if order[0] else 'without first'}):")
+            for rule in order:
+                print(line(runs[rule]))
+            print(f"  overhead {100 * over:+.1f} % (search alone {100 * (w['search_s'] / wo['search_s'] - 1):+.1f} %, "
+                  f"command {100 * (w['command_s'] / wo['command_s'] - 1):+.1f} %); {w['message']}")
+            last_with = w["run"]
+        print(f"median overhead over {len(overheads)} rounds: {100 * statistics.median(overheads):+.1f} % "
+              f"(rounds: {', '.join(f'{100 * o:+.1f}' for o in overheads)} %; target <= 15 %)")
+        if args.scatter and last_with is not None:
+            scatter(last_with)
 
 
 if __name__ == "__main__":
