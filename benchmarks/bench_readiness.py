@@ -5,7 +5,9 @@ and without it (``verify: false``: no quick check during the search, no ``tuner 
 search + recommendation (``summary.json``'s ``wall_s`` + ``recommend_s``: the validation flights are in
 both), in alternated rounds (with/without, then without/with, ...) so that a drifting machine load
 falls on both alike. Prints each run (its load average when it started, search and recommendation
-times, the quick checks' and ``tuner verify``'s share), each round's overhead, and their median.
+times, the quick checks' and ``tuner verify``'s share), each round's overhead, and their median; beside
+the wall time, the CPU time of the whole command (workers and SITL processes included), which another
+job on the machine does not move.
 
 Default: the demo (``configs/campaigns/demo.yaml``, over MAVLink as ``make demo`` does); ``--config``
 another campaign (test case 3: ``configs/campaigns/testcase3_warm_turbulence.yaml --budget 300``),
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import tempfile
 import time
@@ -43,6 +46,13 @@ class TimedVerifier:
             self.seconds.append(time.perf_counter() - t0)
 
 
+def cpu_s() -> float:
+    """CPU seconds of this process and of its children that have ended (the local backend's workers, the SITL
+    vehicle processes): what the campaign costs the machine, whatever else shares it."""
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def fly(cfg, run: Path, rule: bool) -> dict:
     """One campaign to its end: its times, and with the rule its quick checks and tuner verify calls."""
     from tuner.campaign.loop import Campaign
@@ -50,13 +60,15 @@ def fly(cfg, run: Path, rule: bool) -> dict:
     cfg = cfg if rule else replace(cfg, verify={**cfg.verify, "enabled": False})
     verifier = TimedVerifier()
     load = os.getloadavg()[0]
+    cpu0 = cpu_s()
     t0 = time.perf_counter()
     summary = Campaign(cfg, run, progress=False, write_rrd=False, verifier=verifier).run()
     command = time.perf_counter() - t0
+    cpu = cpu_s() - cpu0
     hist = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
     quick = [e["readiness"]["wall_s"] for e in hist if (e.get("readiness") or {}).get("wall_s") is not None]
     return {"rule": rule, "load": load, "search_s": summary["wall_s"], "recommend_s": summary["recommend_s"],
-            "command_s": command, "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
+            "command_s": command, "cpu_s": cpu, "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
             "quick_s": quick, "skipped": sum(1 for e in hist if (e.get("readiness") or {}).get("skipped")),
             "message": (summary.get("readiness") or {}).get("message"), "run": run}
 
@@ -64,7 +76,8 @@ def fly(cfg, run: Path, rule: bool) -> dict:
 def line(r: dict) -> str:
     total = r["search_s"] + r["recommend_s"]
     s = (f"  {'with   ' if r['rule'] else 'without'} load {r['load']:4.1f}: search {r['search_s']:6.2f} s + "
-         f"recommendation {r['recommend_s']:5.2f} s = {total:6.2f} s (command {r['command_s']:6.2f} s)")
+         f"recommendation {r['recommend_s']:5.2f} s = {total:6.2f} s (command {r['command_s']:6.2f} s, "
+         f"CPU {r['cpu_s']:6.2f} s)")
     if r["rule"]:
         q = r["quick_s"]
         s += (f"; {len(q)} quick checks x {1e3 * sum(q) / max(1, len(q)):.1f} ms wall"
@@ -116,7 +129,7 @@ def main() -> None:
         raise SystemExit(f"{args.config}: verify: false, nothing to compare")
     print(f"{cfg.name}: budget {cfg.budget_evaluations} evaluations on {cfg.backend} with {cfg.workers} workers, "
           f"{args.rounds} alternated rounds (overhead = with / without - 1, search + recommendation)")
-    overheads, last_with = [], None
+    overheads, cpu_over, last_with = [], [], None
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(args.out) if args.out else Path(tmp)
         for k in range(args.rounds):
@@ -127,14 +140,18 @@ def main() -> None:
             w, wo = runs[True], runs[False]
             over = (w["search_s"] + w["recommend_s"]) / (wo["search_s"] + wo["recommend_s"]) - 1.0
             overheads.append(over)
+            cpu_over.append(w["cpu_s"] / wo["cpu_s"] - 1.0)
             print(f"round {k + 1} ({'with first' if order[0] else 'without first'}):")
             for rule in order:
                 print(line(runs[rule]))
             print(f"  overhead {100 * over:+.1f} % (search alone {100 * (w['search_s'] / wo['search_s'] - 1):+.1f} %, "
-                  f"command {100 * (w['command_s'] / wo['command_s'] - 1):+.1f} %); {w['message']}")
+                  f"command {100 * (w['command_s'] / wo['command_s'] - 1):+.1f} %, CPU {100 * cpu_over[-1]:+.1f} %); "
+                  f"{w['message']}")
             last_with = w["run"]
         print(f"median overhead over {len(overheads)} rounds: {100 * statistics.median(overheads):+.1f} % "
-              f"(rounds: {', '.join(f'{100 * o:+.1f}' for o in overheads)} %; target <= 15 %)")
+              f"(rounds: {', '.join(f'{100 * o:+.1f}' for o in overheads)} %; target <= 15 %); CPU (the whole "
+              f"command, workers and vehicles included: what a machine to itself would wait for) "
+              f"{100 * statistics.median(cpu_over):+.1f} % ({', '.join(f'{100 * o:+.1f}' for o in cpu_over)} %)")
         if args.scatter and last_with is not None:
             scatter(last_with)
 

@@ -137,9 +137,12 @@ def test_a_penalised_candidate_never_leads_the_search(tmp_path, monkeypatch):
                            lambda p, **kw: Result(True))
     hist = [json.loads(x) for x in (run / "history.jsonl").read_text().splitlines()]
     for e in hist:
+        if e["readiness"].get("skipped"):  # above GWO's delta on its plain cost alone (tests/test_readiness_skip.py)
+            assert e["cost"] > e["readiness"]["bound"] and e["penalised_cost"] == e["cost"]
+            continue
         assert e["readiness"]["deficit"] == (1.0 if e["params"]["MC_ROLLRATE_P"] >= 0.15 else 0.0)
         assert e["penalised_cost"] == pytest.approx(e["cost"] * (1 + 10.0 * e["readiness"]["deficit"]))
-    checked = hist
+    checked = [e for e in hist if not e["readiness"].get("skipped")]
     assert any(e["readiness"]["deficit"] for e in checked) and any(not e["readiness"]["deficit"] for e in checked)
     best = min(hist, key=lambda e: (e["penalised_cost"], e["index"]))
     assert summary["best"]["index"] == best["index"] and best["readiness"]["deficit"] == 0.0

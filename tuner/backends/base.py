@@ -69,6 +69,9 @@ class EvalRequest:
     params: dict  # PX4 name -> value
     want_record: bool = False  # return the flight record and SWL too (for logging the best flight)
     seed: int | None = None  # turbulence seed of this flight (None: the setup's); robust scoring flies several
+    # The readiness check is skipped when the plain cost comes out above this (the optimizer's
+    # irrelevant_above() when the candidate was asked; None: always run): tuner.campaign.readiness.
+    readiness_bound: float | None = None
 
 
 @dataclass

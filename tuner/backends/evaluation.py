@@ -161,6 +161,10 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
     res = score_flight(setup, req, rec, reason, t0)
     if setup.readiness is not None and res.ok and math.isfinite(res.cost):
+        from tuner.campaign.readiness import skipped_readiness
+
+        res.readiness = skipped_readiness(res.cost, req.readiness_bound)
+    if res.readiness is None and setup.readiness is not None and res.ok and math.isfinite(res.cost):
         flown = rec.meta["params"]
         held = {k: flown[k] for k in {**setup.fixed_params, **req.params} if k in flown}
         res.readiness = quick_readiness(held, setup.vehicle, setup.readiness.get("criteria"))

@@ -238,6 +238,7 @@ class _Loop:
         self.constrained = search_constraint_on(self.cfg)  # single objective: the penalised value is told
         self.quick = quick_check_needed(self.cfg)  # the quick check runs (the penalty, or a `flyable` constraint)
         self.best = min((told_cost(e) for e in history), default=math.inf)
+        self.bounds: dict[int, float | None] = {}  # candidate id -> its request's readiness_bound
         self._progress = None
         self.tracker = None
         self.generation: dict[int, int] = {}  # candidate id -> generation (multi-objective runs)
@@ -265,6 +266,7 @@ class _Loop:
 
     def run(self) -> str:
         from tuner.backends.base import EvalRequest
+        from tuner.campaign.readiness import readiness_bound
 
         opt = self.opt
         # Pending candidates whose results reached the history before the kill: tell them from there.
@@ -303,7 +305,9 @@ class _Loop:
                     queue.extend(cands)
                 cand = queue.popleft()
                 params = self.c.space.to_params(cand.x)
-                inflight[self.backend.submit(EvalRequest(cand.id, params))] = cand
+                bound = readiness_bound(self.cfg, opt) if self.constrained else None
+                self.bounds[cand.id] = bound
+                inflight[self.backend.submit(EvalRequest(cand.id, params, readiness_bound=bound))] = cand
             if not inflight:
                 break
             finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
@@ -372,10 +376,14 @@ class _Loop:
         if self.quick and res.ok and math.isfinite(res.cost):
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
-            from tuner.campaign.readiness import penalised, quick_readiness
+            from tuner.campaign.readiness import penalised, quick_readiness, skipped_readiness
 
-            # Flown by the worker beside the flight where the backend flies in-process (local), else here.
-            entry["readiness"] = res.readiness if res.readiness is not None else quick_readiness(self.cfg, res.params)
+            # Flown by the worker beside the flight where the backend flies in-process (local), else here;
+            # not at all where the plain cost alone puts the candidate out of the optimizer's reach.
+            ready = res.readiness
+            if ready is None:
+                ready = skipped_readiness(res.cost, self.bounds.get(cand.id))
+            entry["readiness"] = ready if ready is not None else quick_readiness(self.cfg, res.params)
             if self.constrained:
                 entry["penalised_cost"] = penalised(res.cost, entry["readiness"], self.cfg.verify.get("penalty", 10.0))
         if self.tracker is not None:
@@ -383,6 +391,7 @@ class _Loop:
             entry["objectives"] = self.tracker.values(res, deficit)
             entry["generation"] = self.generation.pop(cand.id)
             self.tracker.annotate(entry)
+        self.bounds.pop(cand.id, None)
         self.eval_cpu_s += res.cpu_s
         self.writer.append(entry)
         self.history.append(entry)

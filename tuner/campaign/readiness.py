@@ -132,9 +132,53 @@ def quick_readiness(cfg, params: dict) -> dict:
     return run(vehicle_values(full_params(cfg, params)), cfg.vehicle, cfg.verify.get("criteria"))
 
 
+# Skip the quick check of a candidate whose plain cost already lies above the optimizer's irrelevant_above()
+# (GWO: delta's value): the penalised value is cost * (1 + penalty * deficit) >= cost, so whatever the deficit,
+# the optimizer does the same, and the candidate is never the best so far. It is told its plain cost (a lower
+# bound); after the search, recommendation_order() checks any such candidate that reaches the first
+# verify.candidates places before the order is used, so the order tried is exactly the one with every check.
+SKIP_IRRELEVANT = True
+
+
+def readiness_bound(cfg, opt) -> float | None:
+    """The request's readiness_bound: the optimizer's irrelevant_above() where the penalised value is told."""
+    if not SKIP_IRRELEVANT or not search_constraint_on(cfg):
+        return None
+    return opt.irrelevant_above()
+
+
+def skipped_readiness(cost: float, bound: float | None) -> dict | None:
+    """The history's readiness of a candidate whose check is not needed (cost above ``bound``), else None."""
+    if bound is None or cost is None or not math.isfinite(cost) or not cost > bound:
+        return None
+    return {"skipped": True, "deficit": None, "bound": float(bound), "wall_s": None}
+
+
+def skipped(entry: dict) -> bool:
+    return bool((entry.get("readiness") or {}).get("skipped"))
+
+
+def recommendation_order(cfg, history: list[dict], depth: int, check=None) -> list[dict]:
+    """single_objective_order, with the skipped quick checks of whatever reaches its first ``depth`` places
+    flown now (``check(cfg, params)``: quick_readiness), until the first ``depth`` are all checked: then they
+    are exactly those of a search that checked every candidate (the others only rank lower when checked)."""
+    check = check or quick_readiness
+    order = single_objective_order(history)
+    while True:
+        todo = [e for e in order[:depth] if skipped(e)]
+        if not todo:
+            return order
+        for e in todo:
+            r = check(cfg, e["params"])
+            e["readiness"] = {**r, "checked_after_search": True}
+            e["penalised_cost"] = penalised(e["cost"], e["readiness"], cfg.verify.get("penalty", DEFAULT_PENALTY))
+        order = single_objective_order(history)
+
+
 def penalised(cost: float, readiness: dict | None, penalty: float) -> float:
-    """What the optimizer is told: the plain cost, raised by the readiness deficit (none: the plain cost)."""
-    if readiness is None or cost is None or not math.isfinite(cost):
+    """What the optimizer is told: the plain cost, raised by the readiness deficit (none, or a skipped check:
+    the plain cost)."""
+    if readiness is None or cost is None or not math.isfinite(cost) or readiness.get("deficit") is None:
         return cost
     return float(cost + abs(cost) * penalty * float(readiness["deficit"]))
 

@@ -19,7 +19,7 @@ import os
 
 import numpy as np
 
-from tuner.campaign.readiness import UNVERIFIED_FILE, Checker, section, single_objective_order
+from tuner.campaign.readiness import UNVERIFIED_FILE, Checker, recommendation_order, section, single_objective_order
 
 
 def _acoustic_objective(names) -> str | None:
@@ -100,7 +100,8 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
     out = {"chosen_on": "training", "quietest": None}
 
     if tracker is None:
-        order = single_objective_order(history)
+        order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
+                 else single_objective_order(history))
         best_cost = order[0] if order else None
         if checker is not None:
             chosen = checker.first_passing(order, "best")

@@ -62,6 +62,14 @@ class GreyWolfOptimizer(GenerationalOptimizer):
         order = np.argsort(pool_c, kind="stable")[:3]
         self._leaders_x, self._leaders_cost = pool_x[order].copy(), pool_c[order].copy()
 
+    def irrelevant_above(self) -> float | None:
+        """delta's cost, once there are three leaders: the next generation only moves the leaders, the three
+        best of (leaders, generation) with the leaders first on ties, so a value above delta's is never one.
+        The leaders change only when a whole generation is told, after all of it was asked."""
+        if len(self._leaders_cost) < 3:
+            return None
+        return float(self._leaders_cost[-1])
+
     def _method_state(self) -> dict[str, Any]:
         return {"wolves": self._wolves, "leaders_x": self._leaders_x, "leaders_cost": self._leaders_cost}
 
