@@ -26,7 +26,7 @@ class Clock:
     """Process time and simulated time charged to the phase that is running."""
 
     def __init__(self) -> None:
-        self.phase = "rest"
+        self.phase = None  # outside the check
         self.cpu = dict.fromkeys(PHASES, 0.0)
         self.sim_s = dict.fromkeys(PHASES, 0.0)
 
@@ -42,7 +42,8 @@ class Clock:
         finally:
             dt = time.process_time() - t0
             self.cpu[phase] += dt
-            self.cpu[outer] -= dt  # the outer phase's own time excludes this one
+            if outer is not None:
+                self.cpu[outer] -= dt  # the outer phase's own time excludes this one
             self.phase = outer
 
 
