@@ -11,7 +11,9 @@ nominal and perturbed, a little inside them)
 is told to single-objective optimizers as ``cost * (1 + penalty * deficit)`` (``verify.penalty``,
 default 10; the history keeps ``cost``, ``readiness`` and ``penalised_cost`` apart), and is the
 violation of a multi-objective campaign's ``flyable`` constraint. ``verify.search_constraint: false``
-turns the penalty off. Without it the search has no reason to move towards margin, and nothing it
+turns the penalty off. A candidate whose plain cost already puts it out of the optimizer's reach
+(:data:`SKIP_IRRELEVANT`, ``Optimizer.irrelevant_above()``) is not checked during the search: nothing the
+search does would change. Without the penalty the search has no reason to move towards margin, and nothing it
 finds passes (measured: ZN's warm start, rate PM 22 deg; every campaign of the demo and test cases
 2-3 ended NO FLYABLE SET). **After the search, verify the candidates in order of merit, best first,
 until one passes, at most ``verify.candidates`` tries** (default 5): the other perturbed vehicles,
