@@ -88,3 +88,20 @@ def test_the_quick_check_agrees_with_verify_on_real_sets(name, params, crit):
         assert abs(q.margins[loop]["gain_margin_dB"] - full[loop]["gain_margin_dB"]) <= 0.5, (name, loop)
         d = q.margins[loop]["phase_margin_deg"] - full[loop]["phase_margin_deg"]
         assert -8.0 <= d <= 1.0, (name, loop, d)  # never optimistic by more than 1 deg
+
+
+def test_a_sensor_noise_perturbation_settles_on_the_vehicle_and_flies_its_experiments_noisy():
+    """GIVEN the m300 with its IMU noise x 3 (sensor_noise_x3), WHEN tuner verify settles its hover, THEN it
+    settles with the vehicle's own noise (3x noise alone moves the hover by more than the steady-hover
+    thresholds: a flight-ready m300 set failed verify on that) and the experiments fly with the noise x 3."""
+    from sitl.vehicle.perturbations import perturbed_params
+
+    zn = read_params_file(REPO / "configs/baselines/zn_m300.params")
+    effective = K._effective(zn, K.resolve_vehicle("m300"))
+    flown = {**zn, **perturbed_params(effective, "sensor_noise_x3")}
+    assert "sensor_noise_x3" in K.SENSOR_ONLY
+    hover = F.SettledHover(flown, "m300", settle_params=zn)
+    plain = F.SettledHover(zn, "m300")
+    assert hover.sim.fp.imu.gyro_noise_rad_s == pytest.approx(3.0 * plain.sim.fp.imu.gyro_noise_rad_s)
+    assert hover.sim.fp.imu.gyro_noise_rad_s > 0
+    assert hover().fp is hover.fp  # every experiment restores the noisy constants

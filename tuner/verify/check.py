@@ -131,6 +131,10 @@ def check_params(params: dict, where: str = "params") -> dict[str, float]:
     return out
 
 
+# Perturbations of the sensors alone: the vehicle's physics and its steady hover are the nominal ones.
+SENSOR_ONLY = ("sensor_noise_x3",)
+
+
 def _vehicle_name(vehicle) -> str:
     from sitl.vehicle.airframe import load_airframe
 
@@ -354,7 +358,8 @@ def verify_params(params: dict[str, float], vehicle: str | None = None, criteria
         flown = {**params, **perturbed_params(effective, name)}
         limits = C.limits_for(crit, name)
         try:
-            settled = SettledHover(flown, vehicle_path)  # settled once, every experiment starts from there
+            # settled once, every experiment starts from there; a noise perturbation switched in once settled
+            settled = SettledHover(flown, vehicle_path, settle_params=params if name in SENSOR_ONLY else None)
             margins, responses = measure_loops(flown, vehicle_path, crit, settled)
             steps, step_signals = measure_steps(flown, vehicle_path, crit, settled)
             hover = measure_hover(flown, vehicle_path, crit)

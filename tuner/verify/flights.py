@@ -119,8 +119,16 @@ class SettledHover:
     calling it restores the settled state (Simulation.snapshot/restore), the vehicle's own bound
     constants and no excitation. The record keeps growing across experiments: index it by ``sim.rows``."""
 
-    def __init__(self, params: dict, vehicle):
-        self.sim = hover_sim(params, vehicle)
+    def __init__(self, params: dict, vehicle, settle_params: dict | None = None):
+        """``settle_params``: fly the settle with these instead and switch to ``params``' bound constants once
+        settled. For a sensor-noise perturbation: the steady-hover test is a threshold on drift and position
+        error that 3x noise alone breaks (m300: 8-29 mm/s of noise-driven wander against 5), while the
+        settled state itself does not depend on the noise; the experiments then fly with the 3x noise."""
+        self.sim = hover_sim(settle_params if settle_params is not None else params, vehicle)
+        if settle_params is not None:
+            from sitl.sim.simulation import Simulation
+
+            self.sim.fp = Simulation(vehicle=vehicle, params=params, wind=False).fp
         self.fp = self.sim.fp
         self.snap = self.sim.snapshot()
 
