@@ -180,7 +180,12 @@ def test_pick_exports_the_knee_and_a_bounded_minimum_of_the_run(tmp_path, capsys
     assert r.returncode == 0 and f"point #{summary['objectives']['knee']}" in r.stdout
     knee = next(x for x in rows if x["index"] == summary["objectives"]["knee"])
     got = read_params_file(tmp_path / "knee.params")
-    assert got == pytest.approx(knee["params"], rel=1e-6)
+    fixed = json.loads((run / "campaign.json").read_text()).get("fixed_params") or {}
+    # the point's values over the campaign's fixed parameters, as best.params is written
+    assert {k: got[k] for k in knee["params"]} == pytest.approx(knee["params"], rel=1e-6)
+    assert set(got) == set(knee["params"]) | set(fixed)
+    assert {k: got[k] for k in set(fixed) - set(knee["params"])} == pytest.approx(
+        {k: v for k, v in fixed.items() if k not in knee["params"]}, rel=1e-6)
     limit = max(x["objectives"]["mission_time"] for x in rows)
     r = cli(capsys, "pick", str(run), "--min", "energy", "--max", f"mission_time={limit}", "--out",
             str(tmp_path / "e.params"))

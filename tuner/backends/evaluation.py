@@ -161,8 +161,6 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
     res = score_flight(setup, req, rec, reason, t0)
     if setup.readiness is not None and res.ok and math.isfinite(res.cost):
-        from tuner.campaign.readiness import skipped_readiness
-
         res.readiness = skipped_readiness(res.cost, req.readiness_bound)
     if res.readiness is None and setup.readiness is not None and res.ok and math.isfinite(res.cost):
         flown = rec.meta["params"]
@@ -176,6 +174,13 @@ def flown_params(req: EvalRequest, rec) -> dict:
     a name the record lacks keeps the requested value."""
     held = rec.meta.get("params") or {}
     return {k: (held[k] if k in held else v) for k, v in req.params.items()}
+
+
+def skipped_readiness(cost: float, bound: float | None) -> dict | None:
+    """The history's readiness of a candidate whose check is not needed (cost above ``bound``), else None."""
+    if bound is None or cost is None or not math.isfinite(cost) or not cost > bound:
+        return None
+    return {"skipped": True, "deficit": None, "bound": float(bound), "wall_s": None}
 
 
 _CRITERIA: dict = {}

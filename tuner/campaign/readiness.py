@@ -150,10 +150,10 @@ def readiness_bound(cfg, opt) -> float | None:
 
 
 def skipped_readiness(cost: float, bound: float | None) -> dict | None:
-    """The history's readiness of a candidate whose check is not needed (cost above ``bound``), else None."""
-    if bound is None or cost is None or not math.isfinite(cost) or not cost > bound:
-        return None
-    return {"skipped": True, "deficit": None, "bound": float(bound), "wall_s": None}
+    """tuner.backends.evaluation.skipped_readiness: the backend decides the skip, the campaign records it."""
+    from tuner.backends.evaluation import skipped_readiness as decide
+
+    return decide(cost, bound)
 
 
 def skipped(entry: dict) -> bool:
