@@ -94,12 +94,12 @@ def test_a_sensor_noise_perturbation_settles_on_the_vehicle_and_flies_its_experi
     """GIVEN the m300 with its IMU noise x 3 (sensor_noise_x3), WHEN tuner verify settles its hover, THEN it
     settles with the vehicle's own noise (3x noise alone moves the hover by more than the steady-hover
     thresholds: a flight-ready m300 set failed verify on that) and the experiments fly with the noise x 3."""
-    from sitl.vehicle.perturbations import perturbed_params
+    from sitl.vehicle.perturbations import SENSOR_ONLY, perturbed_params
 
     zn = read_params_file(REPO / "configs/baselines/zn_m300.params")
     effective = K._effective(zn, K.resolve_vehicle("m300"))
     flown = {**zn, **perturbed_params(effective, "sensor_noise_x3")}
-    assert "sensor_noise_x3" in K.SENSOR_ONLY
+    assert "sensor_noise_x3" in SENSOR_ONLY
     hover = F.SettledHover(flown, "m300", settle_params=zn)
     plain = F.SettledHover(zn, "m300")
     assert hover.sim.fp.imu.gyro_noise_rad_s == pytest.approx(3.0 * plain.sim.fp.imu.gyro_noise_rad_s)

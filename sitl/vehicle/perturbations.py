@@ -22,6 +22,9 @@ from sitl.errors import ConfigError
 _INERTIA = ("SIH_IXX", "SIH_IYY", "SIH_IZZ", "SIH_IXY", "SIH_IXZ", "SIH_IYZ")
 SENSOR_NOISE_PARAMS = ("SIM_GYRO_NOISE", "SIM_ACC_NOISE", "SIM_VIB_GYR_1P", "SIM_VIB_GYR_BP", "SIM_VIB_ACC_1P",
                        "SIM_VIB_ACC_BP")
+SENSOR_NOISE_FACTOR = 3.0  # sensor_noise_x3
+# Perturbations of the sensors alone: the airframe, and so its steady hover, are the nominal vehicle's.
+SENSOR_ONLY = ("sensor_noise_x3",)
 # The motor's time constants: PX4 SIH's one and Gazebo's per-direction pair (0 there means SIH_T_TAU and stays 0).
 _MOTOR_TAU = ("SIH_T_TAU", "SIM_MOT_TAU_UP", "SIM_MOT_TAU_DN")
 
@@ -42,7 +45,7 @@ PERTURBATIONS = {
     "motor_tau_x0.7": ("motor time constant x 0.7", lambda p: _scale(p, _MOTOR_TAU, 0.7)),
     "motor_tau_x1.5": ("motor time constant x 1.5", lambda p: _scale(p, _MOTOR_TAU, 1.5)),
     "extra_delay": ("one more control step of delay to the motors", lambda p: _extra_delay(p, 1)),
-    "sensor_noise_x3": ("IMU noise and vibration x 3", lambda p: _scale(p, SENSOR_NOISE_PARAMS, 3.0)),
+    "sensor_noise_x3": ("IMU noise and vibration x 3", lambda p: _scale(p, SENSOR_NOISE_PARAMS, SENSOR_NOISE_FACTOR)),
 }
 # What `tuner verify` checks by default beside the nominal vehicle (the readiness issue's list).
 ROBUSTNESS_SET = ("inertia_+30", "inertia_-30", "motor_tau_x0.7", "motor_tau_x1.5", "extra_delay")

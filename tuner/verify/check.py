@@ -131,10 +131,6 @@ def check_params(params: dict, where: str = "params") -> dict[str, float]:
     return out
 
 
-# Perturbations of the sensors alone: the vehicle's physics and its steady hover are the nominal ones.
-SENSOR_ONLY = ("sensor_noise_x3",)
-
-
 def _vehicle_name(vehicle) -> str:
     from sitl.vehicle.airframe import load_airframe
 
@@ -328,7 +324,7 @@ def verify_params(params: dict[str, float], vehicle: str | None = None, criteria
     nominal vehicle only. Raises TunerError on bad input (unknown parameter, non-finite value,
     missing vehicle, bad criteria).
     """
-    from sitl.vehicle.perturbations import applies, describe, perturbed_params
+    from sitl.vehicle.perturbations import SENSOR_ONLY, applies, describe, perturbed_params
     from tuner.verify.flights import FlightFailed, SettledHover
     from tuner.verify.limit_cycle import thresholds
 

@@ -125,10 +125,8 @@ class SettledHover:
         error that 3x noise alone breaks (m300: 8-29 mm/s of noise-driven wander against 5), while the
         settled state itself does not depend on the noise; the experiments then fly with the 3x noise."""
         self.sim = hover_sim(settle_params if settle_params is not None else params, vehicle)
-        if settle_params is not None:
-            from sitl.sim.simulation import Simulation
-
-            self.sim.fp = Simulation(vehicle=vehicle, params=params, wind=False).fp
+        if settle_params is not None:  # set in flight, as over MAVLink: the gains rebound, the state kept
+            self.sim.set_params({k: v for k, v in params.items() if settle_params.get(k) != v})
         self.fp = self.sim.fp
         self.snap = self.sim.snapshot()
 

@@ -539,9 +539,11 @@ def _perturbed_fp(sim, fp, name: str):
     if name == "nominal" or name.startswith("inertia_"):  # the inertia: _perturbed_bp
         return fp
     if name == NOISE_VEHICLE:  # IMU white noise and vibration x 3 (sitl.vehicle.perturbations)
+        from sitl.vehicle.perturbations import SENSOR_NOISE_FACTOR as k
+
         imu = fp.imu
-        return fp._replace(imu=imu._replace(gyro_noise_rad_s=3.0 * imu.gyro_noise_rad_s,
-                                            acc_noise_m_s2=3.0 * imu.acc_noise_m_s2, vib=3.0 * imu.vib))
+        return fp._replace(imu=imu._replace(gyro_noise_rad_s=k * imu.gyro_noise_rad_s,
+                                            acc_noise_m_s2=k * imu.acc_noise_m_s2, vib=k * imu.vib))
     mot = fp.motor
     over = perturbed_params({"SIM_MOT_TAU_UP": mot.tau_up_s, "SIM_MOT_TAU_DN": mot.tau_down_s,
                              "SIM_LOOP_DELAY": fp.loop_delay_steps}, name)
