@@ -346,8 +346,7 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, ro
                                                                  decay_up, decay_down)
                     p_bus += p_esc
                 else:
-                    w_new = motor_lag_up_down_held(om, rotor_speed_command(u_i, fp.omega_max_rad_s), mot.tau_up_s,
-                                                   mot.tau_down_s, decay_up, decay_down)
+                    w_new = motor_lag_up_down_held(om, rotor_speed_command(u_i, fp.omega_max_rad_s), decay_up, decay_down)
                 if react:
                     st.omega_dot[i] = (w_new - om) / dt_phys
                 st.omega_rotor[i] = w_new

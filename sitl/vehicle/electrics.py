@@ -127,7 +127,7 @@ def electric_motor_update_held(x, omega_rad_s, torque_Nm, v_bus_V, dt, mot, j_ro
     x = min(max(x, 0.0), 1.0)
     w_cmd = esc_speed_target(x, v_bus_V, torque_Nm, omega_rad_s, mot.kv_rad_s_per_V, mot.r_ohm, mot.i0_A,
                              omega_max_rad_s)
-    w_new = motor_lag_up_down_held(omega_rad_s, w_cmd, mot.tau_up_s, mot.tau_down_s, decay_up, decay_down)
+    w_new = motor_lag_up_down_held(omega_rad_s, w_cmd, decay_up, decay_down)
     w_new, current, p_motor = motor_step(omega_rad_s, w_new, dt, torque_Nm, j_rotor_kg_m2, mot.kv_rad_s_per_V,
                                          mot.r_ohm, mot.i0_A, mot.i_max_A, v_bus_V)
     return w_new, current, esc_input_power(p_motor, mot.esc_eff)

@@ -41,10 +41,10 @@ def motor_lag_decay(dt, tau_s):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def motor_lag_up_down_held(omega_rad_s, omega_cmd_rad_s, tau_up_s, tau_down_s, decay_up, decay_down):
+def motor_lag_up_down_held(omega_rad_s, omega_cmd_rad_s, decay_up, decay_down):
     """:func:`motor_lag_up_down` with each direction's :func:`motor_lag_decay` computed once for the fixed
     step: the same numbers without an exp per rotor per step (the step loop's dt never changes)."""
-    up = omega_cmd_rad_s > omega_rad_s
-    if (tau_up_s if up else tau_down_s) <= 0.0:
+    decay = decay_up if omega_cmd_rad_s > omega_rad_s else decay_down
+    if decay == 0.0:  # no lag (tau <= 0)
         return omega_cmd_rad_s
-    return omega_cmd_rad_s + (omega_rad_s - omega_cmd_rad_s) * (decay_up if up else decay_down)
+    return omega_cmd_rad_s + (omega_rad_s - omega_cmd_rad_s) * decay
