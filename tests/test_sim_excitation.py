@@ -97,53 +97,32 @@ def test_a_restored_snapshot_flies_the_same_steps_bit_for_bit():
     assert np.any(first[0] != 0.0)
 
 
-def test_a_restored_snapshot_replays_the_imu_noise_and_the_turbulence():
-    """GIVEN the x500 (gyro noise and vibration) in turbulence and a snapshot of its hover, WHEN the same 100
-    steps are flown twice from it with other steps between, THEN both stretches are identical (the noise
-    is a function of simulated time, as it is whatever the chunking): a readiness step minus its twin flight
-    without the step is the step's own effect, not two different noise draws."""
-    sim = Simulation(vehicle="x500", wind=True)
+@pytest.mark.parametrize("vehicle", ["x500", "m300"])
+def test_a_restored_snapshot_replays_the_imu_noise_and_the_turbulence(vehicle):
+    """GIVEN a vehicle with gyro noise and vibration hovering in turbulence and a snapshot, WHEN the same 100
+    steps are flown twice from it with other steps between, THEN the gyro record and the wind are identical
+    (the noise still to come is part of the snapshot): a readiness step minus its twin flight without the
+    step is the step's own effect, not two different noise draws. Drawn afresh, the noise differs."""
+    sim = Simulation(vehicle=vehicle, wind=True)
     sim.set_mission(MISSIONS / "hover.yaml")
     sim.arm()
     sim.set_mode(MODE_MISSION)
     sim.step(300)
-    snap = sim.snapshot()
-    sim.step(100)
-    first = np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows))
-    sim.step(250)
-    sim.restore(snap)
-    sim.step(100)
-    again = np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows))
-    assert np.array_equal(first, again)
-    # and the noise is there: the same stretch flown with the noise streams drawn on differs
-    sim.restore(snap)
-    sim._imu_rng = np.random.default_rng(12345)
-    sim._pending_imu = sim._pending_imu[:0]
-    sim.step(100)
-    other = np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows))
-    assert not np.array_equal(first, other)
-
-
-def test_a_restored_snapshot_replays_the_noise_on_a_noisy_vehicle_in_turbulence():
-    """GIVEN the m300 (gyro and accelerometer noise, vibration lines) hovering in turbulence and a snapshot,
-    WHEN the same 200 steps are flown twice from it with 300 other steps between, THEN the gyro record and
-    the wind are identical: the noise still to come is part of the snapshot (a twin flight without a step
-    then cancels the noise in tuner verify's step responses; before, each replay drew the next noise)."""
-    sim = Simulation(vehicle="m300", wind=True)
-    sim.set_mission(MISSIONS / "hover.yaml")
-    sim.arm()
-    sim.set_mode(MODE_MISSION)
-    sim.step(1000)
     snap = sim.snapshot()
 
     def stretch():
-        sim.step(200)
-        return (np.array(sim.view("rates_body_rad_s", sim.rows - 200, sim.rows)),
-                np.array(sim.view("wind_ned_m_s", sim.rows - 200, sim.rows)))
+        sim.step(100)
+        return (np.array(sim.view("rates_body_rad_s", sim.rows - 100, sim.rows)),
+                np.array(sim.view("wind_ned_m_s", sim.rows - 100, sim.rows)))
 
     first = stretch()
-    sim.step(300)
+    sim.step(250)
     sim.restore(snap)
     again = stretch()
     assert np.array_equal(first[0], again[0]) and np.array_equal(first[1], again[1])
     assert np.std(first[0][:, 0]) > 0 and np.std(first[1][:, 0]) > 0
+    # and the noise is there: the same stretch flown with the noise streams drawn on differs
+    sim.restore(snap)
+    sim._imu_rng = np.random.default_rng(12345)
+    sim._pending_imu = sim._pending_imu[:0]
+    assert not np.array_equal(first[0], stretch()[0])
