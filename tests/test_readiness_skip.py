@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import tuner.campaign.readiness as R
+from tuner.backends.evaluation import skipped_readiness
 from tuner.optimizers.gwo import GreyWolfOptimizer
 
 
@@ -33,10 +34,10 @@ def test_gwo_says_above_which_cost_nothing_it_does_changes():
 
 
 def test_skipped_readiness_only_above_the_bound():
-    assert R.skipped_readiness(10.0, None) is None
-    assert R.skipped_readiness(10.0, 10.0) is None  # ties are checked (a tie can be a leader)
-    assert R.skipped_readiness(math.inf, 1.0) is None
-    s = R.skipped_readiness(10.5, 10.0)
+    assert skipped_readiness(10.0, None) is None
+    assert skipped_readiness(10.0, 10.0) is None  # ties are checked (a tie can be a leader)
+    assert skipped_readiness(math.inf, 1.0) is None
+    s = skipped_readiness(10.5, 10.0)
     assert s["skipped"] and s["deficit"] is None and s["bound"] == 10.0
     assert R.penalised(10.5, s, 10.0) == 10.5  # told its plain cost: a lower bound of the penalised value
 
@@ -97,7 +98,7 @@ def test_the_recommendation_order_checks_skipped_sets_that_reach_its_first_place
     def entry(i, cost, deficit):
         e = {"index": i, "ok": True, "cost": cost, "params": {"i": i}}
         if deficit is None:
-            e["readiness"] = R.skipped_readiness(cost, cost - 1.0)
+            e["readiness"] = skipped_readiness(cost, cost - 1.0)
             e["penalised_cost"] = cost
         else:
             e["readiness"] = {"deficit": deficit}

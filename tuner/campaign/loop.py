@@ -376,7 +376,8 @@ class _Loop:
         if self.quick and res.ok and math.isfinite(res.cost):
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
-            from tuner.campaign.readiness import penalised, quick_readiness, skipped_readiness
+            from tuner.backends.evaluation import skipped_readiness
+            from tuner.campaign.readiness import penalised, quick_readiness
 
             # Flown by the worker beside the flight where the backend flies in-process (local), else here;
             # not at all where the plain cost alone puts the candidate out of the optimizer's reach.

@@ -149,13 +149,6 @@ def readiness_bound(cfg, opt) -> float | None:
     return opt.irrelevant_above()
 
 
-def skipped_readiness(cost: float, bound: float | None) -> dict | None:
-    """tuner.backends.evaluation.skipped_readiness: the backend decides the skip, the campaign records it."""
-    from tuner.backends.evaluation import skipped_readiness as decide
-
-    return decide(cost, bound)
-
-
 def skipped(entry: dict) -> bool:
     return bool((entry.get("readiness") or {}).get("skipped"))
 
