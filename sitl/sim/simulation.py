@@ -398,16 +398,13 @@ class Simulation:
 
 
 class Snapshot:
-    """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state; its fields read
-    through, ``snap.x``) and ``noise`` (the turbulence and IMU generators' states and their queued draws)."""
+    """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state) and ``noise`` (the
+    turbulence and IMU generators' states and their queued draws)."""
 
     __slots__ = ("state", "noise")
 
     def __init__(self, state, noise: tuple):
         self.state, self.noise = state, noise
-
-    def __getattr__(self, name):
-        return getattr(object.__getattribute__(self, "state"), name)
 
 
 def _noise_position(sim) -> tuple:

@@ -505,7 +505,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
         # flight reads the noise's peaks as overshoot (x500 #291: 13-27 % over four SIM_SEEDs where the
         # step's own is 15 %, 16-52 % at noise x3). On a vehicle without noise the hover's rates stand in
         # for the twin (from the settled hover it moves no figure by 0.1 point: ZN and 2 front points).
-        rates0 = np.array(snap.rate)
+        rates0 = np.array(snap.state.rate)
         for v, axes in vehicles:
             twin = fly(v, None) if noisy else rates0[None, :]
             if twin is None:
