@@ -70,6 +70,7 @@ def fly(cfg, run: Path, rule: bool) -> dict:
     return {"rule": rule, "load": load, "search_s": summary["wall_s"], "recommend_s": summary["recommend_s"],
             "command_s": command, "cpu_s": cpu, "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
             "quick_s": quick, "skipped": sum(1 for e in hist if (e.get("readiness") or {}).get("skipped")),
+            "stopped": sum(1 for e in hist if (e.get("readiness") or {}).get("partial")),
             "message": (summary.get("readiness") or {}).get("message"), "run": run}
 
 
@@ -81,7 +82,8 @@ def line(r: dict) -> str:
     if r["rule"]:
         q = r["quick_s"]
         s += (f"; {len(q)} quick checks x {1e3 * sum(q) / max(1, len(q)):.1f} ms wall"
-              + (f" ({r['skipped']} not needed)" if r["skipped"] else "")
+              + (f" ({r['stopped']} stopped once past the bound)" if r["stopped"] else "")
+              + (f", {r['skipped']} not needed" if r["skipped"] else "")
               + f", tuner verify {len(r['verify_s'])} x = {sum(r['verify_s']):.2f} s")
     return s
 

@@ -33,6 +33,65 @@ def test_gwo_says_above_which_cost_nothing_it_does_changes():
     assert np.array_equal(states[0][2], states[1][2])
 
 
+def test_gwo_bound_tightens_with_the_values_known_for_its_pending_generation():
+    """GIVEN a GWO pack of 4 THEN values of pending members (and only of members) tighten the bound: the first
+    generation already has one once three of its values are known; a value above it, told for any other member,
+    leaves the leaders and the next generation as the true value would."""
+    opt = GreyWolfOptimizer(dim=3, seed=2, population=4)
+    gen = opt.ask()
+    ids = [c.id for c in gen]
+    assert opt.irrelevant_above({ids[0]: 4.0, ids[1]: 2.0}) is None  # two values: any third may lead
+    assert opt.irrelevant_above({ids[0]: 4.0, ids[1]: 2.0, ids[2]: 3.0}) == 4.0
+    assert opt.irrelevant_above({ids[0]: 4.0, ids[1]: 2.0, 99: 1.0}) is None  # 99 is no member
+    assert opt.irrelevant_above({ids[0]: 4.0, ids[1]: 2.0, ids[2]: math.inf}) is None
+    bound = opt.irrelevant_above({ids[0]: 4.0, ids[1]: 2.0, ids[2]: 3.0})
+    states = []
+    for last in (bound + 0.5, 1e9):  # the fourth member above the bound: its value changes nothing
+        o = GreyWolfOptimizer(dim=3, seed=2, population=4)
+        o.load_state_dict(opt.state_dict())
+        o.tell(ids, [4.0, 2.0, 3.0, last])
+        states.append((o._leaders_cost.copy(), o._leaders_x.copy(), np.array([c.x for c in o.ask()])))
+    for a, b in zip(*states):
+        assert np.array_equal(a, b)
+    opt.tell(ids, [4.0, 2.0, 3.0, 5.0])
+    nxt = [c.id for c in opt.ask()]
+    assert opt.irrelevant_above() == 4.0  # the leaders' third
+    assert opt.irrelevant_above({nxt[0]: 1.0, nxt[1]: 0.5}) == 2.0
+    assert opt.irrelevant_above({ids[0]: 0.1, ids[1]: 0.1}) == 4.0  # told members of the last generation: ignored
+
+
+def test_deficit_room_puts_the_told_value_above_the_bound_once_rounded():
+    from tuner.backends.evaluation import deficit_room
+
+    assert deficit_room(10.0, None, 10.0) is None and deficit_room(10.0, 20.0, None) is None
+    assert deficit_room(0.0, 1.0, 10.0) is None and deficit_room(10.0, math.inf, 10.0) is None
+    room = deficit_room(100.0, 150.0, 10.0)
+    assert room == pytest.approx(0.05, abs=2e-6) and room > 0.05
+    d = round(room + 1e-9, 6)  # just past the room, as the history keeps it
+    assert R.penalised(100.0, {"deficit": d}, 10.0) > 150.0
+    assert deficit_room(-100.0, -50.0, 10.0) == pytest.approx(0.05, abs=2e-6)  # |cost| scales the penalty
+
+
+def test_the_real_quick_check_stopped_past_its_room_reports_a_lower_bound():
+    """GIVEN ZN (paper_quad: short of the limits on several loops) THEN the check stopped at a room below its
+    deficit reports a partial deficit above the room and at most the whole one; with room above the whole
+    deficit it is the whole check, reading for reading."""
+    from tuner.verify import criteria as C
+    from tuner.verify.quick import quick_margins
+    from conftest import CONFIGS
+    from sitl.params.store import read_params_file
+
+    crit = C.load_criteria(None)
+    zn = read_params_file(CONFIGS / "baselines" / "zn_paper_quad.params")
+    full = quick_margins(zn, None, crit)
+    assert full.deficit > 1.0 and not full.partial and full.error is None
+    for room in (0.0, 0.5 * full.deficit):
+        r = quick_margins(zn, None, crit, deficit_above=room)
+        assert r.partial and room < r.deficit <= full.deficit + 1e-12
+        assert r.to_dict()["partial"] is True
+    assert quick_margins(zn, None, crit, deficit_above=full.deficit + 0.1).to_dict() == full.to_dict()
+
+
 def test_skipped_readiness_only_above_the_bound():
     assert skipped_readiness(10.0, None) is None
     assert skipped_readiness(10.0, 10.0) is None  # ties are checked (a tie can be a leader)
@@ -48,16 +107,21 @@ def _history(run):
 
 def test_a_skipped_check_changes_nothing_the_search_does_and_never_makes_a_set_look_good(tmp_path, monkeypatch):
     """GIVEN a small GWO (local backend, packs of 4) whose quick check is faked (a deficit that grows with the
-    rate gain), flown once checking every candidate and once skipping the checks above the optimizer's bound
-    THEN both fly the same candidates with the same costs, tell the same values wherever a check ran, end with
-    the same optimizer leaders and the same best.params; some checks were skipped, and every skipped candidate's
-    plain cost, and so its penalised value, is above the bound (never a leader, never the best so far)."""
+    rate gain; stopped early, a lower bound, once it is past the room it is given), flown once checking every
+    candidate in full and once skipping or stopping the checks above the optimizer's bound THEN both fly the
+    same candidates with the same costs, tell the same values wherever a check ran in full, end with the same
+    optimizer leaders and the same best.params; some checks were skipped and some stopped, and every such
+    candidate's told value, and its true penalised value, is above the bound (never a leader, never the best
+    so far)."""
     import tuner.backends.evaluation as ev
     from test_readiness import Result, campaign, run_campaign
 
-    def fake(params, vehicle, criteria):
-        return {"deficit": max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0, "margins": {}, "steps": {},
-                "error": None, "wall_s": 0.0}
+    def fake(params, vehicle, criteria, deficit_above=None):
+        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
+        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
+        if deficit_above is not None and d > deficit_above:  # stopped early: a lower bound above the room
+            out.update(deficit=0.5 * (deficit_above + d), partial=True)
+        return out
 
     monkeypatch.setattr(ev, "quick_readiness", fake)
     runs = {}
@@ -70,14 +134,18 @@ def test_a_skipped_check_changes_nothing_the_search_does_and_never_makes_a_set_l
     (s0, h0, o0), (s1, h1, o1) = runs[False], runs[True]
     assert [e["x"] for e in h0] == [e["x"] for e in h1]
     assert [e["cost"] for e in h0] == [e["cost"] for e in h1]
-    skipped = [e for e in h1 if R.skipped(e)]
-    assert skipped, "the bound never applied: the test does not test the skip"
+    skipped = [e for e in h1 if (e.get("readiness") or {}).get("skipped")]
+    stopped = [e for e in h1 if (e.get("readiness") or {}).get("partial")]
+    assert skipped and stopped, "the bound never applied: the test does not test the skip and the stop"
+    assert not any(R.skipped(e) for e in h0)
     by0 = {e["index"]: e for e in h0}
     for e in h1:
-        if R.skipped(e):
-            b = e["readiness"]["bound"]
+        b = (e.get("readiness") or {}).get("bound")
+        if e in skipped:
             assert e["cost"] > b and by0[e["index"]]["penalised_cost"] > b
             assert e["penalised_cost"] == e["cost"]
+        elif e in stopped:  # told a lower bound of its value, above the bound
+            assert b < e["penalised_cost"] < by0[e["index"]]["penalised_cost"]
         else:
             assert e["penalised_cost"] == by0[e["index"]]["penalised_cost"]
     # the optimizer's own state (wolves, leaders, generation), its random stream and its best are the same
@@ -118,3 +186,104 @@ def test_the_recommendation_order_checks_skipped_sets_that_reach_its_first_place
     assert sorted(calls) == [2, 4]  # both reached the first three places at some point; nothing else is flown
     assert all(not R.skipped(e) for e in order[:3])
     assert order[-1]["index"] == 2 and order[-1]["penalised_cost"] == pytest.approx(22.0)
+
+
+class _Scrambled:
+    """A backend double: flies each request in-process at once, but hands the results back in an order of its
+    own (a seeded random pick among those out, or in order): how flights of unequal length come back."""
+
+    name = "scrambled"
+    notes: list = []
+
+    def __init__(self, setup, workers: int, seed: int | None) -> None:
+        import random
+        import threading
+
+        self.setup, self.workers = setup, workers
+        self.rng = None if seed is None else random.Random(seed)
+        self.out: list = []
+        self.lock = threading.Lock()
+        self.done = threading.Event()
+        self.thread = threading.Thread(target=self._resolve, daemon=True)
+
+    def _resolve(self) -> None:
+        import time
+
+        idle = 0
+        while not self.done.is_set():
+            time.sleep(0.0003)
+            with self.lock:
+                if not self.out:
+                    continue
+                if self.rng is not None and len(self.out) < self.workers and idle < 20:
+                    idle += 1  # give the loop ~6 ms to send another, so there is a choice
+                    continue
+                idle = 0
+                k = 0 if self.rng is None else self.rng.randrange(len(self.out))
+                fut, res = self.out.pop(k)
+            fut.set_result(res)
+
+    def submit(self, req):
+        from concurrent.futures import Future
+
+        from tuner.backends.evaluation import evaluate_in_process
+
+        fut = Future()
+        res = evaluate_in_process(self.setup, req)
+        with self.lock:
+            self.out.append((fut, res))
+        return fut
+
+    def evaluate(self, req):
+        return self.submit(req).result()
+
+    def __enter__(self):
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self.done.set()
+        self.thread.join()
+
+
+def test_the_bounds_and_what_they_skip_do_not_depend_on_the_order_results_come_back(tmp_path, monkeypatch):
+    """GIVEN the faked quick check of the test above and 2 workers whose results come back in order, and in two
+    scrambled orders THEN every history line (bounds, skips, stopped checks, told values) is the same: a
+    candidate's bound reads only values of candidates two or more ids before it, each waited for."""
+    import tuner.backends.evaluation as ev
+    from test_readiness import campaign
+    from tuner.campaign.config import load_campaign
+    from tuner.campaign.loop import Campaign
+
+    def fake(params, vehicle, criteria, deficit_above=None):
+        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
+        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
+        if deficit_above is not None and d > deficit_above:
+            out.update(deficit=0.5 * (deficit_above + d), partial=True)
+        return out
+
+    monkeypatch.setattr(ev, "quick_readiness", fake)
+    cfg_path = campaign(tmp_path, "validation: false\n", name="order", budget=24)
+    lines = {}
+    for order in (None, 1, 2):
+        cfg = load_campaign(cfg_path).with_overrides(workers=2)
+        run = tmp_path / f"run-{order}"
+        c = Campaign(cfg, run, progress=False, write_rrd=False, verifier=lambda p, **kw: _Passes())
+        c._backend = _Scrambled(cfg.eval_setup(), 2, order)
+        c.run()
+        hist = _history(run)
+        for e in hist:
+            for k in ("wall_s", "t_s", "sum"):
+                e.pop(k, None)
+        lines[order] = sorted(hist, key=lambda e: e["index"])  # written as they come back
+    came = [[e["index"] for e in _history(tmp_path / f"run-{k}")] for k in (1, 2)]
+    assert all(c != sorted(c) for c in came), "the results came back in order: the test does not test the order"
+    assert any(R.skipped(e) for e in lines[None])
+    assert lines[1] == lines[None] and lines[2] == lines[None]
+
+
+class _Passes:
+    passed = True
+
+    def to_dict(self):
+        return {"passed": True, "criteria": []}

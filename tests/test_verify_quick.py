@@ -127,9 +127,12 @@ def test_a_penalised_candidate_never_leads_the_search(tmp_path, monkeypatch):
     import tuner.backends.evaluation as ev
     from test_readiness import Result, campaign, run_campaign
 
-    def fake(params, vehicle, criteria):
-        return {"deficit": 1.0 if params["MC_ROLLRATE_P"] >= 0.15 else 0.0, "margins": {}, "steps": {},
-                "error": None, "wall_s": 0.0}
+    def fake(params, vehicle, criteria, deficit_above=None):
+        d = 1.0 if params["MC_ROLLRATE_P"] >= 0.15 else 0.0
+        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
+        if deficit_above is not None and d > deficit_above:  # stopped past the bound: a lower bound
+            out.update(deficit=0.5 * (deficit_above + d), partial=True)
+        return out
 
     monkeypatch.setattr(ev, "quick_readiness", fake)
     run = tmp_path / "run"
@@ -137,12 +140,15 @@ def test_a_penalised_candidate_never_leads_the_search(tmp_path, monkeypatch):
                            lambda p, **kw: Result(True))
     hist = [json.loads(x) for x in (run / "history.jsonl").read_text().splitlines()]
     for e in hist:
-        if e["readiness"].get("skipped"):  # above GWO's delta on its plain cost alone (tests/test_readiness_skip.py)
+        if e["readiness"].get("skipped"):  # above GWO's bound on its plain cost alone (tests/test_readiness_skip.py)
             assert e["cost"] > e["readiness"]["bound"] and e["penalised_cost"] == e["cost"]
+            continue
+        if e["readiness"].get("partial"):  # stopped once past the bound: told a lower bound, above it
+            assert e["readiness"]["bound"] < e["penalised_cost"] < e["cost"] * 11.0
             continue
         assert e["readiness"]["deficit"] == (1.0 if e["params"]["MC_ROLLRATE_P"] >= 0.15 else 0.0)
         assert e["penalised_cost"] == pytest.approx(e["cost"] * (1 + 10.0 * e["readiness"]["deficit"]))
-    checked = [e for e in hist if not e["readiness"].get("skipped")]
+    checked = [e for e in hist if not e["readiness"].get("skipped") and not e["readiness"].get("partial")]
     assert any(e["readiness"]["deficit"] for e in checked) and any(not e["readiness"]["deficit"] for e in checked)
     best = min(hist, key=lambda e: (e["penalised_cost"], e["index"]))
     assert summary["best"]["index"] == best["index"] and best["readiness"]["deficit"] == 0.0

@@ -165,7 +165,8 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     if res.readiness is None and setup.readiness is not None and res.ok and math.isfinite(res.cost):
         flown = rec.meta["params"]
         held = {k: flown[k] for k in {**setup.fixed_params, **req.params} if k in flown}
-        res.readiness = quick_readiness(held, setup.vehicle, setup.readiness.get("criteria"))
+        room = deficit_room(res.cost, req.readiness_bound, setup.readiness.get("penalty"))
+        res.readiness = quick_readiness(held, setup.vehicle, setup.readiness.get("criteria"), room)
     return res
 
 
@@ -183,11 +184,28 @@ def skipped_readiness(cost: float, bound: float | None) -> dict | None:
     return {"skipped": True, "deficit": None, "bound": float(bound), "wall_s": None}
 
 
+# The history rounds a deficit to 6 decimals (QuickResult.to_dict): the room is widened by more than that, so a
+# check stopped above it still tells a value above the bound once rounded.
+ROOM_ROUNDING = 1e-6
+
+
+def deficit_room(cost: float, bound: float | None, penalty: float | None) -> float | None:
+    """The deficit above which the value told, cost + |cost| * penalty * deficit, lies above ``bound`` (the
+    optimizer's irrelevant_above()): the quick check may stop once it knows that much. None: no bound (or a cost
+    no deficit raises)."""
+    if bound is None or penalty is None or not penalty > 0 or cost is None or not math.isfinite(cost) or cost == 0:
+        return None
+    if not math.isfinite(bound):
+        return None
+    return (bound - cost) / (abs(cost) * penalty) + ROOM_ROUNDING
+
+
 _CRITERIA: dict = {}
 
 
-def quick_readiness(params: dict, vehicle, criteria) -> dict:
-    """The quick margin check of ``params`` (as the vehicle holds them) with its wall time, criteria cached."""
+def quick_readiness(params: dict, vehicle, criteria, deficit_above: float | None = None) -> dict:
+    """The quick margin check of ``params`` (as the vehicle holds them) with its wall time, criteria cached;
+    ``deficit_above``: stop once the deficit is known to exceed it (tuner.verify.quick.quick_margins)."""
     from tuner.verify import criteria as C
     from tuner.verify.quick import quick_margins
 
@@ -195,7 +213,7 @@ def quick_readiness(params: dict, vehicle, criteria) -> dict:
     if key not in _CRITERIA:
         _CRITERIA[key] = C.load_criteria(criteria)
     t0 = time.perf_counter()
-    out = quick_margins(params, vehicle, _CRITERIA[key]).to_dict()
+    out = quick_margins(params, vehicle, _CRITERIA[key], deficit_above).to_dict()
     out["wall_s"] = time.perf_counter() - t0
     return out
 

@@ -130,8 +130,8 @@ class CampaignConfig:
         # Flown in the workers only where one request is one flight (robust scoring flies several per candidate;
         # the campaign then checks the candidate once itself).
         one_flight = not (self.flight_seeds or self.robust_vehicles)
-        ready = {"criteria": copy.deepcopy(self.verify.get("criteria"))} if quick_check_needed(self) and one_flight \
-            else None
+        ready = ({"criteria": copy.deepcopy(self.verify.get("criteria")), "penalty": self.verify.get("penalty")}
+                 if quick_check_needed(self) and one_flight else None)
         return EvalSetup(mission=copy.deepcopy(self.mission), cost=self.cost(), seed=self.flight_seed, wind=self.wind,
                          vehicle=self.vehicle, fixed_params=dict(self.fixed_params), readiness=ready)
 

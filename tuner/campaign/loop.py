@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from collections.abc import Mapping
 from concurrent.futures import FIRST_COMPLETED, wait
 from pathlib import Path
 
@@ -196,6 +197,24 @@ class Campaign:
         write_best_params(self.cfg, self.space, self.paths, entry, path=path)
 
 
+class _ToldBelow(Mapping):
+    """The told values of the candidates with ids below ``limit`` (what a candidate's readiness bound may read)."""
+
+    def __init__(self, values: dict, limit: int) -> None:
+        self._values, self._limit = values, limit
+
+    def __getitem__(self, i: int) -> float:
+        if i >= self._limit:
+            raise KeyError(i)
+        return self._values[i]
+
+    def __iter__(self):
+        return (i for i in self._values if i < self._limit)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
 def _pending_points(state: dict, where) -> dict:
     """Candidate id -> point of the candidates an optimizer state has out (asked, not told)."""
     import numpy as np
@@ -239,6 +258,10 @@ class _Loop:
         self.quick = quick_check_needed(self.cfg)  # the quick check runs (the penalty, or a `flyable` constraint)
         self.best = min((told_cost(e) for e in history), default=math.inf)
         self.bounds: dict[int, float | None] = {}  # candidate id -> its request's readiness_bound
+        self.told = {int(e["index"]): told_cost(e) for e in history}  # candidate id -> the value it is told
+        # A candidate's bound reads the values of candidates at least this many ids before it, each recorded
+        # before it is submitted: the same bound however the flights' times fall (a resume, a loaded machine).
+        self.bound_lag = max(1, int(self.cfg.workers))
         self._progress = None
         self.tracker = None
         self.generation: dict[int, int] = {}  # candidate id -> generation (multi-objective runs)
@@ -279,13 +302,17 @@ class _Loop:
         self._generations(queue)
         self._open_progress()
         inflight: dict = {}  # future -> candidate
+        arrived: list = []  # (candidate, result): back from the backend, not recorded yet
         ready: dict[int, dict] = {}  # finished, waiting for lower ids to be told first
         stop_reason = None
-        while True:
+
+        def fill() -> None:
+            """Submit candidates while there are workers free and room in the budget."""
+            nonlocal stop_reason
             # A multi-objective run flies its baseline (#0) alone: every later violation depends on it.
             workers = self.cfg.workers if self.tracker is None or self.tracker.baseline is not None else 1
             while len(inflight) < workers:
-                room = self._room(len(inflight))
+                room = self._room(len(inflight) + len(arrived))
                 if room <= 0:
                     break
                 if not queue:
@@ -303,18 +330,31 @@ class _Loop:
                     self.c.checkpoint(opt, self.wall_s())
                     self._generations(cands)
                     queue.extend(cands)
-                cand = queue.popleft()
+                cand = queue[0]
+                bound = None
+                if self.constrained:
+                    below = cand.id - self.bound_lag
+                    if any(c.id < below for c in inflight.values()) or any(c.id < below for c, _ in arrived):
+                        break  # its bound needs that value: wait for it
+                    bound = readiness_bound(self.cfg, opt, _ToldBelow(self.told, below))
+                queue.popleft()
                 params = self.c.space.to_params(cand.x)
-                bound = readiness_bound(self.cfg, opt) if self.constrained else None
                 self.bounds[cand.id] = bound
                 inflight[self.backend.submit(EvalRequest(cand.id, params, readiness_bound=bound))] = cand
+
+        while True:
+            fill()
             if not inflight:
                 break
             finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
             for fut in sorted(finished, key=lambda f: inflight[f].id):
-                cand = inflight.pop(fut)
-                res = fut.result()
+                arrived.append((inflight.pop(fut), fut.result()))
+            # The workers fly on while this process records what came back: where the backend flies elsewhere
+            # (MAVLink, PX4) the quick check runs here, ~10-25 ms a candidate, beside the vehicles' next flights.
+            fill()
+            for cand, res in arrived:
                 ready[cand.id] = self._record(cand, res)
+            arrived.clear()
             # No checkpoint here: the results are in the history, which a resume tells again from;
             # the next ask checkpoints the optimizer as told (one atomic replace per ask, not two).
             self._tell_in_order(ready, inflight, queue)
@@ -376,15 +416,21 @@ class _Loop:
         if self.quick and res.ok and math.isfinite(res.cost):
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
-            from tuner.backends.evaluation import skipped_readiness
+            from tuner.backends.evaluation import deficit_room, skipped_readiness
             from tuner.campaign.readiness import penalised, quick_readiness
 
             # Flown by the worker beside the flight where the backend flies in-process (local), else here;
             # not at all where the plain cost alone puts the candidate out of the optimizer's reach.
             ready = res.readiness
+            bound = self.bounds.get(cand.id)
             if ready is None:
-                ready = skipped_readiness(res.cost, self.bounds.get(cand.id))
-            entry["readiness"] = ready if ready is not None else quick_readiness(self.cfg, res.params)
+                ready = skipped_readiness(res.cost, bound)
+            if ready is None:
+                room = deficit_room(res.cost, bound, self.cfg.verify.get("penalty", 10.0)) if self.constrained else None
+                ready = quick_readiness(self.cfg, res.params, room)
+            if ready.get("partial"):
+                ready = {**ready, "bound": bound}  # stopped once above it: the deficit is a lower bound
+            entry["readiness"] = ready
             if self.constrained:
                 entry["penalised_cost"] = penalised(res.cost, entry["readiness"], self.cfg.verify.get("penalty", 10.0))
         if self.tracker is not None:
@@ -397,7 +443,10 @@ class _Loop:
         self.writer.append(entry)
         self.history.append(entry)
         self.done_ids.add(cand.id)
+        from tuner.campaign.readiness import told_cost
+
         told = entry.get("penalised_cost", res.cost)
+        self.told[cand.id] = told_cost(entry)
         if res.ok and told < self.best:
             self.best = told
             if self.tracker is None:  # a multi-objective run's best.params is its front's knee (at the end)

@@ -12,8 +12,8 @@ is told to single-objective optimizers as ``cost * (1 + penalty * deficit)`` (``
 default 10; the history keeps ``cost``, ``readiness`` and ``penalised_cost`` apart), and is the
 violation of a multi-objective campaign's ``flyable`` constraint. ``verify.search_constraint: false``
 turns the penalty off. A candidate whose plain cost already puts it out of the optimizer's reach
-(:data:`SKIP_IRRELEVANT`, ``Optimizer.irrelevant_above()``) is not checked during the search: nothing the
-search does would change. Without the penalty the search has no reason to move towards margin, and nothing it
+(:data:`SKIP_IRRELEVANT`, ``Optimizer.irrelevant_above()``) is not checked during the search, and a check
+stops once its deficit so far puts the candidate there: nothing the search does would change. Without the penalty the search has no reason to move towards margin, and nothing it
 finds passes (measured: ZN's warm start, rate PM 22 deg; every campaign of the demo and test cases
 2-3 ended NO FLYABLE SET). **After the search, verify the candidates in order of merit, best first,
 until one passes, at most ``verify.candidates`` tries** (default 5): the other perturbed vehicles,
@@ -126,37 +126,45 @@ def quick_check_needed(cfg) -> bool:
     return FLYABLE in spec.constraint_names()
 
 
-def quick_readiness(cfg, params: dict) -> dict:
-    """The quick check (tuner.verify.quick) of a candidate as flown (fixed parameters under its own)."""
+def quick_readiness(cfg, params: dict, deficit_above: float | None = None) -> dict:
+    """The quick check (tuner.verify.quick) of a candidate as flown (fixed parameters under its own);
+    ``deficit_above``: stop once the deficit is known to be above it."""
     from sitl.params.store import vehicle_values
     from tuner.backends.evaluation import quick_readiness as run
 
-    return run(vehicle_values(full_params(cfg, params)), cfg.vehicle, cfg.verify.get("criteria"))
+    return run(vehicle_values(full_params(cfg, params)), cfg.vehicle, cfg.verify.get("criteria"), deficit_above)
 
 
-# Skip the quick check of a candidate whose plain cost already lies above the optimizer's irrelevant_above()
-# (GWO: delta's value): the penalised value is cost * (1 + penalty * deficit) >= cost, so whatever the deficit,
-# the optimizer does the same, and the candidate is never the best so far. It is told its plain cost (a lower
-# bound); after the search, recommendation_order() checks any such candidate that reaches the first
-# verify.candidates places before the order is used, so the order tried is exactly the one with every check.
+# The quick check is not flown, or not to its end, where its outcome cannot change what the search does: a
+# candidate whose plain cost already lies above the optimizer's irrelevant_above() (GWO: the third-best value of
+# its leaders and of the generation's values known so far) is not checked, since the penalised value is
+# cost * (1 + penalty * deficit) >= cost; one whose deficit so far already puts that value above the bound stops
+# there (``partial``: the deficit a lower bound). Either is told a lower bound of its value, above the bound:
+# never a leader, never the best so far. After the search, recommendation_order() checks in full any such
+# candidate that reaches the first verify.candidates places before the order is used, so the order tried is
+# exactly the one with every check.
 SKIP_IRRELEVANT = True
 
 
-def readiness_bound(cfg, opt) -> float | None:
-    """The request's readiness_bound: the optimizer's irrelevant_above() where the penalised value is told."""
+def readiness_bound(cfg, opt, told=None) -> float | None:
+    """The request's readiness_bound: the optimizer's irrelevant_above(told) where the penalised value is told
+    (``told``: id -> value for candidates of the pending generation the campaign has recorded)."""
     if not SKIP_IRRELEVANT or not search_constraint_on(cfg):
         return None
-    return opt.irrelevant_above()
+    return opt.irrelevant_above(told)
 
 
 def skipped(entry: dict) -> bool:
-    return bool((entry.get("readiness") or {}).get("skipped"))
+    """The search did not need the candidate's whole quick check: not flown, or stopped once past the bound."""
+    r = entry.get("readiness") or {}
+    return bool(r.get("skipped") or r.get("partial"))
 
 
 def recommendation_order(cfg, history: list[dict], depth: int, check=None) -> list[dict]:
-    """single_objective_order, with the skipped quick checks of whatever reaches its first ``depth`` places
-    flown now (``check(cfg, params)``: quick_readiness), until the first ``depth`` are all checked: then they
-    are exactly those of a search that checked every candidate (the others only rank lower when checked)."""
+    """single_objective_order, with the skipped (or stopped) quick checks of whatever reaches its first
+    ``depth`` places flown in full now (``check(cfg, params)``: quick_readiness), until the first ``depth`` are
+    all checked: then they are exactly those of a search that checked every candidate (the others only rank
+    lower when checked)."""
     check = check or quick_readiness
     order = single_objective_order(history)
     while True:

@@ -238,11 +238,12 @@ class Optimizer(ABC):
         """Why this method considers itself finished (one line), or None to go on."""
         return self._stop()
 
-    def irrelevant_above(self) -> float | None:
-        """A cost above which any value told for the candidates asked from now on changes nothing this method
-        does (what it proposes, its state but for bookkeeping), or None where every told value may matter
-        (the default). The campaign skips a candidate's readiness check when its plain cost already lies
-        above this: the penalised value it would tell is higher still (tuner.campaign.readiness)."""
+    def irrelevant_above(self, told=None) -> float | None:
+        """A cost above which any value told for a candidate still pending changes nothing this method does
+        (what it proposes, its state but for bookkeeping), or None where every told value may matter (the
+        default). ``told``: a mapping id -> value of pending candidates whose values the caller has and will
+        tell (it may tighten the bound). The campaign skips a candidate's readiness check when its plain cost
+        already lies above this, and stops it once its penalised value is known to (tuner.campaign.readiness)."""
         return None
 
     def close(self) -> None:

@@ -15,6 +15,7 @@ unit cube, as in the original code.
 """
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -62,13 +63,21 @@ class GreyWolfOptimizer(GenerationalOptimizer):
         order = np.argsort(pool_c, kind="stable")[:3]
         self._leaders_x, self._leaders_cost = pool_x[order].copy(), pool_c[order].copy()
 
-    def irrelevant_above(self) -> float | None:
-        """delta's cost, once there are three leaders: the next generation only moves the leaders, the three
-        best of (leaders, generation) with the leaders first on ties, so a value above delta's is never one.
-        The leaders change only when a whole generation is told, after all of it was asked."""
-        if len(self._leaders_cost) < 3:
+    def irrelevant_above(self, told=None) -> float | None:
+        """The third-best of the leaders' costs and the values ``told`` for members of the pending generation:
+        the update only moves the leaders, the three best of (leaders, generation) with the leaders first on
+        ties (then the lower member), so a value above three known ones is never one of them, whatever the
+        members still unknown bring. None while fewer than three values are known."""
+        pool = [float(c) for c in self._leaders_cost]
+        if told and self._gen_ids is not None:
+            for i in self._gen_ids.tolist():
+                v = told.get(int(i)) if i >= 0 else None
+                if v is not None:
+                    pool.append(float(v))
+        if len(pool) < 3:
             return None
-        return float(self._leaders_cost[-1])
+        third = sorted(pool)[2]
+        return third if math.isfinite(third) else None
 
     def _method_state(self) -> dict[str, Any]:
         return {"wolves": self._wolves, "leaders_x": self._leaders_x, "leaders_cost": self._leaders_cost}

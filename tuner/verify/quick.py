@@ -47,9 +47,16 @@ roll/pitch-rate margins against ``perturbed_limits`` and of every doublet's over
 ``max_overshoot_pct``: what ``tuner verify`` failed the quietest front points on (perturbed-vehicle
 rate-step overshoot 25-63 %, extra-delay GM 2.8 dB). The limits are moved inward by
 :data:`SEARCH_MARGIN`, so that a search converging onto the boundary lands inside tuner verify's.
+
+A search needs the deficit only as far as it decides something (tuner.campaign.readiness):
+``deficit_above`` stops the check once the deficit summed so far exceeds it (after the identification, then
+after each step), and a closed loop found growing in the tail ends the check there (it is unflyable
+whatever the rest reads). The experiments keep their order and their starts, so a check flown to its end
+reads what it read before, figure for figure.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -104,6 +111,7 @@ class QuickResult:
     error: str | None = None  # why nothing could be measured (then deficit = UNFLYABLE)
     steps: dict = None  # loop -> {"overshoot_pct", "rise_time_s"} of the rate doublets (nominal vehicle)
     perturbed: dict = None  # vehicle -> {"margins": {loop: ...}, "steps": {loop: ...}} (PERTURBED)
+    partial: bool = False  # stopped once the deficit was above quick_margins' deficit_above: a lower bound
 
     def to_dict(self) -> dict:
         def num(v):
@@ -114,10 +122,13 @@ class QuickResult:
         def table(t):
             return {lp: {k: num(v) for k, v in m.items()} for lp, m in (t or {}).items()}
 
-        return {"deficit": round(float(self.deficit), 6), "error": self.error,
-                "margins": table(self.margins), "steps": table(self.steps),
-                "perturbed": {v: {"margins": table(p.get("margins")), "steps": table(p.get("steps"))}
-                              for v, p in (self.perturbed or {}).items()}}
+        out = {"deficit": round(float(self.deficit), 6), "error": self.error,
+               "margins": table(self.margins), "steps": table(self.steps),
+               "perturbed": {v: {"margins": table(p.get("margins")), "steps": table(p.get("steps"))}
+                             for v, p in (self.perturbed or {}).items()}}
+        if self.partial:
+            out["partial"] = True
+        return out
 
 
 def _lines(n: int, dt_s: float, order: tuple = DEAL_ORDER) -> dict[str, np.ndarray]:
@@ -179,15 +190,16 @@ def deficit_of(margins: dict, limits: dict) -> float:
     return total
 
 
-def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> QuickResult:
-    """Margins of the five loop breaks of ``params`` (PX4 overrides over the vehicle) on the nominal vehicle."""
+def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
+                  deficit_above: float | None = None) -> QuickResult:
+    """Margins of the five loop breaks of ``params`` (PX4 overrides over the vehicle) on the nominal vehicle.
+
+    ``deficit_above``: stop flying once the deficit is known to be above this (the search then needs no more:
+    tuner.campaign.readiness); the result is ``partial``, its deficit a lower bound."""
     from sitl.control.nav_state import MODE_MISSION
     from sitl.sim.simulation import Simulation
-    from sitl.sim.state import EXCITATION_COLUMNS
     from tuner.verify import criteria as C
-    from tuner.verify.flights import LOOPS as BREAKS
     from tuner.verify.flights import FlightFailed, settle
-    from tuner.verify.margins import loop_margins
 
     crit = criteria if criteria is not None and "identification" in criteria else C.load_criteria(criteria)
     limits = search_limits(C.limits_for(crit, "nominal"))
@@ -235,10 +247,32 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
     growth = _free_growth(sim, jitter)
     if sim.crashed:
         return fail(growth)
+    if growth is not None:  # a growing closed loop is not flyable whatever its margins say: nothing more is flown
+        return QuickResult(margins=margins, deficit=UNFLYABLE, error=growth)
+    flown_names = FLOWN_PERTURBED if sim.fp.substeps > 1 else ()
+    # a flown break is measured as closely as the nominal ones (1-3 deg low on the x500): the nominal margin
+    p_limits = {v: search_limits(C.limits_for(crit, v), SEARCH_MARGIN if v in flown_names else PERTURBED_SEARCH_MARGIN)
+                for v in PERTURBED}
+    noise_limits = search_limits(C.limits_for(crit, NOISE_VEHICLE), PERTURBED_SEARCH_MARGIN)
+    # The deficit so far is summed as the readings come in: once it is above ``deficit_above`` the rest is not
+    # flown. (The experiments keep their order: on a multi-rate vehicle a restore does not bring back the
+    # setpoints a slower loop holds between its runs, so the order moves readings there.)
+    known = 0.0
+
+    def stop() -> bool:
+        return deficit_above is not None and known > deficit_above
+
+    def partial() -> QuickResult:
+        return QuickResult(margins=margins, deficit=known, steps=steps.get("nominal", {}),
+                           perturbed={v: {"margins": factored.get(v, {}), "steps": steps.get(v, {})}
+                                      for v in PERTURBED + (NOISE_VEHICLE,) if v in steps or v in factored},
+                           partial=True)
+
     # Every loop's crossovers above its second line: else the lines are too coarse there (or the gain
     # crossover is below them all) and the identification is flown again from the hover, lines
     # LOW_BAND_FACTOR x denser (after the tail: 60 s of 0.05-Hz excitation leaves the vehicle drifting
     # back to its hover point, which the tail's growth test would read as a sustained oscillation).
+    steps: dict = {}
     if not all(_covered(margins[lp], lowest[lp]) for lp in margins):
         sim.restore(hover)
         out = _identify(sim, crit, effective, PERIOD_STEPS * LOW_BAND_FACTOR)
@@ -246,42 +280,57 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None) -> Q
         if isinstance(out, str):
             return fail(out)
         margins, responses, lowest = out
-    steps, sim_ok = _rate_steps(sim, crit, hover, _noisy(sim))
-    if not sim_ok:
-        return fail(f"crashed during the rate steps ({sim.crash_reason})")
+    factored = _factored_margins(responses, sim, flown_names)
+    if isinstance(factored, str):
+        return fail(factored)
+    known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
+    if stop():
+        return partial()
+    with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim))) as flights:
+        for v, loop, figures in flights:
+            if figures is None:
+                return fail(f"crashed during the rate steps ({sim.crash_reason})")
+            steps.setdefault(v, {})[loop] = figures
+            lim = limits if v == "nominal" else noise_limits if v == NOISE_VEHICLE else p_limits[v]
+            known += overshoot_deficit({loop: figures}, lim)
+            if stop():
+                return partial()
     flown = {}
-    if sim.fp.substeps > 1:
-        for v in FLOWN_PERTURBED:
-            out = _identify_perturbed(sim, crit, effective, hover, v)
-            if isinstance(out, str):
-                return fail(f"{v}: {out}")
-            flown[v] = out
+    for v in flown_names:
+        out = _identify_perturbed(sim, crit, effective, hover, v)
+        if isinstance(out, str):
+            return fail(f"{v}: {out}")
+        flown[v] = out
+    # the whole deficit, summed vehicle by vehicle (the running sum above adds in another order)
     perturbed, total = {}, deficit_of(margins, limits) + overshoot_deficit(steps.get("nominal", {}), limits)
     for v in PERTURBED:
-        # a flown break is measured as closely as the nominal ones (1-3 deg low on the x500): the nominal margin
-        p_lim = search_limits(C.limits_for(crit, v), SEARCH_MARGIN if v in flown else PERTURBED_SEARCH_MARGIN)
-        p_m = {}
+        p_m = flown[v] if v in flown else factored[v]
+        perturbed[v] = {"margins": p_m, "steps": steps.get(v, {})}
+        total += deficit_of(p_m, p_limits[v]) + overshoot_deficit(steps.get(v, {}), p_limits[v])
+    if NOISE_VEHICLE in steps:  # its steps alone (NOISE_VEHICLE)
+        perturbed[NOISE_VEHICLE] = {"margins": {}, "steps": steps[NOISE_VEHICLE]}
+        total += overshoot_deficit(steps[NOISE_VEHICLE], noise_limits)
+    return QuickResult(margins=margins, deficit=total, steps=steps.get("nominal", {}), perturbed=perturbed)
+
+
+def _factored_margins(responses: dict, sim, flown_names: tuple):
+    """vehicle -> {loop -> margins} of the perturbed vehicles of PERTURBED not flown (``flown_names``): the
+    nominal roll/pitch-rate lines times the perturbation's loop factor; or why they could not be read."""
+    from tuner.verify.margins import loop_margins
+
+    out = {}
+    for v in PERTURBED:
+        if v in flown_names:
+            continue
+        out[v] = {}
         for lp in PERTURBED_LOOPS:
-            if v in flown:
-                p_m[lp] = flown[v][lp]
-                continue
             f_hz, resp = responses[lp]
             try:
                 m = loop_margins(f_hz, resp * perturbation_factor(v, f_hz, sim.fp.dt_phys_s, _motor_tau_s(sim.fp)))
             except ValueError as exc:
-                return fail(f"{v} {lp}: {exc}")
-            p_m[lp] = _margin_dict(m)
-        perturbed[v] = {"margins": p_m, "steps": steps.get(v, {})}
-        total += deficit_of(p_m, p_lim) + overshoot_deficit(steps.get(v, {}), p_lim)
-    if NOISE_VEHICLE in steps:  # its steps alone (NOISE_VEHICLE)
-        p_lim = search_limits(C.limits_for(crit, NOISE_VEHICLE), PERTURBED_SEARCH_MARGIN)
-        perturbed[NOISE_VEHICLE] = {"margins": {}, "steps": steps[NOISE_VEHICLE]}
-        total += overshoot_deficit(steps[NOISE_VEHICLE], p_lim)
-    nominal_steps = steps.get("nominal", {})
-    if growth is not None:  # the margins are reported, but a growing closed loop is not flyable whatever they say
-        return QuickResult(margins=margins, deficit=UNFLYABLE, error=growth, steps=nominal_steps, perturbed=perturbed)
-    return QuickResult(margins=margins, deficit=total, steps=nominal_steps, perturbed=perturbed)
-
+                return f"{v} {lp}: {exc}"
+            out[v][lp] = _margin_dict(m)
+    return out
 
 def _identify_perturbed(sim, crit: dict, effective: dict, snap, name: str):
     """The roll/pitch rate breaks identified on perturbed vehicle ``name`` (the airframe switched at the hover
@@ -467,7 +516,8 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
     yaw on the nominal vehicle, roll and pitch on each of PERTURBED and, on a vehicle with IMU noise, on
     :data:`NOISE_VEHICLE` (each switched in flight: the hover equilibrium does not depend on the motor lag,
     the delay line or the noise level). Over the step's window only: the overshoot and rise are the
-    up-step's. ({vehicle: {loop: figures}}, flown without a crash)."""
+    up-step's. Yields (vehicle, loop, figures) as each is flown; figures None: the vehicle crashed (the last).
+    Close it (contextlib.closing) to put the vehicle's own constants back when stopping early."""
     from sitl.sim.state import EXCITATION_COLUMNS
     from tuner.verify.flights import bench
     from tuner.verify.step_response import step_metrics
@@ -478,8 +528,6 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
     nominal = sim.fp
     acro = bench(nominal, acro=True)
     t = np.r_[0.0, np.arange(1, n + 1) * sim.dt_s]
-    out: dict = {}
-
     nominal_bp = sim.bp
 
     def fly(v: str, axis: int | None) -> np.ndarray | None:
@@ -509,19 +557,20 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
         for v, axes in vehicles:
             twin = fly(v, None) if noisy else rates0[None, :]
             if twin is None:
-                return out, False
+                yield v, None, None
+                return
             for axis in axes:
+                loop = ("roll_rate", "pitch_rate", "yaw_rate")[axis]
                 rates = fly(v, axis)
                 if rates is None:
-                    return out, False
+                    yield v, loop, None
+                    return
                 m = step_metrics(t, np.r_[0.0, rates[:, axis] - twin[:, axis]], amp)
-                out.setdefault(v, {})[("roll_rate", "pitch_rate", "yaw_rate")[axis]] = {
-                    "overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
+                yield v, loop, {"overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
     finally:
         sim.set_excitation(None)
         sim.fp = nominal
         sim.bp = nominal_bp
-    return out, True
 
 
 def _perturbed_bp(bp, name: str):
