@@ -69,7 +69,9 @@ def _wrap180(deg: float) -> float:
     return 180.0 if r == -180.0 else r
 
 
-def loop_margins(f_hz, response) -> Margins:
+def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
+    """The margins of the loop response ``response`` at ``f_hz``; ``sensitivity=False`` leaves the peak
+    sensitivity out (nan: the search's quick check reads the margins and crossovers only)."""
     f = np.asarray(f_hz, dtype=float)
     L = np.asarray(response, dtype=complex)
     keep = np.isfinite(L) & (f > 0)
@@ -100,12 +102,14 @@ def loop_margins(f_hz, response) -> Margins:
             elif gr is None or -g < gr:
                 gr = -g
 
-    # |S| on a refined grid: the peak falls between lines where they are sparse
-    fine = np.linspace(lf[0], lf[-1], 8 * len(lf))
-    Lf = 10.0 ** (np.interp(fine, lf, mag) / 20.0) * np.exp(1j * np.radians(np.interp(fine, lf, ph)))
-    s = 1.0 / np.abs(1.0 + Lf)
-    j = int(np.argmax(s))
+    ms, ms_hz = math.nan, math.nan
+    if sensitivity:  # |S| on a refined grid: the peak falls between lines where they are sparse
+        fine = np.linspace(lf[0], lf[-1], 8 * len(lf))
+        Lf = 10.0 ** (np.interp(fine, lf, mag) / 20.0) * np.exp(1j * np.radians(np.interp(fine, lf, ph)))
+        s = 1.0 / np.abs(1.0 + Lf)
+        j = int(np.argmax(s))
+        ms, ms_hz = float(s[j]), float(math.exp(fine[j]))
     return Margins(gain_margin_dB=gm, phase_crossover_hz=w180, phase_margin_deg=pm, crossover_hz=wc,
-                   peak_sensitivity=float(s[j]), peak_sensitivity_hz=float(math.exp(fine[j])),
+                   peak_sensitivity=ms, peak_sensitivity_hz=ms_hz,
                    gain_reduction_margin_dB=gr, f_min_hz=float(f[0]), f_max_hz=float(f[-1]),
                    crossover_below_band=bool(wc is None and mag[0] < 0.0))

@@ -57,6 +57,7 @@ reads what it read before, figure for figure.
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 from dataclasses import dataclass
 
@@ -131,14 +132,18 @@ class QuickResult:
         return out
 
 
+@functools.lru_cache(maxsize=32)
 def _lines(n: int, dt_s: float, order: tuple = DEAL_ORDER) -> dict[str, np.ndarray]:
-    """Harmonics of an n-step period log-spaced over the band, dealt out round-robin to the loops of ``order``."""
+    """Harmonics of an n-step period log-spaced over the band, dealt out round-robin to the loops of ``order``
+    (read-only: computed once per period and order in a process)."""
     from tuner.verify.excitation import max_line_hz
 
     k_min = max(1, int(math.ceil(F_MIN_HZ * n * dt_s)))
     k_max = min(n // 2 - 1, int(math.floor(max_line_hz(F_MAX_HZ, dt_s) * n * dt_s)))
     k = np.unique(np.round(np.geomspace(k_min, k_max, N_LINES)).astype(int))
-    dealt = {lp: k[j::len(order)] for j, lp in enumerate(order)}
+    dealt = {lp: k[j::len(order)].copy() for j, lp in enumerate(order)}
+    for lines in dealt.values():
+        lines.flags.writeable = False
     return {lp: dealt[lp] for lp in LOOPS if lp in dealt}
 
 
@@ -326,7 +331,8 @@ def _factored_margins(responses: dict, sim, flown_names: tuple):
         for lp in PERTURBED_LOOPS:
             f_hz, resp = responses[lp]
             try:
-                m = loop_margins(f_hz, resp * perturbation_factor(v, f_hz, sim.fp.dt_phys_s, _motor_tau_s(sim.fp)))
+                m = loop_margins(f_hz, resp * perturbation_factor(v, f_hz, sim.fp.dt_phys_s, _motor_tau_s(sim.fp)),
+                                 sensitivity=False)
             except ValueError as exc:
                 return f"{v} {lp}: {exc}"
             out[v][lp] = _margin_dict(m)
@@ -405,7 +411,7 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple 
             response = -(U[lines, j] - D[lines, j]) / U[lines, j]
         f_hz = lines / (period_steps * sim.dt_s)
         try:
-            m = loop_margins(f_hz, response)
+            m = loop_margins(f_hz, response, sensitivity=False)  # the search reads GM, PM and crossovers
         except ValueError as exc:
             return f"{lp}: {exc}"
         margins[lp], responses[lp] = _margin_dict(m), (f_hz, response)
