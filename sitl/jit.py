@@ -17,12 +17,15 @@ numba's own options. Two ways to run them, one source:
 """
 from __future__ import annotations
 
+import operator
 import os
 import sys
 import threading
 
+import numpy as np
+
 from sitl import aot
-from sitl.aot import argkey, complete_args, kernel_by_id, kernel_id, type_key
+from sitl.aot import _SCALARS, argkey, complete_args, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -43,6 +46,74 @@ _AOT = _load_aot()  # (extension module, {kernel id: [(argkey, symbol), ...]}) o
 def aot_active() -> bool:
     """Whether kernels run from the prebuilt extension (numba not needed so far)."""
     return _AOT is not None and not _FALLEN_BACK
+
+
+# -- keys of nested tuples, reused -------------------------------------------------------------------
+# A kernel argument rebuilt with one field changed (``fp._replace(...)``, as the readiness check does
+# ~15 times per candidate) holds the same nested NamedTuples as before. Their keys are kept by identity
+# with a reference to the tuple, so its id cannot be reused while the entry lives. A kept key is used only
+# after re-reading what it depends on that can change in place: every array's dtype, ndim and flag bits
+# (``setflags(write=False)``, or a new .shape) and every tuple's class (NamedTuples allow ``__class__``
+# assignment). A tuple with any other kind of item (a NumPy record, ...) is keyed afresh each time.
+_NESTED: dict = {}  # id(tuple) -> (tuple, key, its arrays, their (dtype, ndim, flags), its tuples, their classes)
+_NESTED_MAX_ENTRIES = 512
+_NESTED_MAX_BYTES = 32 << 20  # memory the entries' arrays may keep alive, all together
+_NESTED_ENTRY_MAX_BYTES = 1 << 20  # a tuple holding more (a scratch work area) is keyed afresh each time
+_nested_bytes = 0
+_ARRAY_STATE = operator.attrgetter("dtype", "ndim", "flags.num")  # all of type_key's inputs for an array
+
+
+def tuple_key(t: tuple) -> tuple:
+    """``type_key(t)`` (same value), the keys of tuples nested in ``t`` reused while they are unchanged."""
+    return _tuple_entry(t, False)[1]
+
+
+def _tuple_entry(t: tuple, keep: bool) -> tuple:
+    """(t, key, arrays, their states, tuples, their classes) of ``t`` and everything nested in it; the
+    arrays are None where ``t`` holds an item whose key may change unseen (not kept then). ``keep``:
+    remember it (nested tuples only: a top-level argument is held by the kernel's own ``_held``)."""
+    global _nested_bytes
+    e = _NESTED.get(id(t))
+    if (e is not None and e[0] is t and list(map(type, e[4])) == e[5]
+            and list(map(_ARRAY_STATE, e[2])) == e[3]):
+        return e
+    parts = []
+    arrays: list | None = []
+    tuples = [t]
+    for x in t:
+        tx = type(x)
+        s = _SCALARS.get(tx)
+        if s is not None:  # float, int, bool, None and their NumPy kinds: immutable
+            parts.append(s)
+        elif tx is np.ndarray:
+            parts.append(type_key(x))
+            if arrays is not None:
+                arrays.append(x)
+        elif isinstance(x, tuple):
+            sub = _tuple_entry(x, True)
+            parts.append(sub[1])
+            if arrays is not None and sub[2] is not None:
+                arrays.extend(sub[2])
+                tuples.extend(sub[4])
+            else:
+                arrays = None
+        else:
+            parts.append(type_key(x))
+            arrays = None
+    tt = type(t)
+    key = (tt.__module__, tt.__qualname__, tuple(parts))
+    if arrays is None:
+        return t, key, None, None, None, None
+    e = (t, key, arrays, list(map(_ARRAY_STATE, arrays)), tuples, list(map(type, tuples)))
+    if keep:
+        size = sum(a.nbytes if not isinstance(a.base, np.ndarray) else a.base.nbytes for a in arrays)
+        if size <= _NESTED_ENTRY_MAX_BYTES:
+            if len(_NESTED) >= _NESTED_MAX_ENTRIES or _nested_bytes + size > _NESTED_MAX_BYTES:
+                _NESTED.clear()
+                _nested_bytes = 0
+            _NESTED[id(t)] = e
+            _nested_bytes += size
+    return e
 
 
 # -- AOT stand-ins -----------------------------------------------------------------------------------
@@ -68,7 +139,9 @@ class AotKernel:
 
         The kernel's state and parameters travel as NamedTuples of ~150 arrays in all (130 us to
         key, per call); a tuple's items never change, and an array's dtype, ndim and layout only
-        by assigning its .shape, .dtype or .strides, which nothing here does.
+        by assigning its .shape, .dtype or .strides, which nothing here does. A tuple that is new
+        (a NamedTuple rebuilt by ``_replace``) is keyed by :func:`tuple_key`, its nested tuples'
+        keys reused.
         """
         held = self._held
         if len(args) > len(held):
@@ -80,7 +153,7 @@ class AotKernel:
                 if h is not None and h[0] is a:
                     parts.append(h[1])
                     continue
-                k = type_key(a)
+                k = tuple_key(a)
                 held[i] = (a, k)
                 parts.append(k)
             else:
