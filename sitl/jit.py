@@ -17,15 +17,12 @@ numba's own options. Two ways to run them, one source:
 """
 from __future__ import annotations
 
-import operator
 import os
 import sys
 import threading
 
-import numpy as np
-
 from sitl import aot
-from sitl.aot import _SCALARS, argkey, complete_args, kernel_by_id, kernel_id, type_key
+from sitl.aot import argkey, complete_args, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -48,74 +45,6 @@ def aot_active() -> bool:
     return _AOT is not None and not _FALLEN_BACK
 
 
-# -- keys of nested tuples, reused -------------------------------------------------------------------
-# A kernel argument rebuilt with one field changed (``fp._replace(...)``, as the readiness check does
-# ~15 times per candidate) holds the same nested NamedTuples as before. Their keys are kept by identity
-# with a reference to the tuple, so its id cannot be reused while the entry lives. A kept key is used only
-# after re-reading what it depends on that can change in place: every array's dtype, ndim and flag bits
-# (``setflags(write=False)``, or a new .shape) and every tuple's class (NamedTuples allow ``__class__``
-# assignment). A tuple with any other kind of item (a NumPy record, ...) is keyed afresh each time.
-_NESTED: dict = {}  # id(tuple) -> (tuple, key, its arrays, their (dtype, ndim, flags), its tuples, their classes)
-_NESTED_MAX_ENTRIES = 512
-_NESTED_MAX_BYTES = 32 << 20  # memory the entries' arrays may keep alive, all together
-_NESTED_ENTRY_MAX_BYTES = 1 << 20  # a tuple holding more (a scratch work area) is keyed afresh each time
-_nested_bytes = 0
-_ARRAY_STATE = operator.attrgetter("dtype", "ndim", "flags.num")  # all of type_key's inputs for an array
-
-
-def tuple_key(t: tuple) -> tuple:
-    """``type_key(t)`` (same value), the keys of tuples nested in ``t`` reused while they are unchanged."""
-    return _tuple_entry(t, False)[1]
-
-
-def _tuple_entry(t: tuple, keep: bool) -> tuple:
-    """(t, key, arrays, their states, tuples, their classes) of ``t`` and everything nested in it; the
-    arrays are None where ``t`` holds an item whose key may change unseen (not kept then). ``keep``:
-    remember it (nested tuples only: a top-level argument is held by the kernel's own ``_held``)."""
-    global _nested_bytes
-    e = _NESTED.get(id(t))
-    if (e is not None and e[0] is t and list(map(type, e[4])) == e[5]
-            and list(map(_ARRAY_STATE, e[2])) == e[3]):
-        return e
-    parts = []
-    arrays: list | None = []
-    tuples = [t]
-    for x in t:
-        tx = type(x)
-        s = _SCALARS.get(tx)
-        if s is not None:  # float, int, bool, None and their NumPy kinds: immutable
-            parts.append(s)
-        elif tx is np.ndarray:
-            parts.append(type_key(x))
-            if arrays is not None:
-                arrays.append(x)
-        elif isinstance(x, tuple):
-            sub = _tuple_entry(x, True)
-            parts.append(sub[1])
-            if arrays is not None and sub[2] is not None:
-                arrays.extend(sub[2])
-                tuples.extend(sub[4])
-            else:
-                arrays = None
-        else:
-            parts.append(type_key(x))
-            arrays = None
-    tt = type(t)
-    key = (tt.__module__, tt.__qualname__, tuple(parts))
-    if arrays is None:
-        return t, key, None, None, None, None
-    e = (t, key, arrays, list(map(_ARRAY_STATE, arrays)), tuples, list(map(type, tuples)))
-    if keep:
-        size = sum(a.nbytes if not isinstance(a.base, np.ndarray) else a.base.nbytes for a in arrays)
-        if size <= _NESTED_ENTRY_MAX_BYTES:
-            if len(_NESTED) >= _NESTED_MAX_ENTRIES or _nested_bytes + size > _NESTED_MAX_BYTES:
-                _NESTED.clear()
-                _nested_bytes = 0
-            _NESTED[id(t)] = e
-            _nested_bytes += size
-    return e
-
-
 # -- AOT stand-ins -----------------------------------------------------------------------------------
 class AotKernel:
     """A kernel called from the prebuilt extension; numba's dispatcher only if that cannot serve."""
@@ -133,15 +62,17 @@ class AotKernel:
         self._nargs = py_func.__code__.co_argcount
         self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
         self._held: list = [None] * max(self._nargs, 1)  # per position: (the last tuple passed, its key)
+        self._last = None  # (the last key looked up, what the table gave for it)
 
     def _argkey(self, args: tuple) -> tuple:
         """argkey(args), the key of a tuple argument reused while the same tuple comes back.
 
         The kernel's state and parameters travel as NamedTuples of ~150 arrays in all (130 us to
         key, per call); a tuple's items never change, and an array's dtype, ndim and layout only
-        by assigning its .shape, .dtype or .strides, which nothing here does. A tuple that is new
-        (a NamedTuple rebuilt by ``_replace``) is keyed by :func:`tuple_key`, its nested tuples'
-        keys reused.
+        by assigning its .shape, .dtype or .strides, its writeable and aligned flags only by
+        setflags, which nothing here does to an array once it is in a kernel's argument. A tuple
+        rebuilt (``_replace``) is keyed afresh, all of it: reusing its unchanged nested tuples'
+        parts would still mean reading every array's dtype, ndim and flags, most of the cost.
         """
         held = self._held
         if len(args) > len(held):
@@ -153,18 +84,39 @@ class AotKernel:
                 if h is not None and h[0] is a:
                     parts.append(h[1])
                     continue
-                k = tuple_key(a)
+                k = type_key(a)
                 held[i] = (a, k)
                 parts.append(k)
             else:
                 parts.append(type_key(a))
         return tuple(parts)
 
+    def _lookup(self, args: tuple):
+        """The prebuilt function for ``args``, or None: the table's, for a key found as the last one.
+
+        The table's keys hold unpickled dtypes, other objects than the arrays' own, so a lookup
+        compares every array's dtype by value: ~20 us for run_steps's ~150 arrays, several times
+        the keying. A key whose parts are the last key's (its held tuples' keys, the same objects)
+        or equal to them with equal hashes, as a dict tells keys apart, takes the last answer.
+        """
+        key = self._argkey(args)
+        last = self._last
+        if last is not None and len(key) == len(last[0]):
+            for p, q in zip(key, last[0]):
+                if p is not q and (p != q or hash(p) != hash(q)):
+                    break
+            else:
+                self._last = (key, last[1])  # this call's parts: the ones its held tuples' keys are
+                return last[1]
+        fn = self._table.get(key)
+        self._last = (key, fn)
+        return fn
+
     def __call__(self, *args, **kwargs):
         if not kwargs:
             if len(args) != self._nargs:
                 args = complete_args(self.py_func, args)
-            fn = self._table.get(self._argkey(args))
+            fn = self._lookup(args)
             if fn is not None:
                 return fn(*args)
         if self.dispatcher is None:

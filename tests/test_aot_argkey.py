@@ -1,6 +1,7 @@
-"""The AOT dispatch's argument keys with nested tuples' keys reused (sitl.jit.tuple_key) are exactly
-sitl.aot.type_key's: a rebuilt NamedTuple, or an array changed in place inside a kept one, is keyed as
-numba would type it, never from a stale entry."""
+"""The AOT dispatch's argument keys (sitl.aot.type_key, sitl.jit.AotKernel._argkey) are what numba's
+typeof tells apart, whatever the keying's shortcuts: a rebuilt NamedTuple is keyed afresh, the same
+content rebuilt gets the same key, and a changed array dtype, ndim, layout, writeable or aligned flag,
+or a changed tuple class, gets another."""
 from __future__ import annotations
 
 import types
@@ -11,7 +12,22 @@ import pytest
 
 from sitl import jit
 from sitl.aot import argkey, type_key
-from sitl.jit import tuple_key
+
+_SCALARS = {float: "f8", int: "i8", bool: "b1", type(None): "none", np.float64: "f8", np.int64: "i8", np.bool_: "b1"}
+
+
+def _reference_key(x):
+    """type_key as first written: the plain definition the fast one must equal."""
+    t = type(x)
+    if t in _SCALARS:
+        return _SCALARS[t]
+    if t is np.ndarray:
+        f = x.flags
+        layout = "C" if f.c_contiguous else "F" if f.f_contiguous else "A"
+        return ("a", x.dtype, x.ndim, layout, (0x400 if f.writeable else 0) | (0x100 if f.aligned else 0))
+    if isinstance(x, tuple):
+        return (t.__module__, t.__qualname__, tuple(_reference_key(e) for e in x))
+    return ("?", t.__module__, t.__qualname__, getattr(x, "dtype", None))
 
 
 class Gains(NamedTuple):
@@ -39,109 +55,32 @@ def _params() -> Params:
                   np.zeros((4, 5)), True)
 
 
-def _same(t) -> tuple:
-    k = tuple_key(t)
-    assert k == type_key(t)
-    return k
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
-def test_the_same_content_rebuilt_gets_the_same_key_and_a_rebuilt_field_is_keyed_afresh():
-    fp = _params()
-    k = _same(fp)
-    assert _same(fp) == k
-    assert _same(_params()) == k  # new arrays of the same kinds
-    assert _same(fp._replace(delay_steps=5)) == k  # the nested tuples' kept keys serve
-    changed = [
-        fp._replace(rate=fp.rate._replace(p=np.zeros(3, dtype=np.float32))),  # dtype
-        fp._replace(rate=fp.rate._replace(i=np.ones((3, 1)))),  # ndim
-        fp._replace(att=fp.att._replace(p=np.zeros(6)[::2])),  # layout: strided
-        fp._replace(table=np.asfortranarray(np.zeros((4, 5)))),  # layout: Fortran
-        fp._replace(rate=fp.rate._replace(p=np.zeros(3).view())),  # same kind: same key (control)
-        fp._replace(att=OtherGains(*fp.att)),  # another NamedTuple class
-        fp._replace(delay_steps=2.0),  # int -> float
-    ]
-    ro = np.zeros(3)
-    ro.setflags(write=False)
-    changed.append(fp._replace(rate=fp.rate._replace(p=ro)))  # read-only
-    raw = np.zeros(3 * 8 + 1, dtype=np.uint8)[1:].view(np.float64)
-    assert not raw.flags.aligned
-    changed.append(fp._replace(att=fp.att._replace(i=raw)))  # unaligned
-    keys = [_same(t) for t in changed]
-    assert keys[4] == k
-    assert all(kk != k for j, kk in enumerate(keys) if j != 4)
-    assert len(set(keys)) == len(keys)
+def _unaligned(n: int) -> np.ndarray:
+    a = np.zeros(n * 8 + 1, dtype=np.uint8)[1:].view(np.float64)
+    assert not a.flags.aligned
+    return a
 
 
-def test_an_array_changed_in_place_inside_a_kept_tuple_changes_the_key():
-    fp = _params()
-    k = _same(fp)
-    fp.rate.p.setflags(write=False)
-    k_ro = _same(fp._replace(delay_steps=3))
-    assert k_ro != k
-    fp.rate.p.setflags(write=True)
-    assert _same(fp._replace(delay_steps=4)) == k
-    fp.att.i.shape = (3, 1)  # ndim, in place
-    k_nd = _same(fp._replace(delay_steps=5))
-    assert k_nd != k
-    fp.att.i.shape = (3,)
-    fp.att.i.dtype = np.int64  # dtype, in place (same item size)
-    k_dt = _same(fp._replace(delay_steps=6))
-    assert k_dt != k and k_dt != k_nd
-    fp.att.i.dtype = np.float64
-    assert _same(fp._replace(delay_steps=7)) == k
-    fp.rate.__class__ = OtherGains  # a nested tuple's class, in place
-    assert _same(fp._replace(delay_steps=8)) != k
+_ITEMS = [1.0, 2, True, None, np.float64(1.0), np.int64(2), np.bool_(False), np.float32(1.0), np.int32(1),
+          np.zeros(3), np.zeros((2, 3)), np.zeros((2, 3), order="F"), np.zeros((4, 6))[::2, ::3], np.zeros((1, 1)),
+          np.zeros(0), np.zeros((), dtype=[("t", "f8")]), np.zeros((), dtype=[("t", "f8")])[()],
+          np.zeros(3, dtype=np.int64), np.zeros(3, dtype=np.float32), _read_only(np.zeros(3)), _unaligned(3),
+          (), (1.0,), ((1.0, np.zeros(2)), 3), _params(), "text"]
 
 
-def test_a_tuple_with_an_item_that_may_change_unseen_is_keyed_afresh():
-    rec = np.zeros((), dtype=[("time_s", "f8"), ("crash", "i8")])[()]
-    outer = (Gains(np.zeros(3), np.ones(3), 1.0), rec)
-    k = _same((outer, 1))
-    assert _same((outer, 1)) == k
-    assert id(outer) not in jit._NESTED
-    assert _same(((Gains(np.zeros(3), np.ones(3), 1.0), np.float32(1.0)), 1)) != k
+def test_type_key_is_the_plain_definition_on_every_kind_of_item():
+    from sitl.sim.simulation import Simulation
 
-
-def test_kept_entries_stay_bounded(monkeypatch):
-    monkeypatch.setattr(jit, "_NESTED", {})
-    monkeypatch.setattr(jit, "_nested_bytes", 0)
-    for i in range(3 * jit._NESTED_MAX_ENTRIES):
-        _same(((np.zeros(2), float(i)), i))
-    assert 0 < len(jit._NESTED) <= jit._NESTED_MAX_ENTRIES
-    big = (np.zeros(jit._NESTED_ENTRY_MAX_BYTES // 8 + 1), 1.0)
-    _same((big, 1))
-    assert id(big) not in jit._NESTED
-    view = (np.zeros(jit._NESTED_ENTRY_MAX_BYTES // 8 + 1)[:2], 1.0)  # a small view keeps its base alive
-    _same((view, 1))
-    assert id(view) not in jit._NESTED
-    assert jit._nested_bytes <= jit._NESTED_MAX_BYTES
-
-
-def test_random_rebuilds_and_in_place_changes_always_key_as_type_key():
-    rng = np.random.default_rng(3)
-    pool = [_params() for _ in range(3)]
-    for _ in range(400):
-        j = int(rng.integers(len(pool)))
-        fp = pool[j]
-        op = int(rng.integers(6))
-        if op == 0:
-            fp = fp._replace(delay_steps=int(rng.integers(5)))
-        elif op == 1:
-            g = fp.rate if rng.random() < 0.5 else fp.att
-            g = g._replace(p=np.zeros(3, dtype=np.float32 if rng.random() < 0.5 else np.float64))
-            fp = fp._replace(rate=g) if rng.random() < 0.5 else fp._replace(att=g)
-        elif op == 2:
-            a = (fp.rate.p, fp.att.i, fp.table)[int(rng.integers(3))]
-            a.setflags(write=not a.flags.writeable)
-        elif op == 3:
-            fp = fp._replace(table=np.zeros((4, 5), order="F" if rng.random() < 0.5 else "C"))
-        elif op == 4:
-            pool[int(rng.integers(len(pool)))] = fp  # share nested tuples across the pool
-        else:
-            fp = fp._replace(att=fp.rate, rate=fp.att)
-        pool[j] = fp
-        for t in pool:
-            _same(t)
+    sim = Simulation(vehicle="x500", seed=0, wind=True)
+    args = sim._kernel_args(10)
+    for x in list(_ITEMS) + list(args):
+        assert type_key(x) == _reference_key(x), x
+    assert argkey(tuple(_ITEMS)) == tuple(_reference_key(x) for x in _ITEMS)
 
 
 @pytest.fixture
@@ -149,26 +88,120 @@ def kernel(monkeypatch):
     """An AotKernel over an empty prebuilt table (no build needed: only its keying is exercised)."""
     monkeypatch.setattr(jit, "_AOT", (types.SimpleNamespace(), {}))
 
-    def run(state, fp, n):
+    def run(fp, n):
         return n
 
     return jit.AotKernel(run, {})
 
 
-def test_the_kernels_keys_of_a_real_vehicles_rebuilt_arguments_are_argkeys(kernel):
+def test_a_rebuilt_namedtuple_is_keyed_afresh_and_the_same_content_alike(kernel):
+    fp = _params()
+    k = kernel._argkey((fp, 1))
+    assert k == argkey((fp, 1))
+    assert kernel._argkey((fp, 2)) == k  # the held tuple again
+    assert kernel._argkey((_params(), 3)) == k  # new arrays of the same kinds
+    assert kernel._argkey((fp._replace(delay_steps=5), 4)) == k
+    assert kernel._argkey((fp._replace(rate=fp.rate._replace(p=np.zeros(3).view())), 5)) == k  # a view: alike
+    changed = [
+        fp._replace(rate=fp.rate._replace(p=np.zeros(3, dtype=np.float32))),  # dtype
+        fp._replace(rate=fp.rate._replace(i=np.ones((3, 1)))),  # ndim
+        fp._replace(att=fp.att._replace(p=np.zeros(6)[::2])),  # layout: strided
+        fp._replace(table=np.asfortranarray(np.zeros((4, 5)))),  # layout: Fortran
+        fp._replace(rate=fp.rate._replace(p=_read_only(np.zeros(3)))),  # writeable
+        fp._replace(att=fp.att._replace(i=_unaligned(3))),  # aligned
+        fp._replace(att=OtherGains(*fp.att)),  # another NamedTuple class
+        fp._replace(delay_steps=2.0),  # int -> float
+    ]
+    keys = []
+    for t in changed:
+        keys.append(kernel._argkey((t, 1)))
+        assert keys[-1] == argkey((t, 1)) != k
+        assert kernel._argkey((fp, 1)) == k  # and back
+    assert len(set(keys)) == len(keys)
+
+
+def test_a_rebuilt_tuple_sees_an_array_changed_in_place(kernel):
+    fp = _params()
+    k = kernel._argkey((fp, 1))
+    fp.rate.p.setflags(write=False)
+    ro = fp._replace(delay_steps=3)
+    assert kernel._argkey((ro, 1)) == argkey((ro, 1)) != k
+    fp.rate.p.setflags(write=True)
+    fp.att.i.shape = (3, 1)
+    nd = fp._replace(delay_steps=4)
+    assert kernel._argkey((nd, 1)) == argkey((nd, 1)) != k
+
+
+def test_the_kernels_keys_of_a_real_vehicles_rebuilt_arguments_are_argkeys(monkeypatch):
     from sitl.sim.simulation import Simulation
 
+    monkeypatch.setattr(jit, "_AOT", (types.SimpleNamespace(), {}))
+
+    def run(state, fp, bp, n):
+        return n
+
+    kernel = jit.AotKernel(run, {})
     sim = Simulation(vehicle="x500", seed=0, wind=True)
-    state, fp = sim.state, sim.fp
-    calls = [(state, fp, 1), (state, fp, 2),
-             (state, fp._replace(loop_delay_steps=fp.loop_delay_steps + 1), 3),  # as tuner/verify/quick.py
-             (state, fp._replace(motor=fp.motor._replace(tau_up_s=0.05)), 4),
-             (state, fp._replace(imu=fp.imu._replace(gyro_noise_rad_s=2.0 * fp.imu.gyro_noise_rad_s)), 5),
-             (state, fp._replace(att=fp.att._replace(p=np.zeros(3))), 6)]  # as tuner/verify/flights.py
-    ro = fp._replace(rate=fp.rate._replace(p=fp.rate.p.copy()))
-    ro.rate.p.setflags(write=False)
-    calls.append((state, ro, 7))
+    state, fp, bp = sim.state, sim.fp, sim.bp
+    calls = [(state, fp, bp, 1), (state, fp, bp, 2),
+             (state._replace(excitation=np.zeros((5, 6))), fp, bp, 3),  # as Simulation.set_excitation
+             (state, fp._replace(loop_delay_steps=fp.loop_delay_steps + 1), bp, 4),  # as tuner/verify/quick.py
+             (state, fp._replace(motor=fp.motor._replace(tau_up_s=0.05)), bp, 5),
+             (state, fp._replace(imu=fp.imu._replace(gyro_noise_rad_s=2.0 * fp.imu.gyro_noise_rad_s)), bp, 6),
+             (state, fp._replace(att=fp.att._replace(p=np.zeros(3))), bp._replace(inertia_kg_m2=bp.inertia_kg_m2 * 2), 7)]
+    ro = fp._replace(rate=fp.rate._replace(p=_read_only(fp.rate.p.copy())))
+    calls.append((state, ro, bp, 8))
     keys = [kernel._argkey(args) for args in calls]
     assert keys == [argkey(args) for args in calls]
-    assert keys[-1] != keys[0]
-    assert len(set(keys)) == 2
+    assert len(set(keys[:-1])) == 1 and keys[-1] != keys[0]
+
+
+class _Box:
+    """An item type_key knows nothing of: keyed by its class and its .dtype, which may be None."""
+
+    def __init__(self, dtype):
+        self.dtype = dtype
+
+
+def test_a_lookup_gives_the_tables_answer_for_every_key_whatever_came_before(monkeypatch):
+    def run(fp, box, n):
+        return n
+
+    fp = _params()
+    box = _Box(np.dtype(np.float64))
+    ro = fp._replace(rate=fp.rate._replace(p=_read_only(np.zeros(3))))
+    a, b = object(), object()
+    table = {jit.kernel_id(run): [(argkey((fp, box, 1)), "a"), (argkey((ro, box, 1)), "b")]}
+    monkeypatch.setattr(jit, "_AOT", (types.SimpleNamespace(a=a, b=b), table))
+    kernel = jit.AotKernel(run, {})
+    none = _Box(None)  # its key equals the float64 one's (numpy: dtype("f8") == None), its hash does not
+    assert argkey((fp, none, 1)) == argkey((fp, box, 1)) and hash(argkey((fp, none, 1))) != hash(argkey((fp, box, 1)))
+    calls = [(fp, box, 1), (fp, box, 2), (fp._replace(delay_steps=3), box, 3), (_params(), _Box(np.dtype("f8")), 4),
+             (ro, box, 5), (ro, box, 6), (fp, box, 7), (fp, none, 8), (fp, box, 9),
+             (fp._replace(table=np.zeros((4, 5), dtype=np.float32)), box, 10), (fp, box, 11), (fp, box, 1.0)]
+    got = [kernel._lookup(args) for args in calls]
+    assert got == [kernel._table.get(argkey(args)) for args in calls]
+    assert got == [a, a, a, a, b, b, a, None, a, None, a, None]
+
+
+def test_a_key_found_as_the_last_one_does_not_search_the_table_again(monkeypatch):
+    class CountingTable(dict):
+        gets = 0
+
+        def get(self, key, default=None):
+            CountingTable.gets += 1
+            return super().get(key, default)
+
+    def run(fp, n):
+        return n
+
+    fp = _params()
+    monkeypatch.setattr(jit, "_AOT", (types.SimpleNamespace(a=run), {jit.kernel_id(run): [(argkey((fp, 1)), "a")]}))
+    kernel = jit.AotKernel(run, {})
+    kernel._table = CountingTable(kernel._table)
+    for n in range(5):
+        assert kernel._lookup((fp, n)) is run
+    assert kernel._lookup((fp._replace(delay_steps=7), 5)) is run  # rebuilt, the same key
+    assert CountingTable.gets == 1
+    assert kernel._lookup((fp, 1.5)) is None
+    assert CountingTable.gets == 2
