@@ -148,7 +148,8 @@ def test_the_kernels_keys_of_a_real_vehicles_rebuilt_arguments_are_argkeys(monke
              (state, fp._replace(loop_delay_steps=fp.loop_delay_steps + 1), bp, 4),  # as tuner/verify/quick.py
              (state, fp._replace(motor=fp.motor._replace(tau_up_s=0.05)), bp, 5),
              (state, fp._replace(imu=fp.imu._replace(gyro_noise_rad_s=2.0 * fp.imu.gyro_noise_rad_s)), bp, 6),
-             (state, fp._replace(att=fp.att._replace(p=np.zeros(3))), bp._replace(inertia_kg_m2=bp.inertia_kg_m2 * 2), 7)]
+             (state, fp._replace(att=fp.att._replace(p=np.zeros(3))),  # as tuner/verify/flights.py
+              bp._replace(inertia_kg_m2=bp.inertia_kg_m2 * 2), 7)]
     ro = fp._replace(rate=fp.rate._replace(p=_read_only(fp.rate.p.copy())))
     calls.append((state, ro, bp, 8))
     keys = [kernel._argkey(args) for args in calls]
