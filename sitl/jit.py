@@ -62,13 +62,17 @@ class AotKernel:
         self._nargs = py_func.__code__.co_argcount
         self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
         self._held: list = [None] * max(self._nargs, 1)  # per position: (the last tuple passed, its key)
+        self._last = None  # (the last key looked up, what the table gave for it)
 
     def _argkey(self, args: tuple) -> tuple:
         """argkey(args), the key of a tuple argument reused while the same tuple comes back.
 
         The kernel's state and parameters travel as NamedTuples of ~150 arrays in all (130 us to
         key, per call); a tuple's items never change, and an array's dtype, ndim and layout only
-        by assigning its .shape, .dtype or .strides, which nothing here does.
+        by assigning its .shape, .dtype or .strides, its writeable and aligned flags only by
+        setflags, which nothing here does to an array once it is in a kernel's argument. A tuple
+        rebuilt (``_replace``) is keyed afresh, all of it: reusing its unchanged nested tuples'
+        parts would still mean reading every array's dtype, ndim and flags, most of the cost.
         """
         held = self._held
         if len(args) > len(held):
@@ -87,11 +91,32 @@ class AotKernel:
                 parts.append(type_key(a))
         return tuple(parts)
 
+    def _lookup(self, args: tuple):
+        """The prebuilt function for ``args``, or None: the table's, for a key found as the last one.
+
+        The table's keys hold unpickled dtypes, other objects than the arrays' own, so a lookup
+        compares every array's dtype by value: ~20 us for run_steps's ~150 arrays, several times
+        the keying. A key whose parts are the last key's (its held tuples' keys, the same objects)
+        or equal to them with equal hashes, as a dict tells keys apart, takes the last answer.
+        """
+        key = self._argkey(args)
+        last = self._last
+        if last is not None and len(key) == len(last[0]):
+            for p, q in zip(key, last[0]):
+                if p is not q and (p != q or hash(p) != hash(q)):
+                    break
+            else:
+                self._last = (key, last[1])  # this call's parts: the ones its held tuples' keys are
+                return last[1]
+        fn = self._table.get(key)
+        self._last = (key, fn)
+        return fn
+
     def __call__(self, *args, **kwargs):
         if not kwargs:
             if len(args) != self._nargs:
                 args = complete_args(self.py_func, args)
-            fn = self._table.get(self._argkey(args))
+            fn = self._lookup(args)
             if fn is not None:
                 return fn(*args)
         if self.dispatcher is None:
