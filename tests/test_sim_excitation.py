@@ -126,3 +126,30 @@ def test_a_restored_snapshot_replays_the_imu_noise_and_the_turbulence(vehicle):
     sim._imu_rng = np.random.default_rng(12345)
     sim._pending_imu = sim._pending_imu[:0]
     assert not np.array_equal(first[0], stretch()[0])
+
+
+@pytest.mark.parametrize("vehicle", ["x500", "m300"])
+def test_a_restore_brings_back_the_setpoints_a_slower_loop_holds(vehicle):
+    """GIVEN a multi-rate vehicle (rate loop faster than the position loop) hovering and a snapshot taken
+    between two runs of its slower loops, WHEN a stretch is flown from it, then something else (an excitation
+    that moves every setpoint), then the snapshot restored and the stretch flown again THEN the two are
+    identical: the setpoints the slower loops hold until their next run come back with the snapshot, so
+    experiments flown from one snapshot do not depend on the order they are flown in."""
+    sim = Simulation(vehicle=vehicle, wind=False)
+    sim.set_mission(MISSIONS / "hover.yaml")
+    sim.arm()
+    sim.set_mode(MODE_MISSION)
+    sim.step(301)
+    assert sim.fp.pos_div > 1 or sim.fp.substeps > 1  # a multi-rate vehicle, or the test tests nothing
+    snap = sim.snapshot()
+
+    def stretch():
+        sim.step(40)
+        return np.array(sim.view("rates_body_rad_s", sim.rows - 40, sim.rows))
+
+    first = stretch()
+    sim.set_excitation(np.full((60, 6), 0.05), sim.steps)
+    sim.step(60)
+    sim.set_excitation(None)
+    sim.restore(snap)
+    assert np.array_equal(first, stretch())

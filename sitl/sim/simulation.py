@@ -192,17 +192,20 @@ class Simulation:
         self.state = self.state._replace(excitation=table)
 
     def snapshot(self) -> "Snapshot":
-        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line) and of
-        where its turbulence and IMU noise streams are, for :meth:`restore`: experiments flown one after the
-        other from the same instant (the readiness check's steps and its twin flights without a step) draw
-        the same noise, as the noise is a function of simulated time. Parameters, mission and the record are
-        not part of it."""
-        return Snapshot(_copy_state(self.state), _noise_position(self))
+        """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), of the
+        setpoints the slower loops hold between their runs (a multi-rate vehicle's step scratch) and of where
+        its turbulence and IMU noise streams are, for :meth:`restore`: experiments flown one after the
+        other from the same instant (the readiness check's steps and its twin flights without a step) start
+        alike whatever was flown before and draw the same noise, as the noise is a function of simulated time.
+        Parameters, mission and the record are not part of it."""
+        return Snapshot(_copy_state(self.state), _noise_position(self), [a.copy() for a in _arrays(self._scratch)])
 
     def restore(self, snap: "Snapshot") -> None:
         """Back to the state of ``snap`` (:meth:`snapshot`), in place, its noise streams included; the
         record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
         _copy_into(self.state, snap.state)
+        for dst, src in zip(_arrays(self._scratch), snap.held):
+            dst[...] = src
         rng_state, pending, imu_state, pending_imu = snap.noise
         self._rng.bit_generator.state = rng_state
         self._pending_noise = pending.copy()
@@ -398,13 +401,23 @@ class Simulation:
 
 
 class Snapshot:
-    """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state) and ``noise`` (the
-    turbulence and IMU generators' states and their queued draws)."""
+    """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state), ``noise`` (the
+    turbulence and IMU generators' states and their queued draws) and ``held`` (copies of the step scratch's
+    arrays: on a multi-rate vehicle a slower loop's setpoints live there until its next run)."""
 
-    __slots__ = ("state", "noise")
+    __slots__ = ("state", "noise", "held")
 
-    def __init__(self, state, noise: tuple):
-        self.state, self.noise = state, noise
+    def __init__(self, state, noise: tuple, held: list):
+        self.state, self.noise, self.held = state, noise, held
+
+
+def _arrays(x) -> list:
+    """The arrays of a (nested) tuple of arrays, in order."""
+    if isinstance(x, np.ndarray):
+        return [x]
+    if isinstance(x, tuple):
+        return [a for v in x for a in _arrays(v)]
+    return []
 
 
 def _noise_position(sim) -> tuple:

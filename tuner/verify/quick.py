@@ -51,8 +51,9 @@ rate-step overshoot 25-63 %, extra-delay GM 2.8 dB). The limits are moved inward
 A search needs the deficit only as far as it decides something (tuner.campaign.readiness):
 ``deficit_above`` stops the check once the deficit summed so far exceeds it (after the identification, then
 after each step), and a closed loop found growing in the tail ends the check there (it is unflyable
-whatever the rest reads). The experiments keep their order and their starts, so a check flown to its end
-reads what it read before, figure for figure.
+whatever the rest reads). The rate steps are flown before the second identification (every experiment starts
+from the same snapshot, held setpoints included, so the order moves no reading), and a check flown to its end
+reads figure for figure what it read flown in the old order.
 """
 from __future__ import annotations
 
@@ -259,16 +260,16 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     p_limits = {v: search_limits(C.limits_for(crit, v), SEARCH_MARGIN if v in flown_names else PERTURBED_SEARCH_MARGIN)
                 for v in PERTURBED}
     noise_limits = search_limits(C.limits_for(crit, NOISE_VEHICLE), PERTURBED_SEARCH_MARGIN)
-    # The deficit so far is summed as the readings come in: once it is above ``deficit_above`` the rest is not
-    # flown. (The experiments keep their order: on a multi-rate vehicle a restore does not bring back the
-    # setpoints a slower loop holds between its runs, so the order moves readings there.)
+    # Each experiment starts from the snapshot ``hover`` (its held setpoints and noise streams included), so
+    # the order they are flown in moves no reading. The deficit so far is summed as the readings come in:
+    # once it is above ``deficit_above`` the rest is not flown.
     known = 0.0
 
     def stop() -> bool:
         return deficit_above is not None and known > deficit_above
 
-    def partial() -> QuickResult:
-        return QuickResult(margins=margins, deficit=known, steps=steps.get("nominal", {}),
+    def partial() -> QuickResult:  # the margins only where they are the check's (not a first pass flown again)
+        return QuickResult(margins=margins if covered else {}, deficit=known, steps=steps.get("nominal", {}),
                            perturbed={v: {"margins": factored.get(v, {}), "steps": steps.get(v, {})}
                                       for v in PERTURBED + (NOISE_VEHICLE,) if v in steps or v in factored},
                            partial=True)
@@ -278,19 +279,17 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     # LOW_BAND_FACTOR x denser (after the tail: 60 s of 0.05-Hz excitation leaves the vehicle drifting
     # back to its hover point, which the tail's growth test would read as a sustained oscillation).
     steps: dict = {}
-    if not all(_covered(margins[lp], lowest[lp]) for lp in margins):
-        sim.restore(hover)
-        out = _identify(sim, crit, effective, PERIOD_STEPS * LOW_BAND_FACTOR)
-        sim.set_excitation(None)
-        if isinstance(out, str):
-            return fail(out)
-        margins, responses, lowest = out
-    factored = _factored_margins(responses, sim, flown_names)
-    if isinstance(factored, str):
-        return fail(factored)
-    known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
-    if stop():
-        return partial()
+    factored: dict = {}
+    covered = all(_covered(margins[lp], lowest[lp]) for lp in margins)
+    if covered:
+        factored = _factored_margins(responses, sim, flown_names)
+        if isinstance(factored, str):
+            return fail(factored)
+        known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
+        if stop():
+            return partial()
+    # The steps before the second identification: they are a tenth of its cost, and a search's stopped checks
+    # are often decided by them alone (test case 3: 50 of 91 that fly the second pass).
     with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim))) as flights:
         for v, loop, figures in flights:
             if figures is None:
@@ -300,6 +299,20 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
             known += overshoot_deficit({loop: figures}, lim)
             if stop():
                 return partial()
+    if not covered:
+        sim.restore(hover)
+        out = _identify(sim, crit, effective, PERIOD_STEPS * LOW_BAND_FACTOR)
+        sim.set_excitation(None)
+        if isinstance(out, str):
+            return fail(out)
+        margins, responses, lowest = out
+        covered = True  # these are the check's margins
+        factored = _factored_margins(responses, sim, flown_names)
+        if isinstance(factored, str):
+            return fail(factored)
+        known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
+        if stop():
+            return partial()
     flown = {}
     for v in flown_names:
         out = _identify_perturbed(sim, crit, effective, hover, v)
