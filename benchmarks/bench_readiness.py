@@ -4,7 +4,9 @@ The acceptance, measured as it reads: the same campaign run to its end with the 
 and without it (``verify: false``: no quick check during the search, no ``tuner verify`` after it),
 search + recommendation (``summary.json``'s ``wall_s`` + ``recommend_s``: the validation flights are in
 both), in alternated rounds (with/without, then without/with, ...) so that a drifting machine load
-falls on both alike. Prints each run (its load average when it started, search and recommendation
+falls on both alike. Each run is a process of its own, as a `tuner run` is (cold imports and kernel loads in
+each: the first campaign of a process pays them, which had made the first run of a round look ~20 points
+dearer). Prints each run (its load average when it started, search and recommendation
 times, the quick checks' and ``tuner verify``'s share), each round's overhead, and their median; beside
 the wall time, the CPU time of the whole command (workers and SITL processes included), which another
 job on the machine does not move.
@@ -53,25 +55,41 @@ def cpu_s() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def fly(cfg, run: Path, rule: bool) -> dict:
-    """One campaign to its end: its times, and with the rule its quick checks and tuner verify calls."""
+def fly(args, run: Path, rule: bool) -> dict:
+    """One campaign to its end in a process of its own, as a `tuner run` is (cold imports and kernel loads,
+    its own worker processes): its times, and with the rule its quick checks and tuner verify calls."""
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--one", "--config", args.config, "--out", str(run)]
+    cmd += ["--rule"] if rule else []
+    cmd += ["--backend", args.backend] if args.backend else []
+    cmd += ["--budget", str(args.budget)] if args.budget else []
+    load = os.getloadavg()[0]
+    cpu0 = cpu_s()
+    t0 = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    command = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise SystemExit(f"bench_readiness: the campaign failed ({' '.join(cmd)}):\n{done.stderr[-2000:]}")
+    r = json.loads(done.stdout.strip().splitlines()[-1])
+    return r | {"load": load, "command_s": command, "cpu_s": cpu_s() - cpu0, "run": run}
+
+
+def fly_here(cfg, run: Path, rule: bool) -> dict:
+    """The campaign in this process (``--one``): summary times, quick checks, tuner verify calls."""
     from tuner.campaign.loop import Campaign
 
     cfg = cfg if rule else replace(cfg, verify={**cfg.verify, "enabled": False})
     verifier = TimedVerifier()
-    load = os.getloadavg()[0]
-    cpu0 = cpu_s()
-    t0 = time.perf_counter()
     summary = Campaign(cfg, run, progress=False, write_rrd=False, verifier=verifier).run()
-    command = time.perf_counter() - t0
-    cpu = cpu_s() - cpu0
     hist = [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]
     quick = [e["readiness"]["wall_s"] for e in hist if (e.get("readiness") or {}).get("wall_s") is not None]
-    return {"rule": rule, "load": load, "search_s": summary["wall_s"], "recommend_s": summary["recommend_s"],
-            "command_s": command, "cpu_s": cpu, "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
+    return {"rule": rule, "search_s": summary["wall_s"], "recommend_s": summary["recommend_s"],
+            "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
             "quick_s": quick, "skipped": sum(1 for e in hist if (e.get("readiness") or {}).get("skipped")),
             "stopped": sum(1 for e in hist if (e.get("readiness") or {}).get("partial")),
-            "message": (summary.get("readiness") or {}).get("message"), "run": run}
+            "message": (summary.get("readiness") or {}).get("message")}
 
 
 def line(r: dict) -> str:
@@ -120,6 +138,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="alternated with/without pairs (default 2)")
     ap.add_argument("--scatter", action="store_true", help="print the last with-rule run's validation scatter")
     ap.add_argument("--out", help="keep the runs under this directory (default: a temporary one)")
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # one run here (--out its directory)
+    ap.add_argument("--rule", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     from sitl.process_env import one_blas_thread
 
@@ -127,6 +147,9 @@ def main() -> None:
     from tuner.campaign.config import load_campaign
 
     cfg = load_campaign(args.config).with_overrides(backend=args.backend, budget_evaluations=args.budget)
+    if args.one:
+        print(json.dumps(fly_here(cfg, Path(args.out), args.rule)))
+        return
     if not cfg.verify.get("enabled"):
         raise SystemExit(f"{args.config}: verify: false, nothing to compare")
     print(f"{cfg.name}: budget {cfg.budget_evaluations} evaluations on {cfg.backend} with {cfg.workers} workers, "
@@ -138,7 +161,7 @@ def main() -> None:
             order = (True, False) if k % 2 == 0 else (False, True)
             runs = {}
             for rule in order:
-                runs[rule] = fly(cfg, base / f"round{k + 1}-{'with' if rule else 'without'}", rule)
+                runs[rule] = fly(args, base / f"round{k + 1}-{'with' if rule else 'without'}", rule)
             w, wo = runs[True], runs[False]
             over = (w["search_s"] + w["recommend_s"]) / (wo["search_s"] + wo["recommend_s"]) - 1.0
             overheads.append(over)
