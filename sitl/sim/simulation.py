@@ -159,6 +159,7 @@ class Simulation:
         self._rows = 0
         self._buf = allocate_buffers(0)  # sized by the first step() or reserve()
         self._scratch = new_scratch()
+        self._held = _arrays(self._scratch)  # its arrays in order: what a snapshot copies and a restore puts back
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
@@ -198,13 +199,13 @@ class Simulation:
         other from the same instant (the readiness check's steps and its twin flights without a step) start
         alike whatever was flown before and draw the same noise, as the noise is a function of simulated time.
         Parameters, mission and the record are not part of it."""
-        return Snapshot(_copy_state(self.state), _noise_position(self), [a.copy() for a in _arrays(self._scratch)])
+        return Snapshot(_copy_state(self.state), _noise_position(self), [a.copy() for a in self._held])
 
     def restore(self, snap: "Snapshot") -> None:
         """Back to the state of ``snap`` (:meth:`snapshot`), in place, its noise streams included; the
         record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
         _copy_into(self.state, snap.state)
-        for dst, src in zip(_arrays(self._scratch), snap.held):
+        for dst, src in zip(self._held, snap.held):
             dst[...] = src
         rng_state, pending, imu_state, pending_imu = snap.noise
         self._rng.bit_generator.state = rng_state

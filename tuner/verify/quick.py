@@ -274,6 +274,16 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
                                       for v in PERTURBED + (NOISE_VEHICLE,) if v in steps or v in factored},
                            partial=True)
 
+    def take_margins() -> QuickResult | None:
+        """The margins are the check's: the perturbed loops' from them, and their deficit added; the result
+        where that ends the check (a loop factor that reads nothing, or past ``deficit_above``), else None."""
+        nonlocal factored, known
+        factored = _factored_margins(responses, sim, flown_names)
+        if isinstance(factored, str):
+            return fail(factored)
+        known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
+        return partial() if stop() else None
+
     # Every loop's crossovers above its second line: else the lines are too coarse there (or the gain
     # crossover is below them all) and the identification is flown again from the hover, lines
     # LOW_BAND_FACTOR x denser (after the tail: 60 s of 0.05-Hz excitation leaves the vehicle drifting
@@ -281,13 +291,8 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     steps: dict = {}
     factored: dict = {}
     covered = all(_covered(margins[lp], lowest[lp]) for lp in margins)
-    if covered:
-        factored = _factored_margins(responses, sim, flown_names)
-        if isinstance(factored, str):
-            return fail(factored)
-        known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
-        if stop():
-            return partial()
+    if covered and (done := take_margins()) is not None:
+        return done
     # The steps before the second identification: they are a tenth of its cost, and a search's stopped checks
     # are often decided by them alone (test case 3: 50 of 91 that fly the second pass).
     with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim))) as flights:
@@ -307,12 +312,8 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
             return fail(out)
         margins, responses, lowest = out
         covered = True  # these are the check's margins
-        factored = _factored_margins(responses, sim, flown_names)
-        if isinstance(factored, str):
-            return fail(factored)
-        known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
-        if stop():
-            return partial()
+        if (done := take_margins()) is not None:
+            return done
     flown = {}
     for v in flown_names:
         out = _identify_perturbed(sim, crit, effective, hover, v)
