@@ -193,9 +193,8 @@ def deficit_room(cost: float, bound: float | None, penalty: float | None) -> flo
     """The deficit above which the value told, cost + |cost| * penalty * deficit, lies above ``bound`` (the
     optimizer's irrelevant_above()): the quick check may stop once it knows that much. None: no bound (or a cost
     no deficit raises)."""
-    if bound is None or penalty is None or not penalty > 0 or cost is None or not math.isfinite(cost) or cost == 0:
-        return None
-    if not math.isfinite(bound):
+    if (bound is None or not math.isfinite(bound) or penalty is None or not penalty > 0 or cost is None
+            or not math.isfinite(cost) or cost == 0):
         return None
     return (bound - cost) / (abs(cost) * penalty) + ROOM_ROUNDING
 

@@ -32,6 +32,7 @@ from concurrent.futures import FIRST_COMPLETED, wait
 from pathlib import Path
 
 from tuner.campaign.config import CampaignConfig
+from tuner.campaign.readiness import told_cost
 from tuner.errors import TunerError
 from tuner.runs.history import HistoryWriter, cost_of, verify_history
 from tuner.runs.run_dir import RunDir, read_config_snapshot
@@ -252,7 +253,7 @@ class _Loop:
         self.cpu_start = self.cpu_clock()
         self.eval_cpu_s = 0.0
         self.done_ids = {int(e["index"]) for e in history}
-        from tuner.campaign.readiness import quick_check_needed, search_constraint_on, told_cost
+        from tuner.campaign.readiness import quick_check_needed, search_constraint_on
 
         self.constrained = search_constraint_on(self.cfg)  # single objective: the penalised value is told
         self.quick = quick_check_needed(self.cfg)  # the quick check runs (the penalty, or a `flyable` constraint)
@@ -379,8 +380,6 @@ class _Loop:
     def _tell(self, ids: list[int], entries: dict) -> None:
         """Tell the optimizer the history entries of ``ids``: costs, or objective vectors and violations."""
         if self.tracker is None:
-            from tuner.campaign.readiness import told_cost
-
             self.opt.tell(ids, [told_cost(entries[i]) for i in ids])
         else:
             self.opt.tell(ids, *self.tracker.told([entries[i] for i in ids]))
@@ -417,22 +416,23 @@ class _Loop:
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
             from tuner.backends.evaluation import deficit_room, skipped_readiness
-            from tuner.campaign.readiness import penalised, quick_readiness
+            from tuner.campaign.readiness import DEFAULT_PENALTY, penalised, quick_readiness
 
             # Flown by the worker beside the flight where the backend flies in-process (local), else here;
             # not at all where the plain cost alone puts the candidate out of the optimizer's reach.
             ready = res.readiness
             bound = self.bounds.get(cand.id)
+            penalty = self.cfg.verify.get("penalty", DEFAULT_PENALTY)
             if ready is None:
                 ready = skipped_readiness(res.cost, bound)
             if ready is None:
-                room = deficit_room(res.cost, bound, self.cfg.verify.get("penalty", 10.0)) if self.constrained else None
+                room = deficit_room(res.cost, bound, penalty) if self.constrained else None
                 ready = quick_readiness(self.cfg, res.params, room)
             if ready.get("partial"):
                 ready = {**ready, "bound": bound}  # stopped once above it: the deficit is a lower bound
             entry["readiness"] = ready
             if self.constrained:
-                entry["penalised_cost"] = penalised(res.cost, entry["readiness"], self.cfg.verify.get("penalty", 10.0))
+                entry["penalised_cost"] = penalised(res.cost, entry["readiness"], penalty)
         if self.tracker is not None:
             deficit = (entry.get("readiness") or {}).get("deficit")
             entry["objectives"] = self.tracker.values(res, deficit)
@@ -443,10 +443,7 @@ class _Loop:
         self.writer.append(entry)
         self.history.append(entry)
         self.done_ids.add(cand.id)
-        from tuner.campaign.readiness import told_cost
-
-        told = entry.get("penalised_cost", res.cost)
-        self.told[cand.id] = told_cost(entry)
+        told = self.told[cand.id] = told_cost(entry)
         if res.ok and told < self.best:
             self.best = told
             if self.tracker is None:  # a multi-objective run's best.params is its front's knee (at the end)
