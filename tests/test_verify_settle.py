@@ -25,9 +25,10 @@ def crit():
     return C.load_criteria(None)
 
 
-def test_the_hover_is_steady_when_the_experiments_start():
-    """GIVEN a set whose climb ends slowly WHEN the settled hover is built THEN the vehicle is within the
-    speed and position tolerances, and it took longer than the old fixed 3 s to get there."""
+def test_the_hover_is_steady_when_the_experiments_start(monkeypatch):
+    """GIVEN a set whose climb ends slowly, flown from the ground WHEN the settled hover is built THEN the
+    vehicle is within the speed and position tolerances, and it took longer than the old fixed 3 s to get there."""
+    monkeypatch.setattr(F, "START_AT_EQUILIBRIUM", False)
     h = F.SettledHover(FRONT_8456, None)
     s = h.sim.state
     assert np.linalg.norm(s.vel) < F.SETTLE_SPEED_M_S
@@ -49,8 +50,9 @@ def test_rate_margins_do_not_depend_on_which_loop_is_identified_first(first, cri
 
 
 def test_a_hover_that_never_settles_is_a_clear_flight_failure(monkeypatch, crit):
-    """GIVEN a settle cap too short for the set WHEN verify and the quick check fly it THEN both say so in
-    one line (no margins measured on a vehicle still climbing)."""
+    """GIVEN a settle cap too short for the set, flown from the ground WHEN verify and the quick check fly it
+    THEN both say so in one line (no margins measured on a vehicle still climbing)."""
+    monkeypatch.setattr(F, "START_AT_EQUILIBRIUM", False)
     monkeypatch.setattr(F, "SETTLE_MAX_S", 1.5)
     with pytest.raises(F.NotSettled, match=r"no steady hover 1\.5 s after reaching the hover point"):
         F.hover_sim(FRONT_8456, None)

@@ -240,9 +240,12 @@ def _below_band_again(margins: dict, responses: dict, crit: dict, make_sim, para
 
 def measure_loops_alone(params: dict, vehicle, crit: dict, hover=None) -> tuple[dict, dict]:
     """The same breaks with the loops outside each one held (the cascade as PX4's autotune designs it,
-    loop by loop): the rate loops in acro (attitude and position gains zeroed on the bench), the
-    attitude loops with the position and velocity loops held. Two identification flights, each from
-    the settled hover ``hover`` (None: one is flown)."""
+    loop by loop): the rate loops in acro (attitude and horizontal position gains zeroed on the bench), the
+    attitude loops with the horizontal position and velocity loops held; the altitude stays held by its own
+    loop in both, as PX4's autotune flies in Altitude or Position mode. With it open the excitation's
+    rectified inflow (the rotor model has inflow damping in climb only) sinks the vehicle a few mm/s, and a
+    rate loop alone read what that drift left it (ZN roll rate: PM 17.6 deg sinking, 56.0 climbing, 27.5 held).
+    Two identification flights, each from the settled hover ``hover`` (None: one is flown)."""
     from tuner.verify.flights import SettledHover, bench, identify
 
     ident = crit["identification"]
@@ -254,7 +257,7 @@ def measure_loops_alone(params: dict, vehicle, crit: dict, hover=None) -> tuple[
             continue
         def benched(acro=acro):
             sim = hover()
-            sim.fp = bench(sim.fp, acro=acro)
+            sim.fp = bench(sim.fp, acro=acro, hold_altitude=True)
             return sim
 
         sim = benched()

@@ -1,7 +1,8 @@
 """The readiness check's flights in the SITL: loop identification, step tests, still-air hover.
 
-All three fly the one simulation kernel (:class:`sitl.sim.simulation.Simulation`), in still air,
-from the ground: take off to ``HOVER_ALT_M`` and hold there.
+All three fly the one simulation kernel (:class:`sitl.sim.simulation.Simulation`), in still air. The
+identification and the steps start from the converged hover at ``HOVER_ALT_M`` (:func:`hover_equilibrium`),
+settled there with the set's own gains; the hover flight takes off from the ground.
 
 * Identification: a multisine added at a loop break (``Simulation.set_excitation``): to the rate
   controller's torque output for the rate loops (roll, pitch, yaw), to the rate setpoint for the
@@ -16,11 +17,14 @@ from the ground: take off to ``HOVER_ALT_M`` and hold there.
   setpoint is the step itself). An attitude step of A rad is injected at the rate setpoint as
   MC_*_P x A, which is what the attitude controller adds for a setpoint step of A (small-angle:
   2 sin(A/2) = A within 0.01 % at 0.05 rad). The response is the difference to a twin flight
-  without the step.
+  without the step. ``hold_collective``: the bench also holds the velocity loop's last output (the
+  collective thrust and tilt the hover was flying), not only its integrator's share of it.
 * Hover: ``configs/missions/hover.yaml`` as the tuner flies it, in still air, for the limit-cycle check.
 """
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,12 +76,7 @@ def settle(sim, hover_ned_m, max_s: float | None = None) -> float:
     while True:
         _check(sim, "settle")
         if sim.rows >= window:
-            v = sim.view("velocity_ned_m_s", sim.rows - window, sim.rows)
-            x = sim.view("position_ned_m", sim.rows - window, sim.rows)
-            # the drift (the window's mean velocity), not the largest sample: on a noisy vehicle the
-            # velocity jitters by more than the threshold in a hover that does not move (m300, noise x3)
-            speed = float(np.linalg.norm(np.mean(v, axis=0)))
-            err = float(np.max(np.linalg.norm(x - target, axis=1)))
+            speed, err = _unsteadiness(sim, target, window)
             if speed < SETTLE_SPEED_M_S and err < SETTLE_POS_M:
                 return sim.time_s - t0
         if sim.time_s - t0 >= max_s:
@@ -88,29 +87,115 @@ def settle(sim, hover_ned_m, max_s: float | None = None) -> float:
         sim.step(window)
 
 
-def _hover_mission() -> dict:
-    return {"name": "verify_hover", "frame": "local_enu", "acceptance_radius_m": 0.5, "time_limit_s": 1.0e5,
+def _unsteadiness(sim, target_ned_m: np.ndarray, window: int) -> tuple[float, float]:
+    """Over the last ``window`` rows: the drift (|mean velocity|, m/s) and the largest position error (m)."""
+    v = sim.view("velocity_ned_m_s", sim.rows - window, sim.rows)
+    x = sim.view("position_ned_m", sim.rows - window, sim.rows)
+    # the drift (the window's mean velocity), not the largest sample: on a noisy vehicle the velocity
+    # jitters by more than the threshold in a hover that does not move (m300, noise x3)
+    return float(np.linalg.norm(np.mean(v, axis=0))), float(np.max(np.linalg.norm(x - target_ned_m, axis=1)))
+
+
+def hover_mission(alt_m: float) -> dict:
+    """Take off to ``alt_m`` (m) and hold there: the mission every readiness hover flies."""
+    return {"name": "readiness_hover", "frame": "local_enu", "acceptance_radius_m": 0.5, "time_limit_s": 1.0e5,
             "stall_timeout_s": 1.0e5,
-            "items": [{"type": "takeoff", "alt": HOVER_ALT_M},
-                      {"type": "waypoint", "x": 0.0, "y": 0.0, "z": HOVER_ALT_M, "hold_s": 1.0e5}]}
+            "items": [{"type": "takeoff", "alt": alt_m},
+                      {"type": "waypoint", "x": 0.0, "y": 0.0, "z": alt_m, "hold_s": 1.0e5}]}
 
 
-def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0):
-    """A Simulation settled in still-air hover at the hover point (FlightFailed if it does not get there)."""
-    from sitl.control.nav_state import MODE_MISSION
-    from sitl.sim.simulation import Simulation
-
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
-    sim.set_mission(_hover_mission())
-    sim.arm()
-    sim.set_mode(MODE_MISSION)
-    chunk = int(round(0.5 / sim.dt_s))
+def climb(sim, alt_m: float, max_climb_s: float, chunk_s: float = 0.5) -> None:
+    """Fly ``sim`` (on :func:`hover_mission`) until it reaches the hover point; FlightFailed if it does not."""
+    chunk = int(round(chunk_s / sim.dt_s))
     while sim.waypoints_reached < 1 and sim.time_s < max_climb_s and not sim.ended:
         sim.step(chunk)
     _check(sim, "climb to the hover point")
     if sim.waypoints_reached < 1:
-        raise FlightFailed(f"did not reach the {HOVER_ALT_M:g} m hover point in {max_climb_s:g} s")
-    settle(sim, (0.0, 0.0, -HOVER_ALT_M))
+        raise FlightFailed(f"did not reach the {alt_m:g} m hover point in {max_climb_s:g} s")
+
+
+# Every experiment starts from the converged still-air hover, reached with the vehicle's own loop gains and
+# handed to the set under test. Settled from its own climb instead (settle(): 5 mm/s, 2 cm), a slow vertical
+# loop's velocity integrator holds 0.04-0.13 of the 0.16 m/s^2 it converges to, and a rate step read up to
+# 8 points more overshoot than from the converged hover (median +3.5 over 56 sets and vehicles: the step then
+# flies through a few mm/s of climb or sink, and the rotor's inflow damping differs between the two).
+# The converged hover does not depend on the controller's tuning: at rest every loop's error is 0 and its output
+# is its integrator, which holds what the vehicle needs (the rate loop's normalised torque, the velocity loop's
+# acceleration, m/s^2), not a gain-scaled value; the gains, the integrator and trajectory limits and the gyro
+# filters (which pass a constant unchanged; on a noisy vehicle their state forgets the start within the settle)
+# only shape how the vehicle gets there. MPC_THR_HOVER is not among them: the integrator holds the rest of it.
+START_AT_EQUILIBRIUM = True
+TUNING = re.compile(r"MC_(ROLL|PITCH|YAW)RATE_(P|I|D|FF|K)|MC_(ROLL|PITCH|YAW)_P|MC_(RR|PR|YR)_INT_LIM"
+                    r"|MPC_(XY|Z)_P|MPC_(XY|Z)_VEL_(P|I|D)_ACC|MPC_XY_CRUISE|MPC_XY_VEL_MAX|MPC_Z_V_AUTO_(UP|DN)"
+                    r"|MPC_Z_VEL_MAX_(UP|DN)|MPC_ACC_(HOR|HOR_MAX|UP_MAX|DOWN_MAX)|MPC_JERK_(AUTO|MAX)"
+                    r"|MPC_TILTMAX_AIR|MPC_XY_TRAJ_P|MPC_YAWRAUTO_MAX|IMU_GYRO_CUTOFF|IMU_DGYRO_CUTOFF"
+                    r"|IMU_GYRO_NF[01]_(FRQ|BW)")
+EQUILIBRIUM_HOLD_S = 20.0  # held after settle(): the vehicle's own gains converge well inside that
+_EQUILIBRIA: dict = {}
+
+
+def hover_equilibrium(params: dict, vehicle, alt_m: float, max_climb_s: float = 30.0):
+    """The snapshot of the converged still-air hover at ``alt_m`` (m) of the vehicle with ``params`` but its own
+    tuning (:data:`TUNING`; its other parameters, the perturbations among them, are the set's): climbed, settled, held
+    EQUILIBRIUM_HOLD_S more and stopped where every loop runs at the next step (a multi-rate vehicle's held
+    setpoints are all written afresh there). None where the vehicle's own tuning does not hover steadily to the
+    end (settle()'s test, over its last window): the set then flies its own climb. Cached per vehicle and other parameters (deterministic: a resumed check, or another
+    worker's, starts alike)."""
+    from sitl.sim.simulation import Simulation
+
+    other = {k: v for k, v in params.items() if not TUNING.fullmatch(k)}
+    key = (repr(vehicle), float(alt_m), tuple(sorted(other.items())))
+    if key in _EQUILIBRIA:
+        return _EQUILIBRIA[key]
+    out = None
+    try:
+        sim = Simulation(vehicle=vehicle, params=other, wind=False, full_record=True)
+        sim.set_mission(hover_mission(alt_m))
+        _arm(sim)
+        climb(sim, alt_m, max_climb_s)
+        settle(sim, (0.0, 0.0, -alt_m))
+        sim.run(EQUILIBRIUM_HOLD_S)
+        fp = sim.fp
+        every = math.lcm(int(fp.pos_div), int(fp.rate_div))
+        while (sim.steps * int(fp.substeps)) % every:
+            sim.step(1)
+        _check(sim, "hover")
+        speed, err = _unsteadiness(sim, np.array([0.0, 0.0, -alt_m]), int(round(SETTLE_WINDOW_S / sim.dt_s)))
+        # a tuning that settles and then swings up again (m300 on motor_tau_x1.5: 0.2 m/s after the hold) is no
+        # rest to start from
+        if speed < SETTLE_SPEED_M_S and err < SETTLE_POS_M:
+            out = sim.snapshot()
+    except FlightFailed:
+        pass
+    if len(_EQUILIBRIA) >= 16:
+        _EQUILIBRIA.pop(next(iter(_EQUILIBRIA)))
+    _EQUILIBRIA[key] = out
+    return out
+
+
+def _arm(sim) -> None:
+    from sitl.control.nav_state import MODE_MISSION
+
+    sim.arm()
+    sim.set_mode(MODE_MISSION)
+
+
+def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = HOVER_ALT_M,
+              chunk_s: float = 0.5):
+    """A Simulation of ``params`` settled in still-air hover at the hover point ``alt_m`` (m) up: from the
+    converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else from its own climb
+    (``chunk_s`` a look). FlightFailed if it does not get there or does not settle."""
+    from sitl.sim.simulation import Simulation
+
+    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
+    sim.set_mission(hover_mission(alt_m))
+    _arm(sim)
+    start = hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM else None
+    if start is not None:
+        sim.restore(start)  # this set's gains from here on; settle() holds it to the same test
+    else:
+        climb(sim, alt_m, max_climb_s, chunk_s)
+    settle(sim, (0.0, 0.0, -alt_m))
     return sim
 
 
@@ -129,6 +214,7 @@ class SettledHover:
             self.sim.set_params({k: v for k, v in params.items() if settle_params.get(k) != v})
         self.fp = self.sim.fp
         self.snap = self.sim.snapshot()
+        self.acc_sp = last_acc_sp(self.sim)  # the velocity loop's output at the snapshot, for hold_collective
 
     def __call__(self):
         sim = self.sim
@@ -199,17 +285,45 @@ class StepSignals:
     y: np.ndarray  # response relative to its value at the step
 
 
-def bench(fp, acro: bool):
-    """The bound constants with the outer loops held (and, for acro, the attitude loop open)."""
+def bench(fp, acro: bool, hold_altitude: bool = False):
+    """The bound constants with the outer loops held (and, for acro, the attitude loop open).
+    ``hold_altitude``: the vertical position and velocity loops stay closed (PX4's autotune flies in Altitude
+    or Position mode); only the horizontal ones are held."""
     zero3 = np.zeros(3)
-    fp = fp._replace(pos_p=zero3.copy(), vel=fp.vel._replace(p=zero3.copy(), i=zero3.copy(), d=zero3.copy()))
+
+    def held(gains):
+        return np.array([0.0, 0.0, gains[2]]) if hold_altitude else zero3.copy()
+
+    fp = fp._replace(pos_p=held(fp.pos_p), vel=fp.vel._replace(p=held(fp.vel.p), i=held(fp.vel.i), d=held(fp.vel.d)))
     if acro:
         fp = fp._replace(att=fp.att._replace(p=zero3.copy()))
     return fp
 
 
+def last_acc_sp(sim) -> np.ndarray:
+    """The velocity loop's output (acceleration setpoint, NED m/s^2) on the last step ``sim`` flew (full record)."""
+    return np.array(sim.view("acceleration_sp_ned_m_s2", sim.rows - 1, sim.rows)[0])
+
+
+def hold_collective(sim, acc_sp_ned_m_s2) -> None:
+    """Make the bench (:func:`bench`: velocity P, I, D zeroed) hold the velocity loop's output at
+    ``acc_sp_ned_m_s2``, the hover's last one, instead of its integrator's share of it.
+
+    With the gains zeroed the loop's output is its integrator (plus the trajectory's acceleration, 0 in a
+    settled hover), so the whole output goes there: the collective thrust and the tilt stay what the hover
+    was flying, as a pilot's throttle held at hover in Acro/Stabilized, however the loop had split it
+    between its P, I and D terms (settled from its own climb, the vertical integrator of a slow set held 0.11
+    of the 0.16 m/s^2 it converges to, and the bench left the vehicle accelerating up by the difference; from
+    the converged hover the two agree to 1e-7). The integrator does not move on the bench (I = 0). State only:
+    the same kernel flies it. Why it matters: a few mm/s of climb or sink through a step move its overshoot by
+    ~0.9 points per mm/s on paper_quad, as the rotor surrogate has no descent (V < 0 reads as V = 0: a rotor's
+    inflow damping is there in climb only)."""
+    sim.state.vel_int[:] = acc_sp_ned_m_s2
+
+
 def step_tests(make_hover, loops: tuple[str, ...], rate_step_rad_s: float, attitude_step_rad: float,
-               rate_window_s: float, attitude_window_s: float) -> dict[str, StepSignals]:
+               rate_window_s: float, attitude_window_s: float, held_collective: bool = True
+               ) -> dict[str, StepSignals]:
     """One step per loop, each measured over its window from a settled hover (``make_hover()``: e.g. a
     :class:`SettledHover`, the same settled state each time).
 
@@ -217,11 +331,16 @@ def step_tests(make_hover, loops: tuple[str, ...], rate_step_rad_s: float, attit
     acro for the rate steps, held outer loops for the attitude steps): the step's own effect, without
     whatever slow motion the hover still has. A rate step is a doublet (up for the window, down as
     long: a pilot's roll-and-back); an attitude step is up for the window, then back to 0.
+    ``held_collective``: the bench holds the hover's last velocity-loop output (:func:`hold_collective`;
+    ``make_hover.acc_sp`` where it has one, as a :class:`SettledHover` does, else the fresh hover's last row).
     """
     from sitl.sim.state import EXCITATION_COLUMNS
 
     def fly(name: str, amp: float, rate: bool, window_s: float, scale: float):
         sim = make_hover()
+        if held_collective:
+            acc = getattr(make_hover, "acc_sp", None)
+            hold_collective(sim, last_acc_sp(sim) if acc is None else acc)
         nominal = sim.fp
         axis = LOOPS[name][1]
         n = int(round(window_s / sim.dt_s))

@@ -16,7 +16,10 @@ GWO history: paper_quad ~14 ms, x500 ~45 ms with its 4 physics steps a control s
 * **One period measured after one period of warm-up**, in still air: the flight is deterministic,
   so averaging periods only fights the transient (the warm-up's job), not noise.
 * **A low hover** (``HOVER_ALT_M``): the small-signal loops do not depend on the height (no ground
-  effect in the model).
+  effect in the model). It starts, as tuner verify's, from the converged hover
+  (:func:`tuner.verify.flights.hover_equilibrium`, flown once per vehicle), settled with the set's own gains:
+  no climb and no slow vertical loop's integrator still converging (the step figures read the converged
+  hover's, within 0.05 points).
 * **A 6-s unexcited tail**: margins measured over one period assume a stable closed loop; a slowly
   growing mode (seen: 0.75 Hz, e-fold in ~9 s) shows as roll/pitch motion growing across the tail.
 * **Rate-setpoint steps in acro**, each flown from the same settled hover (a snapshot of the state
@@ -26,8 +29,10 @@ GWO history: paper_quad ~14 ms, x500 ~45 ms with its 4 physics steps a control s
   (the same airframe switched at the step: the hover equilibrium does not depend on the motor lag,
   the delay line or the noise level, so the small-signal response from there is the perturbed
   vehicle's). On a noisy vehicle each response is relative to a twin flight without the step, which
-  replays the same noise, as tuner verify's. Measured against tuner verify on the x500's GWO bests:
-  0.3-1.9 points more overshoot (from the 2-m hover; ``tests/test_verify_quick.py``).
+  replays the same noise, as tuner verify's. The bench holds the hover's collective
+  (:func:`tuner.verify.flights.hold_collective`), as tuner verify's does. On paper_quad the two read the same
+  overshoot within 0.05 points (``tests/test_verify_held_collective.py``); on the x500 within 3 points
+  (``tests/test_verify_quick.py``: its IMU noise).
 * **Perturbed rate margins without another identification**: one more control step to the motors
   multiplies every roll/pitch break's loop by z^-1, and a motor lag tau -> k tau by the ratio of the
   two exact first-order lags (the kernel's own discretisation), both downstream of the break and
@@ -202,10 +207,8 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
 
     ``deficit_above``: stop flying once the deficit is known to be above this (the search then needs no more:
     tuner.campaign.readiness); the result is ``partial``, its deficit a lower bound."""
-    from sitl.control.nav_state import MODE_MISSION
-    from sitl.sim.simulation import Simulation
     from tuner.verify import criteria as C
-    from tuner.verify.flights import FlightFailed, settle
+    from tuner.verify.flights import FlightFailed, hover_sim, last_acc_sp
 
     crit = criteria if criteria is not None and "identification" in criteria else C.load_criteria(criteria)
     limits = search_limits(C.limits_for(crit, "nominal"))
@@ -213,26 +216,15 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     def fail(why: str) -> QuickResult:
         return QuickResult(margins={}, deficit=UNFLYABLE, error=why)
 
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
-    sim.set_mission({"name": "quick_margins", "frame": "local_enu", "acceptance_radius_m": 0.5,
-                     "time_limit_s": 1.0e5, "stall_timeout_s": 1.0e5,
-                     "items": [{"type": "takeoff", "alt": HOVER_ALT_M},
-                               {"type": "waypoint", "x": 0.0, "y": 0.0, "z": HOVER_ALT_M, "hold_s": 1.0e5}]})
-    sim.arm()
-    sim.set_mode(MODE_MISSION)
-    chunk = int(round(0.25 / sim.dt_s))
-    while sim.waypoints_reached < 1 and sim.time_s < 20.0 and not sim.ended:
-        sim.step(chunk)
-    if sim.crashed or sim.waypoints_reached < 1:
-        return fail("crashed on the climb" if sim.crashed else f"no hover at {HOVER_ALT_M:g} m in 20 s")
-    try:
-        settle(sim, (0.0, 0.0, -HOVER_ALT_M))
+    try:  # from the converged hover (flights.hover_equilibrium), as tuner verify's experiments start
+        sim = hover_sim(params, vehicle, max_climb_s=20.0, alt_m=HOVER_ALT_M, chunk_s=0.25)
     except FlightFailed as exc:
         return fail(str(exc))
     # The steps are flown last but from here: after the identification and the tail the roll/pitch steps
     # overshoot 2-30 points more than tuner verify's from a fresh hover (measured; the yaw step does not
     # change), from here they agree with it.
     hover = sim.snapshot()
+    hover_acc_sp = last_acc_sp(sim)
     window = min(sim.rows, int(round(JITTER_WINDOW_S / sim.dt_s)))
     # the settled hover's roll/pitch attitude jitter (0 on a vehicle without sensor noise: no floor change)
     jitter = (_detrended_rms(np.asarray(sim.record(copy=False).euler_rad[sim.rows - window:sim.rows, :2]))
@@ -295,7 +287,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
         return done
     # The steps before the second identification: they are a tenth of its cost, and a search's stopped checks
     # are often decided by them alone (test case 3: 50 of 91 that fly the second pass).
-    with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim))) as flights:
+    with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim), hover_acc_sp)) as flights:
         for v, loop, figures in flights:
             if figures is None:
                 return fail(f"crashed during the rate steps ({sim.crash_reason})")
@@ -530,16 +522,17 @@ def overshoot_deficit(steps: dict, limits: dict) -> float:
     return sum(max(0.0, s["overshoot_pct"] / lim - 1.0) for s in steps.values())
 
 
-def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
+def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
     """Rate-setpoint steps in acro (outer loops held), as ``tuner verify``'s: each from the hover state
     ``snap`` (Simulation.snapshot/restore, its noise streams included), one axis at a time: roll, pitch and
     yaw on the nominal vehicle, roll and pitch on each of PERTURBED and, on a vehicle with IMU noise, on
     :data:`NOISE_VEHICLE` (each switched in flight: the hover equilibrium does not depend on the motor lag,
     the delay line or the noise level). Over the step's window only: the overshoot and rise are the
-    up-step's. Yields (vehicle, loop, figures) as each is flown; figures None: the vehicle crashed (the last).
+    up-step's. The bench holds the hover's collective, the velocity loop's output ``held_acc_sp`` (NED m/s^2).
+    Yields (vehicle, loop, figures) as each is flown; figures None: the vehicle crashed (the last).
     Close it (contextlib.closing) to put the vehicle's own constants back when stopping early."""
     from sitl.sim.state import EXCITATION_COLUMNS
-    from tuner.verify.flights import bench
+    from tuner.verify.flights import bench, hold_collective
     from tuner.verify.step_response import step_metrics
 
     st = crit["steps"]
@@ -552,6 +545,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool = False):
 
     def fly(v: str, axis: int | None) -> np.ndarray | None:
         sim.restore(snap)
+        hold_collective(sim, held_acc_sp)
         sim.fp = _perturbed_fp(sim, acro, v)
         sim.bp = _perturbed_bp(nominal_bp, v)
         table = np.zeros((n, EXCITATION_COLUMNS))
