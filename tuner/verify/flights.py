@@ -181,22 +181,38 @@ def _arm(sim) -> None:
 
 
 def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = HOVER_ALT_M,
-              chunk_s: float = 0.5):
+              chunk_s: float = 0.5, from_climb: bool = False):
     """A Simulation of ``params`` settled in still-air hover at the hover point ``alt_m`` (m) up: from the
-    converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else from its own climb
-    (``chunk_s`` a look). FlightFailed if it does not get there or does not settle."""
+    converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else (or ``from_climb``) from its
+    own climb (``chunk_s`` a look). FlightFailed if it does not get there or does not settle."""
     from sitl.sim.simulation import Simulation
 
     sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
     sim.set_mission(hover_mission(alt_m))
     _arm(sim)
-    start = hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM else None
+    start = (hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM and not from_climb
+             else None)
     if start is not None:
         sim.restore(start)  # this set's gains from here on; settle() holds it to the same test
     else:
         climb(sim, alt_m, max_climb_s, chunk_s)
     settle(sim, (0.0, 0.0, -alt_m))
     return sim
+
+
+def takeoff_screen(params: dict, vehicle, alt_m: float = HOVER_ALT_M, max_climb_s: float = 30.0,
+                   chunk_s: float = 0.5) -> None:
+    """FlightFailed unless ``params`` reach a steady hover from their own takeoff (climb, then settle()'s test).
+    The converged start measures the small signal only; a set can be stable there and still not recover from
+    a large one: an m300 GWO candidate reads every quick-check margin (attitude PM 52 deg) from rest, and from
+    its own climb swings at ~1 m/s and never settles (tuner verify, from rest: attitude PM 3 deg, coherence
+    0.03). Without a steady hover from a takeoff it is not flight-ready, as before the converged start."""
+    if not START_AT_EQUILIBRIUM:
+        return  # the experiments themselves start from the climb
+    try:
+        hover_sim(params, vehicle, max_climb_s, alt_m, chunk_s, from_climb=True)
+    except FlightFailed as exc:
+        raise type(exc)(f"from its own takeoff: {exc}") from None
 
 
 class SettledHover:
@@ -210,6 +226,8 @@ class SettledHover:
         error that 3x noise alone breaks (m300: 8-29 mm/s of noise-driven wander against 5), while the
         settled state itself does not depend on the noise; the experiments then fly with the 3x noise."""
         self.sim = hover_sim(settle_params if settle_params is not None else params, vehicle)
+        if settle_params is None:  # (a noise perturbation's settle is the nominal vehicle's: screened there)
+            takeoff_screen(params, vehicle)
         if settle_params is not None:  # set in flight, as over MAVLink: the gains rebound, the state kept
             self.sim.set_params({k: v for k, v in params.items() if settle_params.get(k) != v})
         self.fp = self.sim.fp

@@ -31,7 +31,7 @@ GWO history: paper_quad ~14 ms, x500 ~45 ms with its 4 physics steps a control s
   vehicle's). On a noisy vehicle each response is relative to a twin flight without the step, which
   replays the same noise, as tuner verify's. The bench holds the hover's collective
   (:func:`tuner.verify.flights.hold_collective`), as tuner verify's does. On paper_quad the two read the same
-  overshoot within 0.05 points (``tests/test_verify_held_collective.py``); on the x500 within 3 points
+  overshoot within 0.05 points (``tests/test_verify_hover_start.py``); on the x500 within 3 points
   (``tests/test_verify_quick.py``: its IMU noise).
 * **Perturbed rate margins without another identification**: one more control step to the motors
   multiplies every roll/pitch break's loop by z^-1, and a motor lag tau -> k tau by the ratio of the
@@ -208,7 +208,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     ``deficit_above``: stop flying once the deficit is known to be above this (the search then needs no more:
     tuner.campaign.readiness); the result is ``partial``, its deficit a lower bound."""
     from tuner.verify import criteria as C
-    from tuner.verify.flights import FlightFailed, hover_sim, last_acc_sp
+    from tuner.verify.flights import FlightFailed, hover_sim, last_acc_sp, takeoff_screen
 
     crit = criteria if criteria is not None and "identification" in criteria else C.load_criteria(criteria)
     limits = search_limits(C.limits_for(crit, "nominal"))
@@ -321,6 +321,12 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     if NOISE_VEHICLE in steps:  # its steps alone (NOISE_VEHICLE)
         perturbed[NOISE_VEHICLE] = {"margins": {}, "steps": steps[NOISE_VEHICLE]}
         total += overshoot_deficit(steps[NOISE_VEHICLE], noise_limits)
+    # Last, where the search still needs the deficit (a stopped check is already past its bound): the steady
+    # hover from its own takeoff, as tuner verify requires it (flights.takeoff_screen).
+    try:
+        takeoff_screen(params, vehicle, HOVER_ALT_M, 20.0, 0.25)
+    except FlightFailed as exc:
+        return fail(str(exc))
     return QuickResult(margins=margins, deficit=total, steps=steps.get("nominal", {}), perturbed=perturbed)
 
 

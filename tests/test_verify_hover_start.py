@@ -112,3 +112,25 @@ def test_the_converged_hover_is_shared_by_sets_that_differ_only_in_tuning():
     assert a is not None and a is b
     assert c is not a
     assert not np.allclose(c.state.vel_int, a.state.vel_int)
+
+
+M300_UNSETTLED = REPO / "tests/data/m300_takeoff_unsettled.params"
+
+
+def test_a_set_stable_only_at_rest_fails_the_takeoff_screen(crit, monkeypatch):
+    """GIVEN an m300 set whose small-signal loops pass from rest but which never settles after its own takeoff
+    WHEN the quick check and tuner verify judge it THEN both fail it on its takeoff, in one line, where the
+    small-signal readings from the converged hover alone would have passed it."""
+    from tuner.verify.check import verify_params
+    from tuner.verify.quick import UNFLYABLE
+
+    params = {**read_params_file(REPO / "configs/baselines/zn_m300.params"), **read_params_file(M300_UNSETTLED)}
+    q = quick_margins(params, "m300", crit)
+    assert q.deficit == UNFLYABLE and q.error.startswith("from its own takeoff: no steady hover"), q.error
+    with pytest.raises(F.NotSettled):
+        F.takeoff_screen(params, "m300")
+    r = verify_params(params, "m300", robust=False)
+    assert not r.passed and r.errors["nominal"].startswith("from its own takeoff"), r.errors
+    # from rest alone, the quick check finds nothing short of the search's limits
+    monkeypatch.setattr(F, "takeoff_screen", lambda *a, **k: None)
+    assert quick_margins(params, "m300", crit).deficit == 0.0
