@@ -100,6 +100,29 @@ def test_descent_is_continuous_enough_to_fly_through(rotor):
     assert np.max(np.abs(np.diff(t))) < 0.05 * t[-1]
 
 
+def test_thrust_slope_is_continuous_through_hover_and_negative_both_sides(rotor):
+    # Momentum theory's normal working state continues into slow descent: at fixed rpm a rotor
+    # gains thrust as it sinks and loses it as it climbs, with the same slope either side of V = 0.
+    for rpm in (1925.0, 3000.0):
+        h = 0.02
+        t_m, t_0, t_p = bemt_sweep(rotor, rpm, np.array([-h, 0.0, h]))["thrust_N"]
+        below, above = (t_0 - t_m) / h, (t_p - t_0) / h
+        assert below < 0.0 and above < 0.0, (rpm, below, above)
+        assert below == pytest.approx(above, rel=0.03), rpm
+    t = bemt_sweep(rotor, 1925.0, np.linspace(-1.0, 0.0, 11))["thrust_N"]
+    assert np.all(np.diff(t) < 0.0)  # thrust rises steadily in slow descent
+
+
+def test_inflow_curve_is_c1_through_hover():
+    d = 1e-6
+    for x0 in (0.0, -0.3, -1.0):  # hover, and both ends of the blend into the vortex-ring fit
+        left = (inflow_ratio(x0 - d) - inflow_ratio(x0 - 2 * d)) / d
+        right = (inflow_ratio(x0 + 2 * d) - inflow_ratio(x0 + d)) / d
+        assert left == pytest.approx(right, abs=1e-3), x0
+    assert (inflow_ratio(1e-4) - inflow_ratio(-1e-4)) / 2e-4 == pytest.approx(-0.5, abs=1e-3)  # momentum theory
+    assert inflow_ratio(-0.2) == pytest.approx(0.1 + math.sqrt(1.01))  # normal working state in slow descent
+
+
 def test_inflow_curve_is_continuous_and_matches_momentum_theory():
     assert inflow_ratio(0.0) == pytest.approx(1.0)
     assert inflow_ratio(-2.0) == pytest.approx(1.0)

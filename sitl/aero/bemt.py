@@ -18,14 +18,19 @@ the frame of the local thrust:
 
 - V/v_h >= 0 (climb, and the windmill state read with the thrust reversed):
   momentum theory, f = -x/2 + sqrt(x^2/4 + 1);
-- V/v_h <= -2 (windmill-brake state): momentum theory, f = -x/2 - sqrt(x^2/4 - 1);
-- -2 < V/v_h < 0 (vortex-ring and turbulent-wake states), where momentum theory
+- -0.3 <= V/v_h < 0 (slow descent): the same normal-working-state curve continued,
+  so f and its slope are continuous through hover (measured induced velocities
+  follow it there; the vortex-ring state sets in around V/v_h ~ -0.3 to -0.5);
+- -2 < V/v_h < -0.3 (vortex-ring and turbulent-wake states), where momentum theory
   has no valid solution: the empirical fit of measured induced velocities
   (Leishman, Principles of Helicopter Aerodynamics, 2nd ed., sec. 2.14),
-  shifted linearly so that it meets both momentum branches continuously.
+  shifted linearly so that it meets both momentum branches continuously, and
+  entered by a C1 blend from the normal working state over -1 < V/v_h < -0.3;
+- V/v_h <= -2 (windmill-brake state): momentum theory, f = -x/2 - sqrt(x^2/4 - 1).
 
-Descent (V < 0) therefore runs through that empirical curve: the answer is
-finite and continuous but only as good as a mean-inflow correlation. The
+So f is C1 from climb into descent down to V/v_h = -2, and dT/dV is continuous at
+V = 0. Deeper descent runs through the empirical curve: the answer is finite and
+continuous but only as good as a mean-inflow correlation. The
 Reynolds number of each section uses W = Omega r / |cos phi| (swirl neglected
 there only). ``rpm <= 0`` returns zeros: a stopped rotor's drag belongs to the
 airframe drag model.
@@ -51,6 +56,12 @@ MU_AIR_PA_S = 1.789e-5  # dynamic viscosity of air at 15 degC (ISA)
 # Empirical induced-velocity polynomial in the vortex-ring / turbulent-wake states (Leishman).
 _K0, _K1, _K2, _K3, _K4 = 1.15, -1.125, -1.372, -1.718, -0.655
 _P_AT_M2 = _K0 - 2.0 * _K1 + 4.0 * _K2 - 8.0 * _K3 + 16.0 * _K4
+# Slow descent (Leishman sec. 2.14: the vortex-ring state sets in around V/v_h ~ -0.3 to -0.5): momentum
+# theory's normal working state holds down to _X_NWS_END, then a smoothstep blend reaches the
+# empirical curve at _X_VRS_START, so value and slope are continuous (the raw fit's slope at hover,
+# -1.11, would give thrust falling in slow descent at fixed rpm, opposite to the climb side).
+_X_NWS_END = -0.3
+_X_VRS_START = -1.0
 
 # Inflow-angle scan: 2 _N_SCAN intervals over (-pi/2, pi/2), dense near 0 (hover
 # tips) and near +-pi/2 (windmilling at low rpm).
@@ -86,8 +97,15 @@ def inflow_ratio(x):
         return 1.0 / (0.5 * x + math.sqrt(0.25 * x * x + 1.0))
     if x <= -2.0:
         return 1.0 / (-0.5 * x + math.sqrt(max(0.25 * x * x - 1.0, 0.0)))
+    normal = -0.5 * x + math.sqrt(0.25 * x * x + 1.0)  # both terms > 0 here: no cancellation
+    if x >= _X_NWS_END:
+        return normal
     p = _K0 + x * (_K1 + x * (_K2 + x * (_K3 + x * _K4)))
-    return p - (_K0 - 1.0) * (1.0 + 0.5 * x) - (_P_AT_M2 - 1.0) * (-0.5 * x)
+    empirical = p - (_K0 - 1.0) * (1.0 + 0.5 * x) - (_P_AT_M2 - 1.0) * (-0.5 * x)
+    if x <= _X_VRS_START:
+        return empirical
+    t = (_X_NWS_END - x) / (_X_NWS_END - _X_VRS_START)
+    return normal + t * t * (3.0 - 2.0 * t) * (empirical - normal)
 
 
 @njit(cache=True)
