@@ -108,7 +108,7 @@ def test_a_runaway_flight_is_heard_up_to_its_last_sound_row(tmp_path):
     n = len(rec.t_s)
     sound = receiver_levels(rec, ("lamax_max_dBA",))
     pos = np.array(rec.position_ned_m)
-    pos[n - 5:] = 1e127 * np.sign(pos[n - 5:] + 0.5)
+    pos[n - 5:] = 1e200 * np.sign(pos[n - 5:] + 0.5)  # (1e127 in that flight; squared here it overflows too)
     class Runaway:  # the record with the run-off position
         position_ned_m = pos
 
@@ -119,6 +119,18 @@ def test_a_runaway_flight_is_heard_up_to_its_last_sound_row(tmp_path):
     assert np.abs(runaway.position_ned_m).max() > DIVERGED_POSITION_M
     heard = receiver_levels(runaway, ("lamax_max_dBA",))
     assert np.isfinite(heard["lamax_max_dBA"]) and abs(heard["lamax_max_dBA"] - sound["lamax_max_dBA"]) < 3.0
+    # AND the whole scoring of it says nothing on the way: the overflows are its answer, not the user's warnings
+    import warnings
+
+    from tuner.backends.base import EvalSetup
+    from tuner.backends.evaluation import score_flight
+    from tuner.scoring.cost import CostSpec
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = score_flight(EvalSetup(mission=str(tmp_path / "hop.yaml"), cost=CostSpec(),
+                                     seed=0, wind=False, fixed_params={}), EvalRequest(0, {}), runaway, None, 0.0)
+    assert res.ok
 
 
 def test_tuner_fly_reports_the_receiver_objectives_in_json_and_when_asked(tmp_path, capsys):

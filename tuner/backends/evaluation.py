@@ -21,6 +21,8 @@ import json
 import math
 import time
 
+import numpy as np
+
 from sitl.sim.record import LEAN_FIELDS
 from tuner.backends.base import EvalRequest, EvalResult, EvalSetup
 from tuner.scoring.cost import flight_cost
@@ -228,9 +230,12 @@ def score_flight(setup: EvalSetup, req: EvalRequest, rec, abort_reason: str | No
     from tuner.scoring import noise_source
 
     spec = setup.cost
-    swl = noise_source.source_swl_dB(rec) if spec.acoustics else None
-    heard = noise_source.receiver_levels(rec, spec.receiver_terms())
-    cb = flight_cost(rec, spec, swl_dB=swl, abort_reason=abort_reason, receivers=heard)
+    # A runaway flight (an x500 ZN flight in gusts reached 1e127 m before its crash row) overflows on the way to
+    # its inf/penalty terms; that is the answer, not a warning for the user.
+    with np.errstate(over="ignore", invalid="ignore"):
+        swl = noise_source.source_swl_dB(rec) if spec.acoustics else None
+        heard = noise_source.receiver_levels(rec, spec.receiver_terms())
+        cb = flight_cost(rec, spec, swl_dB=swl, abort_reason=abort_reason, receivers=heard)
     res = EvalResult(req.index, flown_params(req, rec), True, cb.total, cb.terms, cb.raw, cb.metrics,
                      wall_s=time.perf_counter() - t0)
     if req.want_record:

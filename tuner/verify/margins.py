@@ -74,7 +74,7 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
     sensitivity out (nan: the search's quick check reads the margins and crossovers only)."""
     f = np.asarray(f_hz, dtype=float)
     L = np.asarray(response, dtype=complex)
-    keep = np.isfinite(L) & (f > 0)
+    keep = np.isfinite(L) & (f > 0) & (np.abs(L) > 0)  # |L| = 0: no dB value to interpolate
     f, L = f[keep], L[keep]
     if len(f) < 2:
         raise ValueError("margins: need at least two finite lines of the frequency response")
