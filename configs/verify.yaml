@@ -60,7 +60,8 @@ identification:
   torque_per_gyro_noise: 400.0  # 1/(rad/s): the scaled torque x max(1, this x SIM_GYRO_NOISE) (coherence >= 0.8 at the crossovers)
   # The judged margins are those in flight: each loop broken with every other loop closed (position
   # hold). loop_alone: also report each loop with the loops outside it held (rate loops in acro,
-  # attitude loops without the position and velocity loops), as PX4's autotune designs them.
+  # attitude loops without the position and velocity loops), as PX4's autotune designs them, on the
+  # nominal vehicle (on the perturbed ones too it took ~35 % of a check for figures nothing judges).
   loop_alone: true
 
 # Step tests injected in the SITL (outer loops held; rate steps in acro), small-signal too.

@@ -372,7 +372,8 @@ def verify_params(params: dict[str, float], vehicle: str | None = None, criteria
         hover = {**hover, "rate_limit_rad_s": rate_lim, "motor_limit": motor_lim,
                  "reference": None if ref is None else {"rate_rms_rad_s": ref["rate_rms_rad_s"],
                                                         "motor_std": ref["motor_std"], "params": str(ref_file)}}
-        if crit["identification"]["loop_alone"]:
+        # the nominal vehicle's only: reported, not judged, and on the six perturbed vehicles it was ~35 % of a check
+        if crit["identification"]["loop_alone"] and name == NOMINAL:
             try:
                 result.margins_loop_alone[name], result.responses_loop_alone[name] = \
                     measure_loops_alone(flown, vehicle_path, crit, settled)
