@@ -60,3 +60,56 @@ def test_zn_on_the_simulation_gives_finite_gains_the_vehicle_accepts(tmp_path):
 
     s = summary(sitl.simulate(MISSIONS / "composite_train.yaml", params=res.params, wind=False))
     assert s["completed"] and not s["crashed"]
+
+
+def test_a_loop_cycling_too_hard_to_reach_the_hover_point_reads_as_oscillating(monkeypatch):
+    """GIVEN a step test whose vehicle never reaches the hover point WHEN it is judged THEN a sustained roll-rate
+    cycle over the flight's end reads as oscillating (seen: the x500's rate loop at 2x its K_u, with the rotors'
+    inflow damping on both sides of hover, cycles at the take-off and never climbs there), and a quiet,
+    sluggish climb as not."""
+    import sitl.sim.simulation as S
+    from tuner.baseline import zn
+
+    t = np.arange(0.0, zn.SETTLE_S + zn.OBSERVE_S + 4.0, 0.008)
+    real = S.Simulation
+
+    class Record:
+        meta = {"crashed": False}
+        t_s = t
+        mission_item = np.zeros(len(t), dtype=int)  # still climbing to the first waypoint
+
+        def __init__(self, amplitude):
+            self.rates_body_rad_s = np.zeros((len(t), 3))
+            self.rates_body_rad_s[:, 0] = amplitude * np.sin(2 * math.pi * 11.0 * t)
+
+    class Sim:
+        amplitude = 0.0
+
+        def __init__(self, **kw):
+            self.fp = real(vehicle=None, params=kw["params"], wind=False).fp  # the bench writes the gain here
+
+        def set_mission(self, m):
+            pass
+
+        def arm(self):
+            pass
+
+        def set_mode(self, m):
+            pass
+
+        def run(self, s):
+            pass
+
+        def record(self):
+            return Record(Sim.amplitude)
+
+    from sitl.params.store import ParamStore
+    from sitl.vehicle.airframe import load_airframe
+
+    base = zn._zeroed(LOOPS[0], ParamStore(load_airframe(None).params).as_dict())
+    monkeypatch.setattr(S, "Simulation", Sim)
+    Sim.amplitude = 0.5
+    rho, period = zn._respond(LOOPS[0], base, 1.0, None)
+    assert rho >= zn.RHO_SUSTAINED and period == pytest.approx(1 / 11.0, rel=0.05)
+    Sim.amplitude = 0.0
+    assert zn._respond(LOOPS[0], base, 1.0, None)[0] < zn.RHO_SUSTAINED

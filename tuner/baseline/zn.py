@@ -164,10 +164,11 @@ def _respond(loop: Loop, params: dict, gain: float, vehicle) -> tuple[float, flo
         return math.inf, None
     item = rec.mission_item
     after = np.flatnonzero(item >= 1)
-    if not after.size:
-        return 0.0, None  # never reached the hover point: sluggish, not oscillating
-    t0 = rec.t_s[after[0]]
-    w = (rec.t_s >= t0 + 0.5) & (rec.t_s <= t0 + OBSERVE_S)
+    if after.size:
+        t0 = rec.t_s[after[0]]
+        w = (rec.t_s >= t0 + 0.5) & (rec.t_s <= t0 + OBSERVE_S)
+    else:  # never reached the hover point: sluggish, or cycling too hard to climb there; the flight's end says which
+        w = rec.t_s >= rec.t_s[-1] - OBSERVE_S
     name, col = loop.signal.split(":")
     y = getattr(rec, name)[:, int(col)]
     rho, period, _ = decay_ratio(rec.t_s[w], y[w], loop.amp_floor)
