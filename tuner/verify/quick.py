@@ -58,7 +58,9 @@ A search needs the deficit only as far as it decides something (tuner.campaign.r
 after each step), and a closed loop found growing in the tail ends the check there (it is unflyable
 whatever the rest reads). The rate steps are flown before the second identification (every experiment starts
 from the same snapshot, held setpoints included, so the order moves no reading), and a check flown to its end
-reads figure for figure what it read flown in the old order.
+reads figure for figure what it read flown in the old order. Last, a check flown to its end screens the takeoff
+(:func:`tuner.verify.flights.takeoff_screen`: the steady hover reached from the set's own climb, which the
+converged start does not test), ~4 ms of a full check's ~24 ms.
 """
 from __future__ import annotations
 
