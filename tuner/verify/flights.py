@@ -139,8 +139,8 @@ def hover_equilibrium(params: dict, vehicle, alt_m: float, max_climb_s: float = 
     tuning (:data:`TUNING`; its other parameters, the perturbations among them, are the set's): climbed, settled, held
     EQUILIBRIUM_HOLD_S more and stopped where every loop runs at the next step (a multi-rate vehicle's held
     setpoints are all written afresh there). None where the vehicle's own tuning does not hover steadily to the
-    end (settle()'s test, over its last window): the set then flies its own climb. Cached per vehicle and other parameters (deterministic: a resumed check, or another
-    worker's, starts alike)."""
+    end (settle()'s test, over its last window): the set then flies its own climb. Cached per vehicle and other
+    parameters (deterministic: a resumed check, or another worker's, starts alike)."""
     from sitl.sim.simulation import Simulation
 
     other = {k: v for k, v in params.items() if not TUNING.fullmatch(k)}
@@ -225,10 +225,11 @@ class SettledHover:
         settled. For a sensor-noise perturbation: the steady-hover test is a threshold on drift and position
         error that 3x noise alone breaks (m300: 8-29 mm/s of noise-driven wander against 5), while the
         settled state itself does not depend on the noise; the experiments then fly with the 3x noise."""
-        self.sim = hover_sim(settle_params if settle_params is not None else params, vehicle)
-        if settle_params is None:  # (a noise perturbation's settle is the nominal vehicle's: screened there)
+        if settle_params is None:
+            self.sim = hover_sim(params, vehicle)
             takeoff_screen(params, vehicle)
-        if settle_params is not None:  # set in flight, as over MAVLink: the gains rebound, the state kept
+        else:  # set in flight, as over MAVLink: the gains rebound, the state kept (the takeoff screened on nominal)
+            self.sim = hover_sim(settle_params, vehicle)
             self.sim.set_params({k: v for k, v in params.items() if settle_params.get(k) != v})
         self.fp = self.sim.fp
         self.snap = self.sim.snapshot()
@@ -394,13 +395,13 @@ def step_tests(make_hover, loops: tuple[str, ...], rate_step_rad_s: float, attit
     return out
 
 
-def hover_flight(params: dict, vehicle, skip_s: float = 3.0):
-    """``configs/missions/hover.yaml`` in still air: (rates_body_rad_s, motor_cmd_norm, dt_s) of its hold,
-    less the first ``skip_s`` after arriving."""
+def hover_flight(params: dict, vehicle, skip_s: float = 3.0, wind: bool = False, seed: int = 0):
+    """``configs/missions/hover.yaml`` in still air (``wind``: in turbulence, seed ``seed``): (rates_body_rad_s,
+    motor_cmd_norm, dt_s) of its hold, less the first ``skip_s`` after arriving."""
     from sitl.control.nav_state import MODE_MISSION
     from sitl.sim.simulation import Simulation
 
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
+    sim = Simulation(vehicle=vehicle, params=params, wind=wind, seed=seed, full_record=True)
     sim.set_mission(HOVER_MISSION)
     sim.arm()
     sim.set_mode(MODE_MISSION)

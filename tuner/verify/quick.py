@@ -73,6 +73,7 @@ import numpy as np
 
 LOOPS = ("roll_rate", "pitch_rate", "yaw_rate", "roll_attitude", "pitch_attitude")
 HOVER_ALT_M = 2.0
+CLIMB_S, CLIMB_LOOK_S = 20.0, 0.25  # s: the climb to it (at most), and how often it is looked at
 PERIOD_STEPS = 512  # 4.1 s at SIM_DT = 8 ms: 0.24-Hz harmonics
 F_MIN_HZ, F_MAX_HZ = 0.1, 55.0  # from the period's first harmonic (0.2-0.24 Hz at SIM_DT 8-10 ms): every break gets low lines
 # The order the lines are dealt out in: the attitude loops first, so theirs are the lowest lines (an m300's
@@ -219,7 +220,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
         return QuickResult(margins={}, deficit=UNFLYABLE, error=why)
 
     try:  # from the converged hover (flights.hover_equilibrium), as tuner verify's experiments start
-        sim = hover_sim(params, vehicle, max_climb_s=20.0, alt_m=HOVER_ALT_M, chunk_s=0.25)
+        sim = hover_sim(params, vehicle, max_climb_s=CLIMB_S, alt_m=HOVER_ALT_M, chunk_s=CLIMB_LOOK_S)
     except FlightFailed as exc:
         return fail(str(exc))
     # The steps are flown last but from here: after the identification and the tail the roll/pitch steps
@@ -326,7 +327,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     # Last, where the search still needs the deficit (a stopped check is already past its bound): the steady
     # hover from its own takeoff, as tuner verify requires it (flights.takeoff_screen).
     try:
-        takeoff_screen(params, vehicle, HOVER_ALT_M, 20.0, 0.25)
+        takeoff_screen(params, vehicle, HOVER_ALT_M, CLIMB_S, CLIMB_LOOK_S)
     except FlightFailed as exc:
         return fail(str(exc))
     return QuickResult(margins=margins, deficit=total, steps=steps.get("nominal", {}), perturbed=perturbed)
