@@ -29,6 +29,15 @@ __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 _KERNELS: list = []  # every AotKernel and AotIntrinsic made in this process
 _LOCK = threading.Lock()
 _FALLEN_BACK = False
+HELD_TUPLES = 8  # tuples whose keys a kernel remembers per argument position, each under HELD_BYTES
+HELD_BYTES = 1 << 20
+
+
+def _nbytes(x) -> int:
+    """Bytes of the arrays of a (nested) tuple."""
+    if isinstance(x, tuple):
+        return sum(_nbytes(v) for v in x)
+    return int(getattr(x, "nbytes", 0))
 
 
 def _load_aot():
@@ -61,7 +70,9 @@ class AotKernel:
         module, table = _AOT
         self._nargs = py_func.__code__.co_argcount
         self._table = {key: getattr(module, symbol) for key, symbol in table.get(kernel_id(py_func), ())}
-        self._held: list = [None] * max(self._nargs, 1)  # per position: (the last tuple passed, its key)
+        # per position: {id: (tuple, its key)} of the last HELD_TUPLES tuples passed there (a readiness check
+        # switches a vehicle's constants between its nominal and perturbed ones and back, every experiment)
+        self._held: list = [None] * max(self._nargs, 1)
         self._last = None  # (the last key looked up, what the table gave for it)
 
     def _argkey(self, args: tuple) -> tuple:
@@ -81,11 +92,21 @@ class AotKernel:
         for i, a in enumerate(args):
             if isinstance(a, tuple):
                 h = held[i]
-                if h is not None and h[0] is a:
-                    parts.append(h[1])
+                if h is None:
+                    h = held[i] = {}
+                got = h.get(id(a))
+                if got is not None and got[0] is a:
+                    parts.append(got[1])
                     continue
                 k = type_key(a)
-                held[i] = (a, k)
+                if len(h) >= HELD_TUPLES or (h and _nbytes(a) > HELD_BYTES):
+                    try:  # the oldest out (another thread may have taken it)
+                        h.pop(next(iter(h)), None)
+                    except (StopIteration, RuntimeError):
+                        pass
+                    if _nbytes(a) > HELD_BYTES:
+                        h.clear()  # a large one (a flight record's buffers) is held alone, as the last
+                h[id(a)] = (a, k)  # the tuple itself is held, so its id names no other while it is here
                 parts.append(k)
             else:
                 parts.append(type_key(a))

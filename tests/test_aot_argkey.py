@@ -206,3 +206,34 @@ def test_a_key_found_as_the_last_one_does_not_search_the_table_again(monkeypatch
     assert CountingTable.gets == 1
     assert kernel._lookup((fp, 1.5)) is None
     assert CountingTable.gets == 2
+
+
+def test_constants_switched_back_and_forth_are_keyed_once_each_and_a_large_tuple_is_held_alone(kernel, monkeypatch):
+    """A readiness check switches a vehicle's constants between its nominal and perturbed ones and back: each
+    tuple is keyed once (then found again by identity), keys always argkey's; a tuple of more than HELD_BYTES
+    (a record's buffers) is held alone, so old records are not kept alive by the dispatch."""
+    from sitl import aot as A
+
+    calls = []
+    type_key = A.type_key
+
+    def counted(x):
+        if isinstance(x, tuple):
+            calls.append(1)
+        return type_key(x)
+
+    monkeypatch.setattr(jit, "type_key", counted)
+    nominal, perturbed = _params(), _params()._replace(delay_steps=2)
+    for t in (nominal, perturbed):
+        kernel._argkey((t, 1))
+    n = len(calls)
+    for _ in range(3):
+        for t in (nominal, perturbed):
+            assert kernel._argkey((t, 1)) == argkey((t, 1))
+    assert len(calls) == n == 2  # both found again: keyed once each
+    big = (np.zeros(jit.HELD_BYTES // 8 + 1),)
+    kernel._argkey((big, 1))
+    assert list(kernel._held[0].values())[0][0] is big and len(kernel._held[0]) == 1
+    big2 = (np.zeros(jit.HELD_BYTES // 8 + 1),)
+    kernel._argkey((big2, 1))
+    assert len(kernel._held[0]) == 1 and list(kernel._held[0].values())[0][0] is big2

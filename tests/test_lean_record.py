@@ -25,10 +25,10 @@ def test_the_lean_record_is_the_full_records_scored_fields_bit_for_bit():
         assert a.arrays[name].tobytes() == b.arrays[name].tobytes(), name
     assert a.meta == b.meta
     # a field it does not hold is refused, not read from rows the kernel never wrote
-    with pytest.raises(KeyError, match="velocity_ned_m_s"):
-        lean.view("velocity_ned_m_s")
+    with pytest.raises(KeyError, match="accel_body_m_s2"):
+        lean.view("accel_body_m_s2")
     with pytest.raises(AttributeError):
-        b.velocity_ned_m_s
+        b.accel_body_m_s2
 
 
 @pytest.mark.parametrize("params", [{}, {"MPC_THR_MAX": 0.3}], ids=["flown", "aborted"])

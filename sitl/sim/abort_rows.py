@@ -71,7 +71,7 @@ def first_failure(t_s, pos_ned_m, mission_item, start_ned_m, targets_ned_m, d0_m
     return -1, OK
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def fly_checked(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, row0, scratch, full_record,
                 chunk_steps, start_ned_m, targets_ned_m, d0_m, carry, no_movement_after_s, min_displacement_m,
                 first_waypoint_timeout_s, diverge_margin_m):

@@ -116,7 +116,7 @@ def _scale_rotor_loads(omega, hold, thrust, torque, power):
         power[i] = hold[i, 2] * w2 * om
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, nogil=True)
 def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, row0, scratch, full_record):
     """Advance the simulation by up to n_steps control steps, writing record rows from row0.
 
@@ -420,14 +420,15 @@ def run_steps(n_steps, st, fp, bp, mission, surrogate, noise, imu_noise, rec, ro
         rec.thrust_sp_norm[r] = collective
         rec.power_W[r] = power
         rec.mission_item[r] = nav.mission_item
+        for i in range(3):
+            rec.velocity_ned_m_s[r, i] = vel[i]
+            rec.acceleration_sp_ned_m_s2[r, i] = acc_sp[i]
+            rec.torque_sp_norm[r, i] = torque_sp[i]
         if full_record:
             for i in range(3):
-                rec.velocity_ned_m_s[r, i] = vel[i]
                 rec.position_sp_ned_m[r, i] = pos_sp[i]
                 rec.velocity_sp_ned_m_s[r, i] = vel_sp[i]
-                rec.acceleration_sp_ned_m_s2[r, i] = acc_sp[i]
                 rec.thrust_sp_ned[r, i] = thr_sp[i]
-                rec.torque_sp_norm[r, i] = torque_sp[i]
                 rec.wind_ned_m_s[r, i] = st.wind_ned[i]
             for i in range(4):
                 rec.attitude_sp_wxyz[r, i] = q_sp[i]

@@ -55,9 +55,13 @@ FIELDS: dict[str, tuple[int, str]] = {
 # rules and the acoustic models read (the body rates, their setpoint and the motor commands for the
 # cost's rate and motor oscillation terms). A campaign's evaluations fly lean and the best and first
 # flights are flown again in full; the flight itself is the same either way.
-LEAN_FIELDS = ("t_s", "position_ned_m", "euler_rad", "mission_item", "thrust_sp_norm", "power_W",
-               "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm",
-               "rates_body_rad_s", "rates_sp_body_rad_s", "motor_cmd_norm")
+SCORED_FIELDS = ("t_s", "position_ned_m", "euler_rad", "mission_item", "thrust_sp_norm", "power_W",
+                 "quaternion_wxyz", "rotor_rpm", "rotor_thrust_N", "rotor_torque_Nm",
+                 "rates_body_rad_s", "rates_sp_body_rad_s", "motor_cmd_norm")
+# and what the readiness hovers read (tuner.verify.quick: the settle's velocity, the held collective's
+# acceleration setpoint, the rate breaks' torque setpoint): the quick check flies lean too, ~20 % less kernel
+# time a step than a full record, whose sensor columns (accelerometer, filtered gyro) it never reads.
+LEAN_FIELDS = SCORED_FIELDS + ("velocity_ned_m_s", "acceleration_sp_ned_m_s2", "torque_sp_norm")
 
 ROW_BYTES = 8 * sum(max(cols, 1) for cols, _ in FIELDS.values())  # float64 columns
 GROW_ROWS = 16384  # 8.7 MB per growth step

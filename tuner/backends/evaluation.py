@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from sitl.sim.record import LEAN_FIELDS
+from sitl.sim.record import SCORED_FIELDS as _SCORED
 from tuner.backends.base import EvalRequest, EvalResult, EvalSetup
 from tuner.scoring.cost import flight_cost
 from tuner.scoring.feasibility import AbortMonitor, abort_reason_for_end
@@ -79,7 +79,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
 
 # The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only
 # these, and an evaluation that returns no record flies only these (the vehicle's lean record).
-SCORED_FIELDS = LEAN_FIELDS
+SCORED_FIELDS = _SCORED
 
 
 # Every flight starts on the ground at the NED origin (sitl.sim.state.new_state; the MAVLink
