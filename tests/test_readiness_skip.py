@@ -287,3 +287,30 @@ class _Passes:
 
     def to_dict(self):
         return {"passed": True, "criteria": []}
+
+
+@pytest.mark.parametrize("name", ["zn", "growing"])
+def test_a_stopped_check_tells_what_the_whole_check_would_wherever_it_matters(name):
+    """GIVEN ZN (short of margin, flyable) and a set whose closed loop grows in the tail (deficit UNFLYABLE) while its
+    rate steps alone read ~280 (tests/data/tc1_growing_overshooting.params) WHEN checked with rooms on both sides of
+    their whole deficit and of UNFLYABLE (below it the rate steps go first, at or above it the identification
+    and the tail) THEN at or below the room it is the whole check, reading for reading, and above it the stopped
+    check is above the room too: the search sees the same whatever the order. Fails when the steps go first at a
+    room above UNFLYABLE (the growing set then stops on its ~280 where the whole check tells 10)."""
+    from tuner.verify import criteria as C
+    from tuner.verify.quick import UNFLYABLE, quick_margins
+    from conftest import CONFIGS, REPO
+    from sitl.params.store import read_params_file
+
+    crit = C.load_criteria(None)
+    params = (read_params_file(CONFIGS / "baselines" / "zn_paper_quad.params") if name == "zn"
+              else read_params_file(REPO / "tests" / "data" / "tc1_growing_overshooting.params"))
+    full = quick_margins(params, None, crit)
+    if name == "growing":
+        assert full.deficit == UNFLYABLE and "growing" in full.error
+    for room in (0.05, 0.5 * full.deficit, full.deficit + 0.01, 0.99 * UNFLYABLE, UNFLYABLE + 2.0, 300.0):
+        r = quick_margins(params, None, crit, deficit_above=room)
+        if full.deficit <= room:
+            assert r.to_dict() == full.to_dict(), room
+        else:
+            assert r.deficit > room, (room, r.to_dict())

@@ -205,3 +205,30 @@ def test_bad_criteria_name_the_key(bad, fragment):
     with pytest.raises(TunerError, match=None) as exc:
         load_criteria(bad)
     assert fragment in str(exc.value)
+
+
+def test_the_margins_unwrap_is_numpys_bit_for_bit():
+    """margins._unwrap (numpy.unwrap's operations without its generic checks, on the quick check's hot path) gives
+    numpy.unwrap's values exactly, steps of exactly +-pi included."""
+    from tuner.verify.margins import _unwrap
+
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 3, 30, 200):
+        for _ in range(50):
+            p = rng.uniform(-np.pi, np.pi, n) * rng.choice([1.0, 3.0])
+            if n > 2:
+                p[n // 2] = p[n // 2 - 1] + np.pi  # a step of exactly pi
+            assert _unwrap(p).tobytes() == np.unwrap(p).tobytes()
+
+
+def test_the_detrended_rms_is_the_least_squares_lines_residual():
+    """tuner.verify.quick._detrended_rms (a closed-form line) against numpy.polyfit's line."""
+    from tuner.verify.quick import _detrended_rms
+
+    rng = np.random.default_rng(4)
+    for n in (2, 5, 250, 751):
+        a = rng.normal(size=(n, 2)) * [1e-3, 2e-2] + np.outer(np.arange(n), [1e-4, -3e-5]) + [0.3, -0.1]
+        k = np.arange(n, dtype=float)
+        slope, offset = np.polyfit(k, a, 1)
+        ref = float(np.sqrt(np.mean((a - (np.outer(k, slope) + offset)) ** 2, axis=0)).max())
+        assert _detrended_rms(a) == pytest.approx(ref, rel=1e-9, abs=1e-15)

@@ -181,13 +181,14 @@ def _arm(sim) -> None:
 
 
 def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = HOVER_ALT_M,
-              chunk_s: float = 0.5, from_climb: bool = False):
+              chunk_s: float = 0.5, from_climb: bool = False, full_record: bool = True):
     """A Simulation of ``params`` settled in still-air hover at the hover point ``alt_m`` (m) up: from the
     converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else (or ``from_climb``) from its
-    own climb (``chunk_s`` a look). FlightFailed if it does not get there or does not settle."""
+    own climb (``chunk_s`` a look). FlightFailed if it does not get there or does not settle. ``full_record``
+    False: a lean record (sitl.sim.record.LEAN_FIELDS; the same flight)."""
     from sitl.sim.simulation import Simulation
 
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=True)
+    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
     sim.set_mission(hover_mission(alt_m))
     _arm(sim)
     start = (hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM and not from_climb
@@ -210,7 +211,7 @@ def takeoff_screen(params: dict, vehicle, alt_m: float = HOVER_ALT_M, max_climb_
     if not START_AT_EQUILIBRIUM:
         return  # the experiments themselves start from the climb
     try:
-        hover_sim(params, vehicle, max_climb_s, alt_m, chunk_s, from_climb=True)
+        hover_sim(params, vehicle, max_climb_s, alt_m, chunk_s, from_climb=True, full_record=False)
     except FlightFailed as exc:
         raise type(exc)(f"from its own takeoff: {exc}") from None
 

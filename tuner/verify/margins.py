@@ -46,21 +46,39 @@ class Margins:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
-def _crossings(x: np.ndarray, y: np.ndarray, level: float) -> list[tuple[float, int, float]]:
-    """(x where y crosses level, index i of the segment [i, i+1], fraction along it), linear in x."""
-    s = y - level
-    # vectorised (the quick check of a search calls this for every candidate); the same segments, in order
-    idx = np.flatnonzero((s[:-1] == 0.0) | (s[:-1] * s[1:] < 0.0))
+def _crossings(x: list, y: list, level: float) -> list[tuple[float, int, float]]:
+    """(x where y crosses level, index i of the segment [i, i+1], fraction along it), linear in x.
+
+    Plain floats in a Python loop: the quick check of a search calls this for every loop of every candidate,
+    on ~30 lines, where numpy's per-call cost is most of the time (the same IEEE arithmetic either way)."""
     out = []
-    for i in idx.tolist():
-        if s[i] == 0.0:
+    n = len(y)
+    for i in range(n - 1):
+        s0 = y[i] - level
+        if s0 == 0.0:
             out.append((x[i], i, 0.0))
-        else:
-            frac = s[i] / (s[i] - s[i + 1])
+            continue
+        s1 = y[i + 1] - level
+        if s0 * s1 < 0.0:
+            frac = s0 / (s0 - s1)
             out.append((x[i] + frac * (x[i + 1] - x[i]), i, frac))
-    if len(y) and s[-1] == 0.0:
-        out.append((x[-1], len(y) - 2, 1.0))
+    if n and y[-1] - level == 0.0:
+        out.append((x[-1], n - 2, 1.0))
     return out
+
+
+def _unwrap(p: np.ndarray) -> np.ndarray:
+    """numpy.unwrap(p) (period 2 pi, discont pi), the same operations without its generic checks."""
+    if len(p) < 2:
+        return p.copy()
+    dd = np.diff(p)
+    ddmod = np.mod(dd + np.pi, 2.0 * np.pi) - np.pi
+    np.copyto(ddmod, np.pi, where=(ddmod == -np.pi) & (dd > 0))
+    correct = ddmod - dd
+    np.copyto(correct, 0.0, where=np.abs(dd) < np.pi)
+    up = np.array(p, copy=True, dtype=float)
+    up[1:] = p[1:] + np.cumsum(correct)
+    return up
 
 
 def _wrap180(deg: float) -> float:
@@ -74,28 +92,31 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
     sensitivity out (nan: the search's quick check reads the margins and crossovers only)."""
     f = np.asarray(f_hz, dtype=float)
     L = np.asarray(response, dtype=complex)
-    keep = np.isfinite(L) & (f > 0) & (np.abs(L) > 0)  # |L| = 0: no dB value to interpolate
-    f, L = f[keep], L[keep]
+    absL = np.abs(L)
+    keep = np.isfinite(L) & (f > 0) & (absL > 0)  # |L| = 0: no dB value to interpolate
+    if not keep.all():
+        f, L, absL = f[keep], L[keep], absL[keep]
     if len(f) < 2:
         raise ValueError("margins: need at least two finite lines of the frequency response")
     lf = np.log(f)
-    mag = 20.0 * np.log10(np.abs(L))
-    ph = np.degrees(np.unwrap(np.angle(L)))
+    mag = 20.0 * np.log10(absL)
+    ph = np.degrees(_unwrap(np.angle(L)))
+    lfl, magl, phl = lf.tolist(), mag.tolist(), ph.tolist()
 
-    def at(i: int, frac: float, y: np.ndarray) -> float:
-        return float(y[i] + frac * (y[i + 1] - y[i]))
+    def at(i: int, frac: float, y: list) -> float:
+        return y[i] + frac * (y[i + 1] - y[i])
 
     pm, wc = math.inf, None
-    for x, i, frac in _crossings(lf, mag, 0.0):
-        m = _wrap180(180.0 + at(i, frac, ph))
+    for x, i, frac in _crossings(lfl, magl, 0.0):
+        m = _wrap180(180.0 + at(i, frac, phl))
         if m < pm:
             pm, wc = m, float(math.exp(x))
 
     gm, w180, gr = math.inf, None, None
-    lo, hi = math.floor((ph.min() - 180.0) / 360.0), math.ceil((ph.max() - 180.0) / 360.0)
+    lo, hi = math.floor((min(phl) - 180.0) / 360.0), math.ceil((max(phl) - 180.0) / 360.0)
     for k in range(int(lo), int(hi) + 1):
-        for x, i, frac in _crossings(lf, ph, 180.0 + 360.0 * k):
-            g = -at(i, frac, mag)
+        for x, i, frac in _crossings(lfl, phl, 180.0 + 360.0 * k):
+            g = -at(i, frac, magl)
             if g > 0.0:
                 if g < gm:
                     gm, w180 = g, float(math.exp(x))
@@ -112,4 +133,4 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
     return Margins(gain_margin_dB=gm, phase_crossover_hz=w180, phase_margin_deg=pm, crossover_hz=wc,
                    peak_sensitivity=ms, peak_sensitivity_hz=ms_hz,
                    gain_reduction_margin_dB=gr, f_min_hz=float(f[0]), f_max_hz=float(f[-1]),
-                   crossover_below_band=bool(wc is None and mag[0] < 0.0))
+                   crossover_below_band=bool(wc is None and magl[0] < 0.0))

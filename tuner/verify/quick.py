@@ -54,11 +54,12 @@ rate-step overshoot 25-63 %, extra-delay GM 2.8 dB). The limits are moved inward
 :data:`SEARCH_MARGIN`, so that a search converging onto the boundary lands inside tuner verify's.
 
 A search needs the deficit only as far as it decides something (tuner.campaign.readiness):
-``deficit_above`` stops the check once the deficit summed so far exceeds it (after the identification, then
-after each step), and a closed loop found growing in the tail ends the check there (it is unflyable
-whatever the rest reads). The rate steps are flown before the second identification (every experiment starts
-from the same snapshot, held setpoints included, so the order moves no reading), and a check flown to its end
-reads figure for figure what it read flown in the old order. Last, a check flown to its end screens the takeoff
+``deficit_above`` stops the check once the deficit summed so far exceeds it (after each experiment), and a
+closed loop found growing in the tail ends the check there (it is unflyable whatever the rest reads). Every
+experiment starts from the same snapshot (held setpoints included), so the order moves no reading and a check
+flown to its end reads figure for figure what it reads in any order. Where the bound is below UNFLYABLE the
+rate steps go first, then the identification, its margins, the tail and the low band; else the
+identification and the tail go first (why: :func:`quick_margins`). Last, a check flown to its end screens the takeoff
 (:func:`tuner.verify.flights.takeoff_screen`: the steady hover reached from the set's own climb, which the
 converged start does not test), ~4 ms of a full check's ~24 ms.
 """
@@ -220,12 +221,13 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
         return QuickResult(margins={}, deficit=UNFLYABLE, error=why)
 
     try:  # from the converged hover (flights.hover_equilibrium), as tuner verify's experiments start
-        sim = hover_sim(params, vehicle, max_climb_s=CLIMB_S, alt_m=HOVER_ALT_M, chunk_s=CLIMB_LOOK_S)
+        sim = hover_sim(params, vehicle, max_climb_s=CLIMB_S, alt_m=HOVER_ALT_M, chunk_s=CLIMB_LOOK_S,
+                        full_record=False)  # what it reads is in the lean record: the same flight, ~20 % faster
     except FlightFailed as exc:
         return fail(str(exc))
-    # The steps are flown last but from here: after the identification and the tail the roll/pitch steps
-    # overshoot 2-30 points more than tuner verify's from a fresh hover (measured; the yaw step does not
-    # change), from here they agree with it.
+    # The steps are flown from here, the settled hover before any excitation: after the identification and
+    # the tail the roll/pitch steps overshoot 2-30 points more than tuner verify's from a fresh hover
+    # (measured; the yaw step does not change), from here they agree with it.
     hover = sim.snapshot()
     hover_acc_sp = last_acc_sp(sim)
     window = min(sim.rows, int(round(JITTER_WINDOW_S / sim.dt_s)))
@@ -239,26 +241,28 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
         effective = _effective(params, vehicle)
     except TunerError as exc:  # outside PX4's range: the vehicle flies it, a readiness check does not pass it
         return fail(str(exc))
-    out = _identify(sim, crit, effective, PERIOD_STEPS)
-    if isinstance(out, str):
-        return fail(out)
-    margins, responses, lowest = out
-    sim.set_excitation(None)
-    sim.run(STEP_GAP_S)
-    growth = _free_growth(sim, jitter)
-    if sim.crashed:
-        return fail(growth)
-    if growth is not None:  # a growing closed loop is not flyable whatever its margins say: nothing more is flown
-        return QuickResult(margins=margins, deficit=UNFLYABLE, error=growth)
     flown_names = FLOWN_PERTURBED if sim.fp.substeps > 1 else ()
     # a flown break is measured as closely as the nominal ones (1-3 deg low on the x500): the nominal margin
     p_limits = {v: search_limits(C.limits_for(crit, v), SEARCH_MARGIN if v in flown_names else PERTURBED_SEARCH_MARGIN)
                 for v in PERTURBED}
     noise_limits = search_limits(C.limits_for(crit, NOISE_VEHICLE), PERTURBED_SEARCH_MARGIN)
     # Each experiment starts from the snapshot ``hover`` (its held setpoints and noise streams included), so
-    # the order they are flown in moves no reading. The deficit so far is summed as the readings come in:
-    # once it is above ``deficit_above`` the rest is not flown.
+    # the order they are flown in moves no reading: a check flown to its end reads figure for figure what it
+    # read in any order. The deficit so far is summed as the readings come in, and once it is above
+    # ``deficit_above`` the rest is not flown. A set found unflyable (a limit cycle, a growing tail, a crash)
+    # has the deficit UNFLYABLE whatever else it reads, so where ``deficit_above`` is at least UNFLYABLE, a
+    # check stopped on other readings could tell a value that one flown in another order would not: there
+    # the identification and the tail go first. Below it, any unflyable verdict is itself past the bound, and
+    # the cheap experiments go first, each where it most often decides a stopped check (the rate steps, ~600
+    # control steps: a third of test case 3's checks then fly no identification; the margins before the tail):
+    # ~4100 control steps a check of test case 3's 234 against ~4600, and the search is the same, candidate for
+    # candidate (tests/test_verify_quick.py).
+    cheap_first = deficit_above is not None and deficit_above < UNFLYABLE
     known = 0.0
+    steps: dict = {}
+    factored: dict = {}
+    margins: dict = {}
+    covered = False
 
     def stop() -> bool:
         return deficit_above is not None and known > deficit_above
@@ -279,26 +283,51 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
         known += deficit_of(margins, limits) + sum(deficit_of(factored[v], p_limits[v]) for v in factored)
         return partial() if stop() else None
 
+    def rate_steps() -> QuickResult | None:
+        """The rate steps, their overshoot deficits added; the result where they end the check, else None."""
+        nonlocal known
+        with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim), hover_acc_sp)) as flights:
+            for v, loop, figures in flights:
+                if figures is None:
+                    return fail(f"crashed during the rate steps ({sim.crash_reason})")
+                steps.setdefault(v, {})[loop] = figures
+                lim = limits if v == "nominal" else noise_limits if v == NOISE_VEHICLE else p_limits[v]
+                known += overshoot_deficit({loop: figures}, lim)
+                if stop():
+                    return partial()
+        return None
+
+    if cheap_first:
+        if (done := rate_steps()) is not None:
+            return done
+        sim.restore(hover)
+    out = _identify(sim, crit, effective, PERIOD_STEPS)
+    if isinstance(out, str):
+        return fail(out)
+    margins, responses, lowest = out
+    sim.set_excitation(None)
     # Every loop's crossovers above its second line: else the lines are too coarse there (or the gain
     # crossover is below them all) and the identification is flown again from the hover, lines
     # LOW_BAND_FACTOR x denser (after the tail: 60 s of 0.05-Hz excitation leaves the vehicle drifting
     # back to its hover point, which the tail's growth test would read as a sustained oscillation).
-    steps: dict = {}
-    factored: dict = {}
     covered = all(_covered(margins[lp], lowest[lp]) for lp in margins)
-    if covered and (done := take_margins()) is not None:
+    if cheap_first and covered and (done := take_margins()) is not None:
         return done
-    # The steps before the second identification: they are a tenth of its cost, and a search's stopped checks
-    # are often decided by them alone (test case 3: 50 of 91 that fly the second pass).
-    with contextlib.closing(_rate_steps(sim, crit, hover, _noisy(sim), hover_acc_sp)) as flights:
-        for v, loop, figures in flights:
-            if figures is None:
-                return fail(f"crashed during the rate steps ({sim.crash_reason})")
-            steps.setdefault(v, {})[loop] = figures
-            lim = limits if v == "nominal" else noise_limits if v == NOISE_VEHICLE else p_limits[v]
-            known += overshoot_deficit({loop: figures}, lim)
-            if stop():
-                return partial()
+    # The unexcited tail, flown on from the identification's end: a growing closed loop is not flyable
+    # whatever its margins say (nothing more is flown).
+    sim.run(STEP_GAP_S)
+    growth = _free_growth(sim, jitter)
+    if sim.crashed:
+        return fail(growth)
+    if growth is not None:
+        return QuickResult(margins=margins, deficit=UNFLYABLE, error=growth)
+    if not cheap_first:
+        if covered and (done := take_margins()) is not None:
+            return done
+        # the steps before the second identification: a tenth of its cost, and a search's stopped checks are
+        # often decided by them alone
+        if (done := rate_steps()) is not None:
+            return done
     if not covered:
         sim.restore(hover)
         out = _identify(sim, crit, effective, PERIOD_STEPS * LOW_BAND_FACTOR)
@@ -480,9 +509,11 @@ def _noisy(sim) -> bool:
 
 def _detrended_rms(a: np.ndarray) -> float:
     """Largest per-column RMS about a straight line (the slow drift back to the hover point is not an oscillation)."""
-    k = np.arange(len(a), dtype=float)
-    slope, offset = np.polyfit(k, a, 1)
-    a = a - (np.outer(k, slope) + offset)
+    n = len(a)
+    k = np.arange(n, dtype=float) - 0.5 * (n - 1)  # centred: the least-squares line in closed form
+    a = a - a.mean(axis=0)
+    slope = (k @ a) / (k @ k) if n > 1 else np.zeros(a.shape[1])
+    a = a - np.outer(k, slope)
     return float(np.sqrt(np.mean(a ** 2, axis=0)).max())
 
 
