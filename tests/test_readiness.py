@@ -451,3 +451,34 @@ def test_the_quietest_point_is_the_lowest_validated_loudness_that_passes(tmp_pat
     row = val["sets"][str(quiet)]["comparison"]["lamax_max_dBA"]
     assert row["statistic"] == "hodges_lehmann"  # a maximum over receivers: the robust statistic
     assert str(quiet) in summary["validation"]["sets"]
+
+
+def test_the_baselines_held_out_flights_are_under_way_while_the_candidates_are_verified(tmp_path, monkeypatch):
+    """GIVEN a single-objective campaign with validation WHEN it recommends THEN the baseline's held-out flights
+    are submitted before the first tuner verify call (they need nothing from it, and fly on the validation
+    backend's thread meanwhile), the chosen set's after the last; validation.json as before (one set, every seed)."""
+    import tuner.campaign.validation as V
+
+    events = []
+    submit = V.Flights.submit
+
+    def logged(self, label, params):
+        events.append(("submit", label))
+        return submit(self, label, params)
+
+    monkeypatch.setattr(V.Flights, "submit", logged)
+    run = tmp_path / "run"
+    inner = Verifier(run, lambda p, h: False)
+
+    def verifier(params, **kw):
+        events.append(("verify", None))
+        return inner(params, **kw)
+
+    summary = run_campaign(campaign(tmp_path, "validation: {seeds: {first: 500, count: 6}}\n", budget=4,
+                                    wind="true"), run, verifier)
+    i = summary["best"]["index"]
+    kinds = [k for k, _ in events]
+    assert events[0] == ("submit", "baseline") and "verify" in kinds
+    assert events.index(("submit", f"#{i}")) > max(j for j, k in enumerate(kinds) if k == "verify")
+    val = json.loads((run / "validation.json").read_text())
+    assert list(val["sets"]) == [str(i)] and len(val["baseline"]["per_seed"]) == 6

@@ -100,20 +100,33 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
     out = {"chosen_on": "training", "quietest": None}
 
     if tracker is None:
-        order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
-                 else single_objective_order(history))
-        best_cost = order[0] if order else None
-        if checker is not None:
-            chosen = checker.first_passing(order, "best")
-        else:
-            chosen = best_cost if not verify_on else None
-        if chosen is not None:
-            roles[chosen["index"]] = ["best"]
-        elif best_cost is not None:
-            roles[best_cost["index"]] = ["best (unverified)"]
-        if validate_on and roles:
-            by_index = {e["index"]: e for e in order}
-            validation = validate_sets(cfg, {i: by_index[i] for i in roles}, roles, backend_factory=backend_factory)
+        # The baseline's held-out flights do not depend on which set is chosen: they fly (on the validation
+        # backend's thread, kernels without the GIL) while this thread checks the candidates.
+        flights = None
+        if validate_on and single_objective_order(history):
+            from tuner.campaign.validation import Flights, baseline_params
+
+            flights = Flights(cfg, 1, backend_factory=backend_factory)
+        try:
+            if flights is not None:
+                flights.submit("baseline", baseline_params(cfg)[0])
+            order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
+                     else single_objective_order(history))
+            best_cost = order[0] if order else None
+            if checker is not None:
+                chosen = checker.first_passing(order, "best")
+            else:
+                chosen = best_cost if not verify_on else None
+            if chosen is not None:
+                roles[chosen["index"]] = ["best"]
+            elif best_cost is not None:
+                roles[best_cost["index"]] = ["best (unverified)"]
+            if validate_on and roles:
+                by_index = {e["index"]: e for e in order}
+                validation = validate_sets(cfg, {i: by_index[i] for i in roles}, roles, flights=flights)
+        finally:
+            if flights is not None:
+                flights.close()
         unverified = best_cost
     else:
         from tuner.objectives.spec import front_of

@@ -171,49 +171,97 @@ def _receivers(cfg, names) -> tuple[str, ...]:
     return tuple(k for k in RECEIVER_TERMS if k in names)
 
 
+class Flights:
+    """The held-out flights of one validation: the baseline and the sets on the held-out seeds, submitted as each
+    set becomes known and collected at the end (:meth:`results`). A single-objective recommendation submits the
+    baseline's before it verifies its candidates (tuner.campaign.recommend): the two need each other's nothing,
+    and the flights run on a thread of their own (the local backend's one worker) while this one verifies."""
+
+    def __init__(self, cfg, n_sets: int, *, backend_factory=None) -> None:
+        from dataclasses import replace
+
+        from tuner.backends import make_backend
+        from tuner.backends.base import EvalSetup
+
+        self.names = value_names(cfg)
+        self.seeds = seeds_of(cfg)
+        mission = copy.deepcopy(cfg.validation.get("mission") or cfg.mission)
+        spec = replace(cfg.cost(), receivers=_receivers(cfg, self.names))
+        setup = EvalSetup(mission=mission, cost=spec, seed=self.seeds[0], wind=True, vehicle=cfg.vehicle,
+                          fixed_params=dict(cfg.fixed_params))
+        backend_name = cfg.backend if cfg.backend in ("local", "ray") else "local"  # a per-request seed is needed
+        # Starting the local backend's worker processes costs ~2.5 s here (measured: 20 validation flights
+        # of the unseen mission with receivers, 1.3-1.4 s in this process, 2.7-3.7 s over 2 fresh workers):
+        # a validation of up to IN_PROCESS_FLIGHTS flights is flown in this process.
+        flights = (n_sets + 1) * len(self.seeds)
+        workers = 1 if backend_name == "local" and flights <= IN_PROCESS_FLIGHTS else cfg.workers
+        make = backend_factory or (lambda s: make_backend(backend_name, s, workers=workers,
+                                                          connect=cfg.connect if backend_name == "ray" else None))
+        self._backend = make(setup)
+        self._backend.__enter__()
+        self._futures: dict[str, list] = {}
+
+    def submit(self, label: str, params: dict) -> None:
+        """Start ``label``'s flights on every held-out seed (once: a label submitted again is not flown again)."""
+        from tuner.backends.base import EvalRequest
+
+        if label in self._futures:
+            return
+        n = len(self._futures)  # the request index: the label's place, the baseline first
+        self._futures[label] = [self._backend.submit(EvalRequest(n, dict(params), seed=s)) for s in self.seeds]
+
+    def results(self) -> dict:
+        """{label: [{name: value} per seed]} of everything submitted (waits for the flights)."""
+        from tuner.objectives.spec import objective_values
+
+        out: dict[str, list] = {}
+        for label, futures in self._futures.items():
+            rows = []
+            for fut in futures:
+                res = fut.result()
+                rows.append(objective_values(res.cost if res.ok else math.nan, res.raw if res.ok else {},
+                                             res.metrics, self.names + ["completed"]))
+            out[label] = rows
+        return out
+
+    def close(self) -> None:
+        for futures in self._futures.values():
+            for fut in futures:
+                fut.cancel()  # not started yet: not flown (an interrupted recommendation)
+        self._backend.__exit__(None, None, None)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def fly(cfg, sets: dict[str, dict], *, backend_factory=None) -> dict:
     """Fly ``sets`` (label -> request params) and the baseline on the held-out seeds; per-seed values.
 
     Returns {label: [ {name: value} per seed ]}, the baseline under label ``"baseline"``.
     """
-    from dataclasses import replace
-
-    from tuner.backends import make_backend
-    from tuner.backends.base import EvalRequest, EvalSetup
-    from tuner.objectives.spec import objective_values
-
-    names = value_names(cfg)
-    seeds = seeds_of(cfg)
-    mission = copy.deepcopy(cfg.validation.get("mission") or cfg.mission)
-    spec = replace(cfg.cost(), receivers=_receivers(cfg, names))
-    setup = EvalSetup(mission=mission, cost=spec, seed=seeds[0], wind=True, vehicle=cfg.vehicle,
-                      fixed_params=dict(cfg.fixed_params))
-    labels = list(sets)
-    backend_name = cfg.backend if cfg.backend in ("local", "ray") else "local"  # a per-request seed is needed
-    # Starting the local backend's worker processes costs ~2.5 s here (measured: 20 validation flights
-    # of the unseen mission with receivers, 1.3-1.4 s in this process, 2.7-3.7 s over 2 fresh workers):
-    # a validation of up to IN_PROCESS_FLIGHTS flights is flown in this process.
-    workers = 1 if backend_name == "local" and len(labels) * len(seeds) <= IN_PROCESS_FLIGHTS else cfg.workers
-    make = backend_factory or (lambda s: make_backend(backend_name, s, workers=workers,
-                                                      connect=cfg.connect if backend_name == "ray" else None))
-    out: dict[str, list] = {}
-    with make(setup) as backend:
-        futures = {(label, k): backend.submit(EvalRequest(n, dict(sets[label]), seed=s))
-                   for n, label in enumerate(labels) for k, s in enumerate(seeds)}
-        for (label, k), fut in futures.items():
-            res = fut.result()
-            out.setdefault(label, [None] * len(seeds))[k] = objective_values(
-                res.cost if res.ok else math.nan, res.raw if res.ok else {}, res.metrics, names + ["completed"])
-    return out
+    with Flights(cfg, len(sets) - ("baseline" in sets), backend_factory=backend_factory) as flights:
+        for label, params in sets.items():
+            flights.submit(label, params)
+        return flights.results()
 
 
-def validate_sets(cfg, entries: dict[int, dict], roles: dict[int, list[str]], *, backend_factory=None) -> dict:
-    """validation.json's content for history ``entries`` (index -> entry) against the baseline."""
+def validate_sets(cfg, entries: dict[int, dict], roles: dict[int, list[str]], *, backend_factory=None,
+                  flights: Flights | None = None) -> dict:
+    """validation.json's content for history ``entries`` (index -> entry) against the baseline; ``flights``: a
+    :class:`Flights` already under way (the baseline's submitted), else one of its own."""
     from tuner.objectives.paired_stats import compare
 
     base, base_source = baseline_params(cfg)
     sets = {"baseline": base} | {f"#{i}": e["params"] for i, e in entries.items()}
-    flown = fly(cfg, sets, backend_factory=backend_factory)
+    if flights is None:
+        flown = fly(cfg, sets, backend_factory=backend_factory)
+    else:
+        for label, params in sets.items():
+            flights.submit(label, params)
+        flown = flights.results()
     names = value_names(cfg)
     b = flown["baseline"]
     out = {"mission": (cfg.validation.get("mission") or cfg.mission).get("name", ""),
