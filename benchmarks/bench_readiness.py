@@ -16,8 +16,13 @@ another campaign (test case 3: ``configs/campaigns/testcase3_warm_turbulence.yam
 ``--backend local`` the in-process backend. ``--scatter``: afterwards, the last with-rule run's
 validation (seed-to-seed scatter of the baseline and the recommended set, and each paired difference).
 
+``--concurrent``: each round's two campaigns side by side (each with half the host), so that the host's own drift
+(identical work moves by up to ~2x here from one minute to the next) falls on both at once: then the CPU ratio is
+the figure (the wall times are not comparable: the run that ends first leaves the whole host to the other).
+Also printed: the fastest run of each kind against the other's (the least disturbed).
+
 Run: .venv/bin/python benchmarks/bench_readiness.py [--config FILE] [--backend local] [--budget N]
-     [--rounds N] [--scatter] [--out DIR]
+     [--rounds N] [--concurrent] [--scatter] [--out DIR]
 """
 from __future__ import annotations
 
@@ -55,16 +60,55 @@ def cpu_s() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def fly(args, run: Path, rule: bool) -> dict:
-    """One campaign to its end in a process of its own, as a `tuner run` is (cold imports and kernel loads,
-    its own worker processes): its times, and with the rule its quick checks and tuner verify calls."""
-    import subprocess
+def _command(args, run: Path, rule: bool) -> list[str]:
     import sys
 
     cmd = [sys.executable, str(Path(__file__).resolve()), "--one", "--config", args.config, "--out", str(run)]
     cmd += ["--rule"] if rule else []
     cmd += ["--backend", args.backend] if args.backend else []
     cmd += ["--budget", str(args.budget)] if args.budget else []
+    return cmd
+
+
+def fly_pair(args, base: Path, k: int) -> dict:
+    """``--concurrent``: the two campaigns of round ``k`` started together, side by side, so that whatever the
+    host does to its speed meanwhile it does to both (each has half the machine): {rule: run}, each run's CPU
+    its own (the process and its workers, measured in it)."""
+    import subprocess
+
+    runs, procs = {}, {}
+    for rule in (True, False):
+        run = base / f"round{k + 1}-{'with' if rule else 'without'}"
+        base.mkdir(parents=True, exist_ok=True)
+        out, err = open(f"{run}.out", "w+"), open(f"{run}.err", "w+")  # files: a full pipe would stall a child
+        procs[rule] = (run, time.perf_counter(), subprocess.Popen(_command(args, run, rule), stdout=out, stderr=err,
+                                                                   text=True), out, err)
+    load = os.getloadavg()[0]
+    ended: dict = {}
+    while len(ended) < len(procs):  # each one's own end (the pipes hold a run's few lines)
+        for rule, (_, _, p, _, _) in procs.items():
+            if rule not in ended and p.poll() is not None:
+                ended[rule] = time.perf_counter()
+        time.sleep(0.01)
+    for rule, (run, t0, p, out_f, err_f) in procs.items():
+        out_f.seek(0)
+        err_f.seek(0)
+        out, err = out_f.read(), err_f.read()
+        out_f.close()
+        err_f.close()
+        if p.returncode != 0:
+            raise SystemExit(f"bench_readiness: the campaign failed ({' '.join(p.args)}):\n{err[-2000:]}")
+        r = json.loads(out.strip().splitlines()[-1])
+        runs[rule] = r | {"load": load, "command_s": ended[rule] - t0, "cpu_s": r["own_cpu_s"], "run": run}
+    return runs
+
+
+def fly(args, run: Path, rule: bool) -> dict:
+    """One campaign to its end in a process of its own, as a `tuner run` is (cold imports and kernel loads,
+    its own worker processes): its times, and with the rule its quick checks and tuner verify calls."""
+    import subprocess
+
+    cmd = _command(args, run, rule)
     load = os.getloadavg()[0]
     cpu0 = cpu_s()
     t0 = time.perf_counter()
@@ -89,7 +133,7 @@ def fly_here(cfg, run: Path, rule: bool) -> dict:
             "evaluations": summary["evaluations"], "verify_s": verifier.seconds,
             "quick_s": quick, "skipped": sum(1 for e in hist if (e.get("readiness") or {}).get("skipped")),
             "stopped": sum(1 for e in hist if (e.get("readiness") or {}).get("partial")),
-            "message": (summary.get("readiness") or {}).get("message")}
+            "message": (summary.get("readiness") or {}).get("message"), "own_cpu_s": cpu_s()}
 
 
 def line(r: dict) -> str:
@@ -137,6 +181,8 @@ def main() -> None:
     ap.add_argument("--budget", type=int, help="override the campaign's budget (evaluations)")
     ap.add_argument("--rounds", type=int, default=2, help="alternated with/without pairs (default 2)")
     ap.add_argument("--scatter", action="store_true", help="print the last with-rule run's validation scatter")
+    ap.add_argument("--concurrent", action="store_true",
+                    help="fly each round's two campaigns side by side (half the host each), not one after the other")
     ap.add_argument("--out", help="keep the runs under this directory (default: a temporary one)")
     ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # one run here (--out its directory)
     ap.add_argument("--rule", action="store_true", help=argparse.SUPPRESS)
@@ -153,20 +199,26 @@ def main() -> None:
     if not cfg.verify.get("enabled"):
         raise SystemExit(f"{args.config}: verify: false, nothing to compare")
     print(f"{cfg.name}: budget {cfg.budget_evaluations} evaluations on {cfg.backend} with {cfg.workers} workers, "
-          f"{args.rounds} alternated rounds (overhead = with / without - 1, search + recommendation)")
-    overheads, cpu_over, last_with = [], [], None
+          f"{args.rounds} {'concurrent' if args.concurrent else 'alternated'} rounds (overhead = with / without - 1, "
+          f"search + recommendation)")
+    overheads, cpu_over, last_with, kinds = [], [], None, {True: [], False: []}
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(args.out) if args.out else Path(tmp)
         for k in range(args.rounds):
-            order = (True, False) if k % 2 == 0 else (False, True)
-            runs = {}
+            order = (True, False) if k % 2 == 0 or args.concurrent else (False, True)
+            if args.concurrent:
+                runs = fly_pair(args, base, k)
+            else:
+                runs = {}
+                for rule in order:
+                    runs[rule] = fly(args, base / f"round{k + 1}-{'with' if rule else 'without'}", rule)
             for rule in order:
-                runs[rule] = fly(args, base / f"round{k + 1}-{'with' if rule else 'without'}", rule)
+                kinds[rule].append(runs[rule])
             w, wo = runs[True], runs[False]
             over = (w["search_s"] + w["recommend_s"]) / (wo["search_s"] + wo["recommend_s"]) - 1.0
             overheads.append(over)
             cpu_over.append(w["cpu_s"] / wo["cpu_s"] - 1.0)
-            print(f"round {k + 1} ({'with first' if order[0] else 'without first'}):")
+            print(f"round {k + 1} ({'side by side' if args.concurrent else 'with first' if order[0] else 'without first'}):")
             for rule in order:
                 print(line(runs[rule]))
             print(f"  overhead {100 * over:+.1f} % (search alone {100 * (w['search_s'] / wo['search_s'] - 1):+.1f} %, "
@@ -177,6 +229,10 @@ def main() -> None:
               f"(rounds: {', '.join(f'{100 * o:+.1f}' for o in overheads)} %; target <= 15 %); CPU (the whole "
               f"command, workers and vehicles included: what a machine to itself would wait for) "
               f"{100 * statistics.median(cpu_over):+.1f} % ({', '.join(f'{100 * o:+.1f}' for o in cpu_over)} %)")
+        fastest = {r: min(x["search_s"] + x["recommend_s"] for x in kinds[r]) for r in kinds}
+        least = {r: min(x["cpu_s"] for x in kinds[r]) for r in kinds}
+        print(f"fastest run of each kind (the least disturbed): {100 * (fastest[True] / fastest[False] - 1):+.1f} % wall "
+              f"({fastest[True]:.2f} against {fastest[False]:.2f} s), {100 * (least[True] / least[False] - 1):+.1f} % CPU")
         if args.scatter and last_with is not None:
             scatter(last_with)
 
