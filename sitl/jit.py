@@ -29,15 +29,19 @@ __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 _KERNELS: list = []  # every AotKernel and AotIntrinsic made in this process
 _LOCK = threading.Lock()
 _FALLEN_BACK = False
-HELD_TUPLES = 8  # tuples whose keys a kernel remembers per argument position, each under HELD_BYTES
+HELD_TUPLES = 8  # tuples whose keys a kernel remembers per argument position (one, of over HELD_BYTES)
 HELD_BYTES = 1 << 20
 
 
-def _nbytes(x) -> int:
-    """Bytes of the arrays of a (nested) tuple."""
-    if isinstance(x, tuple):
-        return sum(_nbytes(v) for v in x)
-    return int(getattr(x, "nbytes", 0))
+def _large(x: tuple) -> bool:
+    """Whether the tuple's own arrays (not those of tuples inside it) hold more than HELD_BYTES: a record's
+    buffers are one such tuple; the state and constants hold nested tuples of small arrays."""
+    total = 0
+    for v in x:
+        total += getattr(v, "nbytes", 0) if not isinstance(v, tuple) else 0
+        if total > HELD_BYTES:
+            return True
+    return False
 
 
 def _load_aot():
@@ -99,13 +103,13 @@ class AotKernel:
                     parts.append(got[1])
                     continue
                 k = type_key(a)
-                if len(h) >= HELD_TUPLES or (h and _nbytes(a) > HELD_BYTES):
+                if h and _large(a):
+                    h.clear()  # a large one (a flight record's buffers) is held alone, as the last
+                elif len(h) >= HELD_TUPLES:
                     try:  # the oldest out (another thread may have taken it)
                         h.pop(next(iter(h)), None)
                     except (StopIteration, RuntimeError):
                         pass
-                    if _nbytes(a) > HELD_BYTES:
-                        h.clear()  # a large one (a flight record's buffers) is held alone, as the last
                 h[id(a)] = (a, k)  # the tuple itself is held, so its id names no other while it is here
                 parts.append(k)
             else:

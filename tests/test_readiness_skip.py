@@ -215,8 +215,10 @@ class _Scrambled:
             with self.lock:
                 if not self.out:
                     continue
-                if self.rng is not None and len(self.out) < self.workers and idle < 20:
-                    idle += 1  # give the loop ~6 ms to send another, so there is a choice
+                if self.rng is not None and len(self.out) < self.workers and idle < 200:
+                    # give the loop ~60 ms to send another, so there is a choice (the flights release the GIL,
+                    # so this thread wakes while one is flown: a shorter wait mostly found one out)
+                    idle += 1
                     continue
                 idle = 0
                 k = 0 if self.rng is None else self.rng.randrange(len(self.out))

@@ -190,6 +190,12 @@ class Simulation:
             start = int(nav_field(self.state.nav, "steps")) if start_step is None else int(start_step)
             table = np.zeros((start + sig.shape[0], EXCITATION_COLUMNS))
             table[start:] = sig
+        held = self.state.excitation
+        if held.shape == table.shape and held.flags.writeable:
+            # into the table the state holds: the state tuple is kept (a rebuilt one is keyed afresh by the
+            # AOT dispatch, ~0.1 ms; a readiness check sets one per experiment, mostly of the same shape)
+            held[...] = table
+            return
         self.state = self.state._replace(excitation=table)
 
     def snapshot(self) -> "Snapshot":

@@ -583,11 +583,16 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
     t = np.r_[0.0, np.arange(1, n + 1) * sim.dt_s]
     nominal_bp = sim.bp
 
+    constants: dict = {}  # vehicle -> its (fp, bp), built once: a rebuilt tuple is keyed afresh by the dispatch
+
     def fly(v: str, axis: int | None) -> np.ndarray | None:
         sim.restore(snap)
         hold_collective(sim, held_acc_sp)
-        sim.fp = _perturbed_fp(sim, acro, v)
-        sim.bp = _perturbed_bp(nominal_bp, v)
+        if v not in constants:
+            constants[v] = (_perturbed_fp(sim, acro, v), _perturbed_bp(nominal_bp, v))
+        elif constants[v][0].loop_delay_steps != acro.loop_delay_steps:
+            sim.state.u_delay[:] = sim.state.u  # as _perturbed_fp primes it: the hover's commands, not zeros
+        sim.fp, sim.bp = constants[v]
         table = np.zeros((n, EXCITATION_COLUMNS))
         if axis is not None:
             table[:, 3 + axis] = amp
