@@ -77,15 +77,15 @@ def fly_pair(args, base: Path, k: int) -> dict:
     import subprocess
 
     runs, procs = {}, {}
+    base.mkdir(parents=True, exist_ok=True)
     for rule in (True, False):
         run = base / f"round{k + 1}-{'with' if rule else 'without'}"
-        base.mkdir(parents=True, exist_ok=True)
         out, err = open(f"{run}.out", "w+"), open(f"{run}.err", "w+")  # files: a full pipe would stall a child
         procs[rule] = (run, time.perf_counter(), subprocess.Popen(_command(args, run, rule), stdout=out, stderr=err,
                                                                    text=True), out, err)
     load = os.getloadavg()[0]
     ended: dict = {}
-    while len(ended) < len(procs):  # each one's own end (the pipes hold a run's few lines)
+    while len(ended) < len(procs):  # each one's own end
         for rule, (_, _, p, _, _) in procs.items():
             if rule not in ended and p.poll() is not None:
                 ended[rule] = time.perf_counter()

@@ -38,7 +38,7 @@ def _large(x: tuple) -> bool:
     buffers are one such tuple; the state and constants hold nested tuples of small arrays."""
     total = 0
     for v in x:
-        total += getattr(v, "nbytes", 0) if not isinstance(v, tuple) else 0
+        total += getattr(v, "nbytes", 0)  # a nested tuple has none
         if total > HELD_BYTES:
             return True
     return False

@@ -23,7 +23,9 @@ import time
 
 import numpy as np
 
-from sitl.sim.record import SCORED_FIELDS as _SCORED
+# The record arrays the abort rules and score_flight read (re-exported): a backend that fetches records may fetch
+# only these; an evaluation that returns no record flies the vehicle's lean record (these and a few more).
+from sitl.sim.record import SCORED_FIELDS  # noqa: F401
 from tuner.backends.base import EvalRequest, EvalResult, EvalSetup
 from tuner.scoring.cost import flight_cost
 from tuner.scoring.feasibility import AbortMonitor, abort_reason_for_end
@@ -35,7 +37,7 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     """Fly ``mission`` with ``params``; return (record, abort_reason or None).
 
     ``abort``: an :class:`~tuner.scoring.feasibility.AbortSpec` (None or disabled: fly to the end).
-    ``full_record`` False: the record holds only :data:`SCORED_FIELDS` (same flight, same cost).
+    ``full_record`` False: the lean record (:data:`SCORED_FIELDS` and a few more; same flight, same cost).
     ``vehicle_params``: a whole PX4 file (:class:`~sitl.params.px4_file.Px4ParamsFile`) the vehicle boots
     with, under ``params``.
     The record's meta gains ``time_limit_s`` and, when aborted, ``abort_reason``; its
@@ -75,11 +77,6 @@ def fly_mission(mission, params: dict, *, seed: int, wind: bool, vehicle=None, a
     else:
         sim.step(n_total)
     return _conclude(sim.record(copy=False), monitor, cut, m.time_limit_s)  # this vehicle flies no more
-
-
-# The record arrays the abort rules and score_flight read: a backend that fetches records may fetch only
-# these, and an evaluation that returns no record flies only these (the vehicle's lean record).
-SCORED_FIELDS = _SCORED
 
 
 # Every flight starts on the ground at the NED origin (sitl.sim.state.new_state; the MAVLink

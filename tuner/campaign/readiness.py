@@ -6,8 +6,8 @@ after it, the full check on the best few.** The full ``tuner verify`` (six vehic
 (:mod:`tuner.verify.quick`: the five loop breaks in one ~26-s hover and the rate steps, on the nominal
 vehicle and on the two perturbed ones tuner verify failed the noise front on, extra_delay and motor_tau_x1.5;
 ~14 ms of CPU against a ~44-ms flight on test case 3, benchmarks/bench_check_vs_flight.py; flown by the local
-backend's workers beside each flight) is the affordable one. Its deficit (how far the margins and the rate-step overshoots are short of the limits,
-nominal and perturbed, a little inside them)
+backend's workers beside each flight) is the affordable one. Its deficit (how far the margins and the
+rate-step overshoots are short of the limits, nominal and perturbed, a little inside them)
 is told to single-objective optimizers as ``cost * (1 + penalty * deficit)`` (``verify.penalty``,
 default 10; the history keeps ``cost``, ``readiness`` and ``penalised_cost`` apart), and is the
 violation of a multi-objective campaign's ``flyable`` constraint. ``verify.search_constraint: false``

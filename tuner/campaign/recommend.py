@@ -13,6 +13,7 @@ Nothing here runs for an interrupted session: the best so far stays ``best_unver
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -102,14 +103,10 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
     if tracker is None:
         # The baseline's held-out flights do not depend on which set is chosen: they fly (on the validation
         # backend's thread, kernels without the GIL) while this thread checks the candidates.
-        flights = None
-        if validate_on and single_objective_order(history):
-            from tuner.campaign.validation import Flights, baseline_params
+        from tuner.campaign.validation import Flights
 
-            flights = Flights(cfg, 1, backend_factory=backend_factory)
-        try:
-            if flights is not None:
-                flights.submit("baseline", baseline_params(cfg)[0])
+        under_way = validate_on and bool(single_objective_order(history))
+        with Flights(cfg, 1, backend_factory=backend_factory) if under_way else contextlib.nullcontext() as flights:
             order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
                      else single_objective_order(history))
             best_cost = order[0] if order else None
@@ -124,9 +121,6 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
             if validate_on and roles:
                 by_index = {e["index"]: e for e in order}
                 validation = validate_sets(cfg, {i: by_index[i] for i in roles}, roles, flights=flights)
-        finally:
-            if flights is not None:
-                flights.close()
         unverified = best_cost
     else:
         from tuner.objectives.spec import front_of

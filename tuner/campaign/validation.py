@@ -21,6 +21,7 @@ result is ``validation.json`` in the run directory.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 import os
@@ -172,10 +173,11 @@ def _receivers(cfg, names) -> tuple[str, ...]:
 
 
 class Flights:
-    """The held-out flights of one validation: the baseline and the sets on the held-out seeds, submitted as each
-    set becomes known and collected at the end (:meth:`results`). A single-objective recommendation submits the
-    baseline's before it verifies its candidates (tuner.campaign.recommend): the two need each other's nothing,
-    and the flights run on a thread of their own (the local backend's one worker) while this one verifies."""
+    """The held-out flights of one validation on the held-out seeds: the baseline's, submitted at once, then each
+    set's as it becomes known (:meth:`submit`), collected at the end (:meth:`results`). A single-objective
+    recommendation opens it before it verifies its candidates (tuner.campaign.recommend): the baseline needs
+    nothing from that, and its flights run on a thread of their own (the local backend's one worker) meanwhile.
+    ``n_sets``: how many sets will be submitted (the backend is sized for them)."""
 
     def __init__(self, cfg, n_sets: int, *, backend_factory=None) -> None:
         from dataclasses import replace
@@ -200,13 +202,13 @@ class Flights:
         self._backend = make(setup)
         self._backend.__enter__()
         self._futures: dict[str, list] = {}
+        self.baseline, self.baseline_source = baseline_params(cfg)
+        self.submit("baseline", self.baseline)
 
     def submit(self, label: str, params: dict) -> None:
-        """Start ``label``'s flights on every held-out seed (once: a label submitted again is not flown again)."""
+        """Start ``label``'s flights on every held-out seed."""
         from tuner.backends.base import EvalRequest
 
-        if label in self._futures:
-            return
         n = len(self._futures)  # the request index: the label's place, the baseline first
         self._futures[label] = [self._backend.submit(EvalRequest(n, dict(params), seed=s)) for s in self.seeds]
 
@@ -237,31 +239,18 @@ class Flights:
         self.close()
 
 
-def fly(cfg, sets: dict[str, dict], *, backend_factory=None) -> dict:
-    """Fly ``sets`` (label -> request params) and the baseline on the held-out seeds; per-seed values.
-
-    Returns {label: [ {name: value} per seed ]}, the baseline under label ``"baseline"``.
-    """
-    with Flights(cfg, len(sets) - ("baseline" in sets), backend_factory=backend_factory) as flights:
-        for label, params in sets.items():
-            flights.submit(label, params)
-        return flights.results()
-
-
 def validate_sets(cfg, entries: dict[int, dict], roles: dict[int, list[str]], *, backend_factory=None,
                   flights: Flights | None = None) -> dict:
     """validation.json's content for history ``entries`` (index -> entry) against the baseline; ``flights``: a
-    :class:`Flights` already under way (the baseline's submitted), else one of its own."""
+    :class:`Flights` already under way (its baseline's flights submitted), else one of its own."""
     from tuner.objectives.paired_stats import compare
 
-    base, base_source = baseline_params(cfg)
-    sets = {"baseline": base} | {f"#{i}": e["params"] for i, e in entries.items()}
-    if flights is None:
-        flown = fly(cfg, sets, backend_factory=backend_factory)
-    else:
-        for label, params in sets.items():
-            flights.submit(label, params)
+    with contextlib.nullcontext(flights) if flights is not None else \
+            Flights(cfg, len(entries), backend_factory=backend_factory) as flights:
+        for i, e in entries.items():
+            flights.submit(f"#{i}", e["params"])
         flown = flights.results()
+    base, base_source = flights.baseline, flights.baseline_source
     names = value_names(cfg)
     b = flown["baseline"]
     out = {"mission": (cfg.validation.get("mission") or cfg.mission).get("name", ""),

@@ -256,7 +256,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     # the cheap experiments go first, each where it most often decides a stopped check (the rate steps, ~600
     # control steps: a third of test case 3's checks then fly no identification; the margins before the tail):
     # ~4100 control steps a check of test case 3's 234 against ~4600, and the search is the same, candidate for
-    # candidate (tests/test_verify_quick.py).
+    # candidate (tests/test_readiness_skip.py).
     cheap_first = deficit_above is not None and deficit_above < UNFLYABLE
     known = 0.0
     steps: dict = {}
@@ -391,8 +391,7 @@ def _identify_perturbed(sim, crit: dict, effective: dict, snap, name: str):
     nominal_bp, nominal_fp = sim.bp, sim.fp
     try:
         sim.restore(snap)
-        sim.fp = _perturbed_fp(sim, nominal_fp, name)
-        sim.bp = _perturbed_bp(nominal_bp, name)
+        _fly_as(sim, _perturbed_fp(nominal_fp, name), _perturbed_bp(nominal_bp, name), nominal_fp)
         out = _identify(sim, crit, {**effective, **perturbed_params(effective, name)}, PERIOD_STEPS,
                         PERTURBED_LOOPS, PERTURBED_WARMUP_PERIODS)
     finally:
@@ -589,10 +588,8 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
         sim.restore(snap)
         hold_collective(sim, held_acc_sp)
         if v not in constants:
-            constants[v] = (_perturbed_fp(sim, acro, v), _perturbed_bp(nominal_bp, v))
-        elif constants[v][0].loop_delay_steps != acro.loop_delay_steps:
-            sim.state.u_delay[:] = sim.state.u  # as _perturbed_fp primes it: the hover's commands, not zeros
-        sim.fp, sim.bp = constants[v]
+            constants[v] = (_perturbed_fp(acro, v), _perturbed_bp(nominal_bp, v))
+        _fly_as(sim, *constants[v], acro)
         table = np.zeros((n, EXCITATION_COLUMNS))
         if axis is not None:
             table[:, 3 + axis] = amp
@@ -640,8 +637,16 @@ def _perturbed_bp(bp, name: str):
     return bp._replace(inertia_kg_m2=bp.inertia_kg_m2 * k, inertia_inv=bp.inertia_inv / k)
 
 
-def _perturbed_fp(sim, fp, name: str):
-    """The bound constants ``fp`` of perturbed vehicle ``name`` (PERTURBED), switched in flight."""
+def _fly_as(sim, fp, bp, base_fp) -> None:
+    """Switch ``sim`` in flight to the constants ``fp``, ``bp`` (a perturbed vehicle's, from ``base_fp``'s). A
+    longer delay line holds what the motors would have got: the steady hover's commands, not zeros."""
+    if fp.loop_delay_steps != base_fp.loop_delay_steps:
+        sim.state.u_delay[:] = sim.state.u
+    sim.fp, sim.bp = fp, bp
+
+
+def _perturbed_fp(fp, name: str):
+    """The bound constants ``fp`` of perturbed vehicle ``name`` (PERTURBED), to switch to in flight (_fly_as)."""
     from sitl.vehicle.perturbations import perturbed_params
 
     if name == "nominal" or name.startswith("inertia_"):  # the inertia: _perturbed_bp
@@ -656,8 +661,6 @@ def _perturbed_fp(sim, fp, name: str):
     over = perturbed_params({"SIM_MOT_TAU_UP": mot.tau_up_s, "SIM_MOT_TAU_DN": mot.tau_down_s,
                              "SIM_LOOP_DELAY": fp.loop_delay_steps}, name)
     if "SIM_LOOP_DELAY" in over:
-        # the delay line holds what the motors would have got: the steady hover's commands, not zeros
-        sim.state.u_delay[:] = sim.state.u
         fp = fp._replace(loop_delay_steps=int(over["SIM_LOOP_DELAY"]))
     if "SIM_MOT_TAU_UP" in over:
         fp = fp._replace(motor=mot._replace(tau_up_s=float(over["SIM_MOT_TAU_UP"]),
