@@ -189,8 +189,9 @@ def test_the_recommendation_order_checks_skipped_sets_that_reach_its_first_place
 
 
 class _Scrambled:
-    """A backend double: flies each request in-process at once, but hands the results back in an order of its
-    own (a seeded random pick among those out, or in order): how flights of unequal length come back."""
+    """A backend double: flies each request (and quick check) in-process at once, but hands the results back in
+    an order of its own (a seeded random pick among those out, or in order): how flights of unequal length come
+    back."""
 
     name = "scrambled"
     notes: list = []
@@ -236,6 +237,17 @@ class _Scrambled:
             self.out.append((fut, res))
         return fut
 
+    def submit_check(self, values, vehicle, criteria, deficit_above):
+        from concurrent.futures import Future
+
+        from tuner.backends.evaluation import quick_readiness
+
+        fut = Future()
+        out = quick_readiness(values, vehicle, criteria, deficit_above)
+        with self.lock:
+            self.out.append((fut, out))
+        return fut
+
     def evaluate(self, req):
         return self.submit(req).result()
 
@@ -250,8 +262,9 @@ class _Scrambled:
 
 def test_the_bounds_and_what_they_skip_do_not_depend_on_the_order_results_come_back(tmp_path, monkeypatch):
     """GIVEN the faked quick check of the test above and 2 workers whose results come back in order, and in two
-    scrambled orders THEN every history line (bounds, skips, stopped checks, told values) is the same: a
-    candidate's bound reads only values of candidates two or more ids before it, each waited for."""
+    scrambled orders (flights and quick checks) THEN every history line (bounds, skips, stopped checks, told
+    values) is the same: a check's bound reads only the values of the places two or more before it in its
+    generation's cost order (tuner.campaign.check_order), each waited for."""
     import tuner.backends.evaluation as ev
     from test_readiness import campaign
     from tuner.campaign.config import load_campaign
@@ -316,3 +329,117 @@ def test_a_stopped_check_tells_what_the_whole_check_would_wherever_it_matters(na
             assert r.to_dict() == full.to_dict(), room
         else:
             assert r.deficit > room, (room, r.to_dict())
+
+
+def _third_best(leaders):
+    def bound_of(told):
+        pool = sorted(list(leaders) + list(told.values()))
+        return pool[2] if len(pool) >= 3 else None
+    return bound_of
+
+
+def test_a_generation_is_checked_lowest_cost_first_each_bound_reading_only_settled_places():
+    """GIVEN a generation of six (ids 10-15) with two leaders (1, 2) known, checked two at a time THEN nothing is
+    handed out before all six have flown; the two cheapest go first with the leaders' bound (none: two values);
+    the third place waits for the first's value and reads it; a member whose plain cost is above its bound is
+    decided without a check, and so is every dearer one; a failed flight (no cost) is never checked."""
+    from tuner.campaign.check_order import GenerationChecks
+
+    g = GenerationChecks(range(10, 16), 2, _third_best([1.0, 2.0]))
+    costs = {10: 5.0, 11: 3.0, 12: 9.0, 13: None, 14: 4.0, 15: 8.0}
+    for i, c in list(costs.items())[:-1]:
+        g.flown(i, c)
+        assert g.advance() == ([], [])
+    g.flown(15, costs[15])
+    assert g.advance() == ([(11, None), (14, None)], [])  # cost order 11, 14, 10, 15, 12
+    assert g.advance() == ([], [])  # place 2 (#10) reads place 0 (#11): not back yet
+    g.checked(14, 4.5)
+    assert g.advance() == ([], [])
+    # #11 told 30 (short of margin): place 2 (#10) reads it, the third of 1, 2, 30; place 3 (#15, 8.0) reads
+    # places 0-1, the third of 1, 2, 4.5, 30: above it, decided without a check, while #10 is out
+    g.checked(11, 30.0)
+    assert g.advance() == ([(10, 30.0)], [(15, 4.5)])
+    assert not g.done()
+    g.checked(10, 6.0)  # place 4 (#12, 9.0) reads places 0-2
+    assert g.advance() == ([], [(12, 4.5)])
+    assert g.done()
+
+
+def test_a_generation_resumed_keeps_the_places_and_values_of_what_it_recorded_and_a_cut_one_orders_what_flew():
+    """GIVEN the same generation with #11 and #10 resolved before a kill (known from the history) THEN the rest
+    is handed out with the bounds an uninterrupted run gives; and a generation cut short by a budget orders
+    what flew."""
+    from tuner.campaign.check_order import GenerationChecks
+
+    g = GenerationChecks(range(10, 16), 2, _third_best([1.0, 2.0]))
+    g.known(11, 3.0, 30.0)
+    g.known(10, 5.0, 6.0)
+    for i, c in ((12, 9.0), (13, None), (14, 4.0), (15, 8.0)):
+        g.flown(i, c)
+    assert g.advance() == ([(14, None)], [])
+    g.checked(14, 4.5)
+    assert g.advance() == ([], [(15, 4.5), (12, 4.5)]) and g.done()
+    cut = GenerationChecks(range(10, 16), 2, _third_best([1.0, 2.0]))
+    cut.flown(12, 9.0)
+    cut.flown(11, 3.0)
+    assert cut.advance() == ([], [])
+    cut.cut()
+    assert cut.advance() == ([(11, None), (12, None)], [])
+
+
+def test_a_run_interrupted_mid_generation_resumes_to_the_same_history_checks_included(tmp_path, monkeypatch):
+    """GIVEN the faked quick check, packs of 4 and 2 workers, a run interrupted after its sixth history line
+    (mid-way through the second generation's checks) and resumed THEN its history is the uninterrupted run's,
+    line for line (bounds, skips, stopped checks, told values): the generation out keeps the places and values
+    of what it recorded, and the rest is flown and checked again as it would have been."""
+    import tuner.backends.evaluation as ev
+    from test_readiness import campaign
+    from tuner.campaign.config import load_campaign
+    from tuner.campaign.loop import Campaign, _Loop
+
+    def fake(params, vehicle, criteria, deficit_above=None):
+        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
+        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
+        if deficit_above is not None and d > deficit_above:
+            out.update(deficit=0.5 * (deficit_above + d), partial=True)
+        return out
+
+    monkeypatch.setattr(ev, "quick_readiness", fake)
+    cfg_path = campaign(tmp_path, "validation: false\n", name="resume", budget=16)
+    cfg = load_campaign(cfg_path).with_overrides(workers=2)
+
+    def go(run, resume=False):
+        c = (Campaign.resume_from(run, progress=False, write_rrd=False, verifier=lambda p, **kw: _Passes())
+             if resume else Campaign(cfg, run, progress=False, write_rrd=False, verifier=lambda p, **kw: _Passes()))
+        c._backend = _Scrambled(cfg.eval_setup(), 2, None)
+        return c.run()
+
+    def lines(run):
+        out = {}
+        for e in _history(run):
+            for k in ("wall_s", "t_s", "sum"):
+                e.pop(k, None)
+            out[e["index"]] = e
+        return out
+
+    go(tmp_path / "whole")
+    real, count = _Loop._record, [0]
+
+    def record(self, cand, res):
+        entry = real(self, cand, res)
+        count[0] += 1
+        if count[0] == 6:
+            raise KeyboardInterrupt
+        return entry
+
+    monkeypatch.setattr(_Loop, "_record", record)
+    run = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        go(run)
+    monkeypatch.setattr(_Loop, "_record", real)
+    before = lines(run)
+    assert len(before) == 6 and sorted(before)[-1] >= 4  # part of the second generation is in the history
+    go(run, resume=True)
+    whole, resumed = lines(tmp_path / "whole"), lines(run)
+    assert any(R.skipped(e) for e in whole.values())
+    assert resumed == whole

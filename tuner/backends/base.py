@@ -15,6 +15,9 @@ Rules every backend keeps:
   twice) comes back with ``ok=False``, ``cost=inf`` and a one-line ``error``;
   infrastructure failures are retried before that.
 * ``submit`` never blocks on the flight itself; ``evaluate`` is ``submit().result()``.
+* A backend that flies in this machine's processes may also offer ``submit_check(values, vehicle, criteria,
+  deficit_above)``: the quick readiness check on its workers (:class:`tuner.backends.local.LocalBackend`); for
+  one that does not, the campaign checks here.
 
 How a backend scores: it flies ``setup.fixed_params`` overlaid with ``req.params``
 (the vehicle validates and rounds them once, as it stores them; the result's ``params`` are
@@ -74,6 +77,9 @@ class EvalRequest:
     # told is known to be (the optimizer's irrelevant_above() when the candidate was submitted; None: always run
     # in full): tuner.campaign.readiness.
     readiness_bound: float | None = None
+    # False: fly and score only, even where the setup has the readiness check (the campaign then asks for the
+    # check itself, with submit_check, once it knows the bound: tuner.campaign.check_order).
+    check: bool = True
 
 
 @dataclass

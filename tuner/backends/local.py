@@ -53,6 +53,12 @@ def _worker_eval(req: EvalRequest) -> EvalResult:
     return _evaluate_here(_WORKER_SETUP, req)
 
 
+def _worker_check(values: dict, vehicle, criteria, deficit_above):
+    from tuner.backends.evaluation import quick_readiness
+
+    return quick_readiness(values, vehicle, criteria, deficit_above)
+
+
 def _worker_eval_batch(reqs: list[EvalRequest]) -> list[EvalResult]:
     # One hand-off for a slice of a population, each candidate flown by the same evaluation as one request.
     return [_evaluate_here(_WORKER_SETUP, r) for r in reqs]
@@ -134,6 +140,54 @@ class LocalBackend(Backend):
         outer: Future = Future()
         self._dispatch(req, outer, attempt=1, t0=time.perf_counter())
         return outer
+
+    def submit_check(self, values: dict, vehicle, criteria, deficit_above: float | None) -> Future:
+        """The quick check on the workers, as the flights (with one worker: on its thread, after the flights
+        queued there). A check whose worker dies is flown again on a new pool, up to ``max_attempts`` times,
+        then here: it is a deterministic still-air flight, so wherever it flies it reads the same."""
+        self.start()
+        args = (values, vehicle, criteria, deficit_above)
+        if self.workers <= 1:
+            with self._lock:
+                if self._thread is None:
+                    self._thread = ThreadPoolExecutor(1, thread_name_prefix="local-eval")
+            return self._thread.submit(_worker_check, *args)
+        outer: Future = Future()
+        self._dispatch_check(args, outer, 1)
+        return outer
+
+    def _dispatch_check(self, args: tuple, outer: Future, attempt: int) -> None:
+        with self._lock:
+            if self._pool is None:
+                self._pool = self._new_pool()
+            pool = self._pool
+
+        def again() -> None:
+            self._replace_pool(pool)
+            if attempt < self.max_attempts:
+                self._dispatch_check(args, outer, attempt + 1)
+                return
+            try:
+                outer.set_result(_worker_check(*args))
+            except BaseException as exc:  # noqa: BLE001 - reaches the campaign as the check's own failure
+                outer.set_exception(exc)
+
+        try:
+            inner = pool.submit(_worker_check, *args)
+        except (BrokenProcessPool, RuntimeError):
+            return again()
+
+        def done(f: Future) -> None:
+            try:
+                out = f.result()
+            except BrokenProcessPool:
+                return again()
+            except BaseException as exc:  # noqa: BLE001
+                outer.set_exception(exc)
+                return
+            outer.set_result(out)
+
+        inner.add_done_callback(done)
 
     def submit_batch(self, reqs: list[EvalRequest]) -> list[Future]:
         """Several evaluations in one worker call per worker: contiguous slices of ``reqs``.

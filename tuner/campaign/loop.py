@@ -14,7 +14,9 @@ every evaluation in the history so far, :mod:`tuner.objectives.spec`), a robust 
 No evaluation is lost or repeated across a kill: candidates are checkpointed as
 pending *before* they are flown (after every ask, and when a session ends), and
 each result is in the history *before* it is told. On resume, pending candidates already in the history are told from it,
-the others are flown; a torn last history line is cut off and flown again.
+the others are flown; a torn last history line is cut off and flown again. Under the readiness constraint a
+generational optimizer's results reach the history once their quick check is decided, which waits for the whole
+generation's flights (:mod:`tuner.campaign.check_order`): a kill flies again those not decided yet.
 Costs are told in candidate-id order, so a resumed run continues exactly as an
 uninterrupted one (for every optimizer with one worker; for the generational
 ones, GWO, PSO, GA and CMA-ES, with any number of workers).
@@ -134,7 +136,7 @@ class Campaign:
                         status = "interrupted"
                         stop_reason = "interrupted (resume with --resume)"
                     finally:
-                        loop.close_progress()
+                        loop.close()
                         self.checkpoint(opt, loop.wall_s())
                     summary = finish(self.cfg, self.space, self.paths, loop.history, backend, status=status,
                                      tracker=loop.tracker,
@@ -263,6 +265,14 @@ class _Loop:
         # A candidate's bound reads the values of candidates at least this many ids before it, each recorded
         # before it is submitted: the same bound however the flights' times fall (a resume, a loaded machine).
         self.bound_lag = max(1, int(self.cfg.workers))
+        # A generational optimizer's quick checks wait for the whole generation's flights and go in the order of
+        # their plain costs (tuner.campaign.check_order): the same leaders, fewer and shorter checks.
+        self.ordered = self.constrained and bool(getattr(opt, "batch_independent", False))
+        self.open_checks: list = []  # GenerationChecks of the generations out, oldest first
+        self.check_of: dict = {}  # candidate id -> its GenerationChecks
+        self.flown: dict[int, tuple] = {}  # candidate id -> (candidate, result): flown, its check not resolved
+        self.checking: dict = {}  # check future -> candidate id
+        self._check_threads = None  # where the backend has no workers here to check on: threads of this process
         self._progress = None
         self.tracker = None
         self.generation: dict[int, int] = {}  # candidate id -> generation (multi-objective runs)
@@ -296,6 +306,8 @@ class _Loop:
         # Pending candidates whose results reached the history before the kill: tell them from there.
         by_index = {int(e["index"]): e for e in self.history}
         recovered = [c for c in opt.pending if c.id in by_index]
+        if self.ordered and opt.pending:  # the generation out keeps the places and values of what it recorded
+            self._open_checks([c.id for c in opt.pending], [by_index[c.id] for c in recovered])
         if recovered:
             self._tell([c.id for c in recovered], by_index)
             self.c.checkpoint(opt, self.wall_s())
@@ -313,7 +325,7 @@ class _Loop:
             # A multi-objective run flies its baseline (#0) alone: every later violation depends on it.
             workers = self.cfg.workers if self.tracker is None or self.tracker.baseline is not None else 1
             while len(inflight) < workers:
-                room = self._room(len(inflight) + len(arrived))
+                room = self._room(len(inflight) + len(arrived) + len(self.flown))
                 if room <= 0:
                     break
                 if not queue:
@@ -330,10 +342,12 @@ class _Loop:
                     # Pending before flown: a kill from here on re-flies them, never loses them.
                     self.c.checkpoint(opt, self.wall_s())
                     self._generations(cands)
+                    if self.ordered:
+                        self._open_checks([c.id for c in cands])
                     queue.extend(cands)
                 cand = queue[0]
                 bound = None
-                if self.constrained:
+                if self.constrained and not self.ordered:
                     below = cand.id - self.bound_lag
                     if any(c.id < below for c in inflight.values()) or any(c.id < below for c, _ in arrived):
                         break  # its bound needs that value: wait for it
@@ -341,21 +355,38 @@ class _Loop:
                 queue.popleft()
                 params = self.c.space.to_params(cand.x)
                 self.bounds[cand.id] = bound
-                inflight[self.backend.submit(EvalRequest(cand.id, params, readiness_bound=bound))] = cand
+                req = EvalRequest(cand.id, params, readiness_bound=bound, check=not self.ordered)
+                inflight[self.backend.submit(req)] = cand
 
         while True:
             fill()
-            if not inflight:
+            if not inflight and not self.checking and not self._close_checks(ready):
                 break
-            finished, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
-            for fut in sorted(finished, key=lambda f: inflight[f].id):
-                arrived.append((inflight.pop(fut), fut.result()))
+            finished, _ = wait(list(inflight) + list(self.checking), return_when=FIRST_COMPLETED)
+            back = []  # (candidate id, quick check result)
+            for fut in sorted(finished, key=lambda f: inflight[f].id if f in inflight else self.checking[f]):
+                if fut in inflight:
+                    arrived.append((inflight.pop(fut), fut.result()))
+                else:
+                    back.append((self.checking.pop(fut), fut.result()))
             # The workers fly on while this process records what came back: where the backend flies elsewhere
             # (MAVLink, PX4) the quick check runs here, ~10-25 ms a candidate, beside the vehicles' next flights.
             fill()
             for cand, res in arrived:
+                if self.ordered and self._needs_check(res):
+                    self.flown[cand.id] = (cand, res)
+                    self.check_of[cand.id].flown(cand.id, res.cost)
+                    continue
+                if self.ordered:
+                    self.check_of[cand.id].flown(cand.id, None)
                 ready[cand.id] = self._record(cand, res)
             arrived.clear()
+            for i, out in back:
+                cand, res = self.flown.pop(i)
+                res.readiness = out
+                ready[i] = self._record(cand, res)
+                self.check_of[i].checked(i, told_cost(ready[i]))
+            self._advance_checks(ready)
             # No checkpoint here: the results are in the history, which a resume tells again from;
             # the next ask checkpoints the optimizer as told (one atomic replace per ask, not two).
             self._tell_in_order(ready, inflight, queue)
@@ -370,8 +401,75 @@ class _Loop:
                 stop_reason = "optimizer proposed nothing more"
         return stop_reason
 
+    # -- the quick checks of a generation, in cost order (tuner.campaign.check_order) ---------------------
+    def _needs_check(self, res) -> bool:
+        return self.quick and res.ok and math.isfinite(res.cost)
+
+    def _open_checks(self, ids: list[int], recorded=()) -> None:
+        """A generation's members ``ids`` out; ``recorded``: the history entries of those resolved before."""
+        from tuner.campaign.check_order import GenerationChecks
+        from tuner.campaign.readiness import readiness_bound
+
+        g = GenerationChecks(ids, self.cfg.workers, lambda told: readiness_bound(self.cfg, self.opt, told))
+        for e in recorded:
+            cost = e.get("cost")
+            g.known(int(e["index"]), cost if e.get("ok") else None, told_cost(e))
+        self.open_checks.append(g)
+        for i in ids:
+            self.check_of[int(i)] = g
+
+    def _advance_checks(self, ready: dict) -> None:
+        """Hand out the checks the generations' order allows now; record the members decided without one."""
+        from tuner.backends.evaluation import deficit_room, skipped_readiness
+        from tuner.campaign.readiness import DEFAULT_PENALTY, check_values
+
+        penalty = self.cfg.verify.get("penalty", DEFAULT_PENALTY)
+        for g in list(self.open_checks):
+            check, skip = g.advance()
+            for i, bound in skip:
+                cand, res = self.flown.pop(i)
+                self.bounds[i] = bound
+                res.readiness = skipped_readiness(res.cost, bound)
+                ready[i] = self._record(cand, res)
+            for i, bound in check:
+                _, res = self.flown[i]
+                self.bounds[i] = bound
+                fut = self._submit_check(check_values(self.cfg, res.params), self.cfg.vehicle,
+                                         self.cfg.verify.get("criteria"), deficit_room(res.cost, bound, penalty))
+                self.checking[fut] = i
+            if g.done():
+                self.open_checks.remove(g)
+                for i in g.ids:
+                    self.check_of.pop(i, None)
+
+    def _submit_check(self, values: dict, vehicle, criteria, deficit_above):
+        """The quick check on the backend's workers (``submit_check``); where it flies elsewhere (MAVLink, PX4, a
+        cluster), on as many threads here as it has workers (the flight kernels release the GIL)."""
+        own = getattr(self.backend, "submit_check", None)
+        if own is not None:
+            return own(values, vehicle, criteria, deficit_above)
+        if self._check_threads is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._check_threads = ThreadPoolExecutor(max(1, int(self.cfg.workers)), thread_name_prefix="quick-check")
+        from tuner.backends.evaluation import quick_readiness
+
+        return self._check_threads.submit(quick_readiness, values, vehicle, criteria, deficit_above)
+
+    def _close_checks(self, ready: dict) -> bool:
+        """Nothing flies and nothing is being checked: a generation cut short (a budget) is checked as far as it
+        was flown. Whether anything was handed out or recorded."""
+        left = [g for g in self.open_checks if not g.all_flown()]
+        if not left and not self.flown:
+            return False
+        for g in left:
+            g.cut()
+        n = len(self.history)
+        self._advance_checks(ready)
+        return bool(self.checking) or len(self.history) > n
+
     def _tell_in_order(self, ready: dict, inflight: dict, queue) -> None:
-        outstanding = [c.id for c in inflight.values()] + [c.id for c in queue]
+        outstanding = [c.id for c in inflight.values()] + [c.id for c in queue] + list(self.flown)
         lowest = min(outstanding, default=math.inf)
         ids = sorted(i for i in ready if i < lowest)
         if ids:
@@ -418,8 +516,9 @@ class _Loop:
             from tuner.backends.evaluation import deficit_room, skipped_readiness
             from tuner.campaign.readiness import DEFAULT_PENALTY, penalised, quick_readiness
 
-            # Flown by the worker beside the flight where the backend flies in-process (local), else here;
-            # not at all where the plain cost alone puts the candidate out of the optimizer's reach.
+            # Flown already where the campaign asked for it (a generation's checks in cost order, on the backend's
+            # workers) or the local backend's worker flew it beside the flight; else here; not at all where the
+            # plain cost alone puts the candidate out of the optimizer's reach.
             ready = res.readiness
             bound = self.bounds.get(cand.id)
             penalty = self.cfg.verify.get("penalty", DEFAULT_PENALTY)
@@ -463,6 +562,13 @@ class _Loop:
     def _advance(self) -> None:
         if self._progress is not None:
             self._progress.update(len(self.history), self.wall_s(), self.best)
+
+    def close(self) -> None:
+        """The progress bar and the check threads, if any, closed."""
+        threads, self._check_threads = self._check_threads, None
+        if threads is not None:
+            threads.shutdown(wait=True, cancel_futures=True)
+        self.close_progress()
 
     def close_progress(self) -> None:
         if self._progress is not None:

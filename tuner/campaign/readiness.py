@@ -5,8 +5,9 @@ after it, the full check on the best few.** The full ``tuner verify`` (six vehic
 ~0.5-1.5 s) on every candidate would multiply a campaign's time by ~20-50; the quick check
 (:mod:`tuner.verify.quick`: the five loop breaks in one ~26-s hover and the rate steps, on the nominal
 vehicle and on the two perturbed ones tuner verify failed the noise front on, extra_delay and motor_tau_x1.5;
-~14 ms of CPU against a ~44-ms flight on test case 3, benchmarks/bench_check_vs_flight.py; flown by the local
-backend's workers beside each flight) is the affordable one. Its deficit (how far the margins and the
+~10-14 ms of CPU against a ~44-ms flight on test case 3, benchmarks/bench_check_vs_flight.py; a generational
+optimizer's once its whole generation has flown, lowest plain cost first, on the backend's workers:
+tuner.campaign.check_order) is the affordable one. Its deficit (how far the margins and the
 rate-step overshoots are short of the limits, nominal and perturbed, a little inside them)
 is told to single-objective optimizers as ``cost * (1 + penalty * deficit)`` (``verify.penalty``,
 default 10; the history keeps ``cost``, ``readiness`` and ``penalised_cost`` apart), and is the
@@ -129,15 +130,22 @@ def quick_check_needed(cfg) -> bool:
 def quick_readiness(cfg, params: dict, deficit_above: float | None = None) -> dict:
     """The quick check (tuner.verify.quick) of a candidate as flown (fixed parameters under its own);
     ``deficit_above``: stop once the deficit is known to be above it."""
-    from sitl.params.store import vehicle_values
     from tuner.backends.evaluation import quick_readiness as run
 
-    return run(vehicle_values(full_params(cfg, params)), cfg.vehicle, cfg.verify.get("criteria"), deficit_above)
+    return run(check_values(cfg, params), cfg.vehicle, cfg.verify.get("criteria"), deficit_above)
+
+
+def check_values(cfg, params: dict) -> dict:
+    """What the quick check of a candidate flies: the fixed parameters under its own, as the vehicle holds them."""
+    from sitl.params.store import vehicle_values
+
+    return vehicle_values(full_params(cfg, params))
 
 
 # The quick check is not flown, or not to its end, where its outcome cannot change what the search does: a
 # candidate whose plain cost already lies above the optimizer's irrelevant_above() (GWO: the third-best value of
-# its leaders and of the generation's values known so far) is not checked, since the penalised value is
+# its leaders and of the generation's values known so far; the generation checked lowest cost first,
+# tuner.campaign.check_order, so that it is known early) is not checked, since the penalised value is
 # cost * (1 + penalty * deficit) >= cost; one whose deficit so far already puts that value above the bound stops
 # there (``partial``: the deficit a lower bound). Either is told a lower bound of its value, above the bound:
 # never a leader, never the best so far. After the search, recommendation_order() checks in full any such

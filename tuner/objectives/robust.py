@@ -120,6 +120,8 @@ class RobustBackend(Backend):
         self.flights = [(v, s) for v in (self.vehicles or [None]) for s in seeds]
         self.seeds = [s for _, s in self.flights]
         self.how = how
+        if hasattr(inner, "submit_check"):  # the quick checks on the inner backend's workers
+            self.submit_check = inner.submit_check
 
     def _params(self, params: dict, vehicle) -> dict:
         if vehicle is None:

@@ -1,0 +1,86 @@
+"""The quick checks of one generation, in the order of its plain costs once all of it is flown.
+
+Why: under the readiness constraint a generational optimizer (GWO) is told cost * (1 + penalty * deficit), and its
+update reads only the three best values of (leaders, generation) (``Optimizer.irrelevant_above``). A candidate whose
+plain cost already lies above three known values needs no check, and a check stops once its deficit puts it there
+(tuner.campaign.readiness). Checked best cost first, the bound tightens from the first checks of the generation on,
+so fewer candidates are checked and more checks stop early: test case 3 (GWO-300, 2 workers) checks 208 candidates
+in 651 thousand control steps against 234 in 824 thousand in id order, about 11 % less CPU
+(``benchmarks/bench_check_order.py``).
+The leaders, and so the search, are the same as with every candidate checked in full.
+
+The bound of the check at place k of the order reads the values of the places before k - window + 1 only
+(``window``: the checks that fly at once, the backend's workers): it is the same however the checks' times fall,
+and on a resume, where the members already in the history keep their places and values.
+"""
+from __future__ import annotations
+
+import math
+
+
+class GenerationChecks:
+    """One generation's members (candidate ids, in asking order) through flight and quick check.
+
+    ``bound_of(told)``: the optimizer's irrelevant_above for ``told`` (id -> value of members already resolved).
+    Feed it :meth:`flown` for each member, :meth:`known` for one resolved before (a resumed run's history), and
+    :meth:`checked` for each check's value; :meth:`advance` hands out what may be decided now."""
+
+    def __init__(self, ids, window: int, bound_of) -> None:
+        self.ids = [int(i) for i in ids]
+        self.window = max(1, int(window))
+        self.bound_of = bound_of
+        self._cost: dict[int, float | None] = {}  # id -> plain cost (None: nothing to check)
+        self._value: dict[int, float] = {}  # id -> the value told (resolved members)
+        self._order: list[int] | None = None  # checkable members, lowest plain cost first (ties: lower id)
+        self._next = 0  # first place of the order not handed out
+        self._out: set[int] = set()  # handed out for a check, not back
+
+    def flown(self, i: int, cost: float | None) -> None:
+        """Member ``i`` flew: its plain cost (None or not finite: no check, e.g. a failed flight)."""
+        self._cost[int(i)] = cost if cost is not None and math.isfinite(cost) else None
+
+    def known(self, i: int, cost: float | None, value: float) -> None:
+        """Member ``i`` was resolved before (its history entry): its place comes from ``cost``, its value is told."""
+        self.flown(i, cost)
+        self._value[int(i)] = float(value)
+
+    def cut(self) -> None:
+        """The members not flown will not be in this session (a budget ran out): order those that were."""
+        self.ids = [i for i in self.ids if i in self._cost]
+
+    def all_flown(self) -> bool:
+        return len(self._cost) == len(self.ids)
+
+    def checked(self, i: int, value: float) -> None:
+        """The check of member ``i`` came back: ``value`` is what it is told."""
+        self._out.discard(int(i))
+        self._value[int(i)] = float(value)
+
+    def done(self) -> bool:
+        return self.all_flown() and self._order is not None and self._next >= len(self._order) and not self._out
+
+    def advance(self) -> tuple[list[tuple[int, float | None]], list[tuple[int, float]]]:
+        """(members to check now, each with its bound), (members decided without a check: their plain cost lies
+        above their bound). Nothing before every member has flown."""
+        if not self.all_flown():
+            return [], []
+        if self._order is None:
+            self._order = sorted((i for i in self.ids if self._cost[i] is not None), key=lambda i: (self._cost[i], i))
+        check, skip = [], []
+        while self._next < len(self._order):
+            k = self._next
+            settled = self._order[:max(0, k - self.window + 1)]  # the places this one's bound reads
+            if any(i not in self._value for i in settled):
+                break
+            i = self._order[k]
+            self._next += 1
+            if i in self._value:  # resolved before (a resume)
+                continue
+            bound = self.bound_of({j: self._value[j] for j in settled})
+            if bound is not None and self._cost[i] > bound:
+                skip.append((i, bound))
+                self._value[i] = self._cost[i]  # a lower bound of its value, above three known ones
+                continue
+            check.append((i, bound))
+            self._out.add(i)
+        return check, skip
