@@ -453,22 +453,38 @@ def test_the_quietest_point_is_the_lowest_validated_loudness_that_passes(tmp_pat
     assert str(quiet) in summary["validation"]["sets"]
 
 
-def test_the_baselines_held_out_flights_are_under_way_while_the_candidates_are_verified(tmp_path, monkeypatch):
-    """GIVEN a single-objective campaign with validation WHEN it recommends THEN the baseline's held-out flights
-    are submitted before the first tuner verify call (they need nothing from it, and fly on the validation
-    backend's thread meanwhile), the chosen set's after the last; validation.json as before (one set, every seed)."""
+@pytest.mark.parametrize("first_fails", [False, True])
+def test_the_baselines_held_out_flights_are_under_way_while_the_candidates_are_verified(tmp_path, monkeypatch,
+                                                                                        first_fails):
+    """GIVEN a single-objective campaign with validation WHEN it recommends THEN the baseline's held-out flights,
+    and then those of the first set in order of merit, are submitted before the first tuner verify call (they
+    fly on the validation backend's thread meanwhile); when that set fails, its flights are dropped and the chosen
+    set's follow its verify; validation.json holds the chosen set alone, every seed."""
     import tuner.campaign.validation as V
 
     events = []
-    submit = V.Flights.submit
+    submit, drop = V.Flights.submit, V.Flights.drop
 
     def logged(self, label, params):
         events.append(("submit", label))
         return submit(self, label, params)
 
+    def dropped(self, label):
+        events.append(("drop", label))
+        return drop(self, label)
+
     monkeypatch.setattr(V.Flights, "submit", logged)
+    monkeypatch.setattr(V.Flights, "drop", dropped)
     run = tmp_path / "run"
-    inner = Verifier(run, lambda p, h: False)
+    failed = []
+
+    def fails(p, h):  # the first set verified fails when first_fails
+        if first_fails and not failed:
+            failed.append(p)
+            return True
+        return False
+
+    inner = Verifier(run, fails)
 
     def verifier(params, **kw):
         events.append(("verify", None))
@@ -477,8 +493,17 @@ def test_the_baselines_held_out_flights_are_under_way_while_the_candidates_are_v
     summary = run_campaign(campaign(tmp_path, "validation: {seeds: {first: 500, count: 6}}\n", budget=4,
                                     wind="true"), run, verifier)
     i = summary["best"]["index"]
+    first = ranked(_lines(run))[0]["index"]
     kinds = [k for k, _ in events]
-    assert events[0] == ("submit", "baseline") and "verify" in kinds
-    assert events.index(("submit", f"#{i}")) > max(j for j, k in enumerate(kinds) if k == "verify")
+    assert events[:2] == [("submit", "baseline"), ("submit", f"#{first}")] and kinds[2] == "verify"
+    if first_fails:
+        assert i != first and ("drop", f"#{first}") in events
+        assert events.index(("submit", f"#{i}")) > max(j for j, k in enumerate(kinds) if k == "verify")
+    else:
+        assert i == first and "drop" not in kinds
     val = json.loads((run / "validation.json").read_text())
     assert list(val["sets"]) == [str(i)] and len(val["baseline"]["per_seed"]) == 6
+
+
+def _lines(run: Path) -> list[dict]:
+    return [json.loads(line) for line in (run / "history.jsonl").read_text().splitlines()]

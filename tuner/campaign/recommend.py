@@ -105,8 +105,14 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
         # backend's thread, kernels without the GIL) while this thread checks the candidates.
         from tuner.campaign.validation import Flights
 
-        under_way = validate_on and bool(single_objective_order(history))
+        ranked = single_objective_order(history)
+        under_way = validate_on and bool(ranked)
         with Flights(cfg, 1, backend_factory=backend_factory) if under_way else contextlib.nullcontext() as flights:
+            if under_way and verify_on:
+                # The first in order of merit is known now (the full re-checks below only raise values of sets
+                # the search stopped above its bound) and mostly passes: its flights go next, while it is
+                # verified; if it fails they are not used (each flight reads the same wherever it is flown).
+                flights.submit(f"#{ranked[0]['index']}", ranked[0]["params"])
             order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
                      else single_objective_order(history))
             best_cost = order[0] if order else None
@@ -114,6 +120,8 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
                 chosen = checker.first_passing(order, "best")
             else:
                 chosen = best_cost if not verify_on else None
+            if under_way and verify_on and (chosen is None or chosen["index"] != ranked[0]["index"]):
+                flights.drop(f"#{ranked[0]['index']}")
             if chosen is not None:
                 roles[chosen["index"]] = ["best"]
             elif best_cost is not None:

@@ -206,18 +206,27 @@ class Flights:
         self.submit("baseline", self.baseline)
 
     def submit(self, label: str, params: dict) -> None:
-        """Start ``label``'s flights on every held-out seed."""
+        """Start ``label``'s flights on every held-out seed (once: a set submitted before is under way)."""
         from tuner.backends.base import EvalRequest
 
+        if label in self._futures:
+            return
         n = len(self._futures)  # the request index: the label's place, the baseline first
         self._futures[label] = [self._backend.submit(EvalRequest(n, dict(params), seed=s)) for s in self.seeds]
 
-    def results(self) -> dict:
-        """{label: [{name: value} per seed]} of everything submitted (waits for the flights)."""
+    def drop(self, label: str) -> None:
+        """``label``'s flights are not needed (a set started ahead that failed its check): those not begun never fly."""
+        for fut in self._futures.pop(label, []):
+            fut.cancel()
+
+    def results(self, labels=None) -> dict:
+        """{label: [{name: value} per seed]} of ``labels`` (default: everything submitted; waits for their flights)."""
         from tuner.objectives.spec import objective_values
 
         out: dict[str, list] = {}
         for label, futures in self._futures.items():
+            if labels is not None and label not in labels:
+                continue
             rows = []
             for fut in futures:
                 res = fut.result()
@@ -249,7 +258,7 @@ def validate_sets(cfg, entries: dict[int, dict], roles: dict[int, list[str]], *,
             Flights(cfg, len(entries), backend_factory=backend_factory) as flights:
         for i, e in entries.items():
             flights.submit(f"#{i}", e["params"])
-        flown = flights.results()
+        flown = flights.results(["baseline"] + [f"#{i}" for i in entries])
     base, base_source = flights.baseline, flights.baseline_source
     names = value_names(cfg)
     b = flown["baseline"]
