@@ -159,7 +159,8 @@ class Simulation:
         self._rows = 0
         self._buf = allocate_buffers(0)  # sized by the first step() or reserve()
         self._scratch = new_scratch()
-        self._held = _arrays(self._scratch)  # its arrays in order: what a snapshot copies and a restore puts back
+        self._held = _held_arrays(self._scratch)  # what a snapshot copies and a restore puts back
+        self._targets = None  # (state, scratch, the arrays a restore writes): _restore_targets
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
@@ -181,22 +182,28 @@ class Simulation:
         """
         from sitl.sim.state import EXCITATION_COLUMNS
 
-        if signals is None or len(signals) == 0:
-            table = np.zeros((0, EXCITATION_COLUMNS))
-        else:
+        start, sig = 0, None
+        if signals is not None and len(signals) > 0:
             sig = np.asarray(signals, dtype=float)
             if sig.ndim != 2 or sig.shape[1] != EXCITATION_COLUMNS or not np.all(np.isfinite(sig)):
                 raise SitlError(f"excitation: expected finite (n, {EXCITATION_COLUMNS}) signals, got shape {sig.shape}")
             start = int(nav_field(self.state.nav, "steps")) if start_step is None else int(start_step)
-            table = np.zeros((start + sig.shape[0], EXCITATION_COLUMNS))
-            table[start:] = sig
+        shape = (start + (0 if sig is None else sig.shape[0]), EXCITATION_COLUMNS)
         held = self.state.excitation
-        if held.shape == table.shape and held.flags.writeable:
+        if held.shape == shape and held.flags.writeable and start >= 0:
             # into the table the state holds: the state tuple is kept (a rebuilt one is keyed afresh by the
-            # AOT dispatch, ~0.1 ms; a readiness check sets one per experiment, mostly of the same shape)
-            held[...] = table
+            # AOT dispatch, ~0.1 ms; a readiness check sets one per experiment, mostly of the same shape), and
+            # no table of every step since the reset is built to be copied in
+            held[:start] = 0.0
+            if sig is not None:
+                held[start:] = sig
             return
-        self.state = self.state._replace(excitation=table)
+        table = np.zeros(shape)
+        if sig is not None:
+            table[start:] = sig
+        old, self.state = self.state, self.state._replace(excitation=table)
+        if self._targets is not None and self._targets[0] is old:  # the table is not among a restore's arrays
+            self._targets = (self.state,) + self._targets[1:]
 
     def snapshot(self) -> "Snapshot":
         """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), of the
@@ -210,14 +217,22 @@ class Simulation:
     def restore(self, snap: "Snapshot") -> None:
         """Back to the state of ``snap`` (:meth:`snapshot`), in place, its noise streams included; the
         record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
-        _copy_into(self.state, snap.state)
-        for dst, src in zip(self._held, snap.held):
+        for dst, src in zip(self._restore_targets(), snap.arrays):
             dst[...] = src
         rng_state, pending, imu_state, pending_imu = snap.noise
         self._rng.bit_generator.state = rng_state
         self._pending_noise = pending.copy()
         self._imu_rng.bit_generator.state = imu_state
         self._pending_imu = pending_imu.copy()
+
+    def _restore_targets(self) -> list:
+        """The arrays a restore writes, in the order of a Snapshot's ``arrays``: the state's (_restored) and the
+        step scratch's. Walked once per state tuple (a reset or a new excitation shape makes another), not per
+        restore: a readiness check restores ~7 times, ~40 arrays each."""
+        held = self._targets
+        if held is None or held[0] is not self.state or held[1] is not self._scratch:
+            held = self._targets = (self.state, self._scratch, _restored(self.state) + self._held)
+        return held[2]
 
     @property
     def steps(self) -> int:
@@ -410,12 +425,14 @@ class Simulation:
 class Snapshot:
     """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state), ``noise`` (the
     turbulence and IMU generators' states and their queued draws) and ``held`` (copies of the step scratch's
-    arrays: on a multi-rate vehicle a slower loop's setpoints live there until its next run)."""
+    arrays, :func:`_held_arrays`: on a multi-rate vehicle a slower loop's setpoints live there until its next run);
+    ``arrays``: what a restore copies, state and scratch, flat."""
 
-    __slots__ = ("state", "noise", "held")
+    __slots__ = ("state", "noise", "held", "arrays")
 
     def __init__(self, state, noise: tuple, held: list):
         self.state, self.noise, self.held = state, noise, held
+        self.arrays = _restored(state) + held  # what a restore copies, in Simulation._restore_targets' order
 
 
 def _arrays(x) -> list:
@@ -450,14 +467,34 @@ def _copy_state(x):
     return x
 
 
-def _copy_into(dst, src) -> None:
-    """src's values into dst's arrays (the state's views of x stay views; the excitation table is left)."""
-    if isinstance(dst, np.record):
-        for name in dst.dtype.names:
-            dst[name] = src[name]
-    elif isinstance(dst, np.ndarray):
-        dst[...] = src
-    elif isinstance(dst, tuple):
-        for name, d, v in zip(dst._fields, dst, src):
-            if name not in ("excitation", "pos", "vel", "quat", "rate"):  # the views of x come with x
-                _copy_into(d, v)
+def _held_arrays(scratch) -> list:
+    """The step scratch's arrays a snapshot keeps (a slower loop's setpoints live there between its runs), but
+    the rotor surrogate's work buffers (``aero_work``: 250 kB, allocated empty, and written before they are read
+    in every call of sitl.aero.surrogate.surrogate_loads_batch_into: nothing is held there)."""
+    return [a for name, v in zip(scratch._fields, scratch) if name != "aero_work" for a in _arrays(v)]
+
+
+def _restored(state) -> list:
+    """The arrays of a kernel state that a restore writes, in order: all but the excitation table (the one set
+    now) and the views of x (they come with x); the navigator's record as the bytes of its one row (a
+    snapshot holds it as a 0-d array): one assignment copies every field, where field by field took ~7 us."""
+    out = []
+    for name, v in zip(state._fields, state):
+        if name in ("excitation", "pos", "vel", "quat", "rate"):
+            continue
+        if isinstance(v, np.record):
+            v = _record_array(v)
+        if isinstance(v, np.ndarray):
+            out.append(v.reshape(1).view(np.uint8) if v.dtype.names else v)
+        elif isinstance(v, tuple):
+            out.extend(_arrays(v))
+    return out
+
+
+def _record_array(rec: np.record) -> np.ndarray:
+    """The one-row array whose row ``rec`` is (sitl.control.nav_state.new_nav: a record of a one-row recarray),
+    as a plain ndarray: writing it writes the record."""
+    base = rec.base
+    if not (isinstance(base, np.ndarray) and base.shape == (1,) and base.dtype == rec.dtype):
+        raise SitlError("snapshot/restore: the navigator record is not the row of a one-row array")
+    return base.view(np.ndarray)
