@@ -208,9 +208,9 @@ def test_bad_criteria_name_the_key(bad, fragment):
 
 
 def test_the_margins_unwrap_is_numpys_bit_for_bit():
-    """margins._unwrap (numpy.unwrap's operations without its generic checks, on the quick check's hot path) gives
-    numpy.unwrap's values exactly, steps of exactly +-pi included."""
-    from tuner.verify.margins import _unwrap
+    """margins._unwrap (numpy.unwrap's operations in plain floats, on the quick check's hot path) gives
+    numpy.unwrap's values exactly, steps of exactly +-pi included, and numpy.degrees' factor its degrees."""
+    from tuner.verify.margins import _DEG, _unwrap
 
     rng = np.random.default_rng(3)
     for n in (1, 2, 3, 30, 200):
@@ -218,7 +218,9 @@ def test_the_margins_unwrap_is_numpys_bit_for_bit():
             p = rng.uniform(-np.pi, np.pi, n) * rng.choice([1.0, 3.0])
             if n > 2:
                 p[n // 2] = p[n // 2 - 1] + np.pi  # a step of exactly pi
-            assert _unwrap(p).tobytes() == np.unwrap(p).tobytes()
+                p[1] = p[0] - np.pi  # and of exactly -pi
+            assert np.array(_unwrap(p.tolist())).tobytes() == np.unwrap(p).tobytes()
+            assert np.array([x * _DEG for x in p.tolist()]).tobytes() == np.degrees(p).tobytes()
 
 
 def test_the_detrended_rms_is_the_least_squares_lines_residual():

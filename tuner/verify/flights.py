@@ -92,8 +92,12 @@ def _unsteadiness(sim, target_ned_m: np.ndarray, window: int) -> tuple[float, fl
     v = sim.view("velocity_ned_m_s", sim.rows - window, sim.rows)
     x = sim.view("position_ned_m", sim.rows - window, sim.rows)
     # the drift (the window's mean velocity), not the largest sample: on a noisy vehicle the velocity
-    # jitters by more than the threshold in a hover that does not move (m300, noise x3)
-    return float(np.linalg.norm(np.mean(v, axis=0))), float(np.max(np.linalg.norm(x - target_ned_m, axis=1)))
+    # jitters by more than the threshold in a hover that does not move (m300, noise x3). numpy.mean's and
+    # numpy.linalg.norm's own operations without their per-call checks (a settle looks every half second):
+    # the sum / n; sqrt(v . v); the rows' sqrt(sum of squares), the largest (sqrt is monotonic)
+    mean = np.add.reduce(v, axis=0) / len(v)
+    d = x - target_ned_m
+    return math.sqrt(mean.dot(mean)), math.sqrt(np.max(np.add.reduce(d * d, axis=1)))
 
 
 def hover_mission(alt_m: float) -> dict:

@@ -67,18 +67,25 @@ def _crossings(x: list, y: list, level: float) -> list[tuple[float, int, float]]
     return out
 
 
-def _unwrap(p: np.ndarray) -> np.ndarray:
-    """numpy.unwrap(p) (period 2 pi, discont pi), the same operations without its generic checks."""
-    if len(p) < 2:
-        return p.copy()
-    dd = np.diff(p)
-    ddmod = np.mod(dd + np.pi, 2.0 * np.pi) - np.pi
-    np.copyto(ddmod, np.pi, where=(ddmod == -np.pi) & (dd > 0))
-    correct = ddmod - dd
-    np.copyto(correct, 0.0, where=np.abs(dd) < np.pi)
-    up = np.array(p, copy=True, dtype=float)
-    up[1:] = p[1:] + np.cumsum(correct)
-    return up
+_TWO_PI = 2.0 * math.pi
+_DEG = 180.0 / math.pi  # numpy.degrees' own factor: x * (180 / pi), one rounding
+
+
+def _unwrap(p: list) -> list:
+    """numpy.unwrap(p) (period 2 pi, discont pi) in plain floats, its operations in its order: the step d, its
+    remainder (d + pi) mod 2 pi - pi (Python's float % is numpy's: fmod, then the divisor's sign), +pi for
+    -pi where d > 0, the correction where |d| >= pi, summed as numpy.cumsum sums (the first one as it is)."""
+    out = [p[0]] if p else []
+    total = None
+    for i in range(1, len(p)):
+        d = p[i] - p[i - 1]
+        dmod = (d + math.pi) % _TWO_PI - math.pi
+        if dmod == -math.pi and d > 0.0:
+            dmod = math.pi
+        c = 0.0 if abs(d) < math.pi else dmod - d
+        total = c if total is None else total + c
+        out.append(p[i] + total)
+    return out
 
 
 def _wrap180(deg: float) -> float:
@@ -100,8 +107,8 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
         raise ValueError("margins: need at least two finite lines of the frequency response")
     lf = np.log(f)
     mag = 20.0 * np.log10(absL)
-    ph = np.degrees(_unwrap(np.angle(L)))
-    lfl, magl, phl = lf.tolist(), mag.tolist(), ph.tolist()
+    lfl, magl = lf.tolist(), mag.tolist()
+    phl = [x * _DEG for x in _unwrap(np.angle(L).tolist())]  # degrees of the unwrapped phase
 
     def at(i: int, frac: float, y: list) -> float:
         return y[i] + frac * (y[i + 1] - y[i])
@@ -126,7 +133,7 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
     ms, ms_hz = math.nan, math.nan
     if sensitivity:  # |S| on a refined grid: the peak falls between lines where they are sparse
         fine = np.linspace(lf[0], lf[-1], 8 * len(lf))
-        Lf = 10.0 ** (np.interp(fine, lf, mag) / 20.0) * np.exp(1j * np.radians(np.interp(fine, lf, ph)))
+        Lf = 10.0 ** (np.interp(fine, lf, mag) / 20.0) * np.exp(1j * np.radians(np.interp(fine, lf, np.array(phl))))
         s = 1.0 / np.abs(1.0 + Lf)
         j = int(np.argmax(s))
         ms, ms_hz = float(s[j]), float(math.exp(fine[j]))

@@ -507,13 +507,22 @@ def _noisy(sim) -> bool:
 
 
 def _detrended_rms(a: np.ndarray) -> float:
-    """Largest per-column RMS about a straight line (the slow drift back to the hover point is not an oscillation)."""
+    """Largest per-column RMS about a straight line (the slow drift back to the hover point is not an oscillation).
+    The means as numpy.mean takes them (its sum, then / n), without its per-call checks."""
     n = len(a)
-    k = np.arange(n, dtype=float) - 0.5 * (n - 1)  # centred: the least-squares line in closed form
-    a = a - a.mean(axis=0)
-    slope = (k @ a) / (k @ k) if n > 1 else np.zeros(a.shape[1])
-    a = a - np.outer(k, slope)
-    return float(np.sqrt(np.mean(a ** 2, axis=0)).max())
+    k, kk = _centred_steps(n)
+    a = a - np.add.reduce(a, axis=0) / n
+    slope = (k @ a) / kk if n > 1 else np.zeros(a.shape[1])
+    a = a - k[:, None] * slope  # numpy.outer(k, slope)'s products
+    return float(np.sqrt(np.add.reduce(a ** 2, axis=0) / n).max())
+
+
+@functools.lru_cache(maxsize=16)
+def _centred_steps(n: int) -> tuple[np.ndarray, float]:
+    """0..n-1 centred (the least-squares line in closed form) and its square sum (read-only: once per window length)."""
+    k = np.arange(n, dtype=float) - 0.5 * (n - 1)
+    k.flags.writeable = False
+    return k, k @ k
 
 
 def _free_growth(sim, jitter_rad: float = 0.0) -> str | None:
@@ -579,7 +588,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
     n = int(round(st["rate_window_s"] / sim.dt_s))
     nominal = sim.fp
     acro = bench(nominal, acro=True)
-    t = np.r_[0.0, np.arange(1, n + 1) * sim.dt_s]
+    t = np.concatenate(([0.0], np.arange(1, n + 1) * sim.dt_s))
     nominal_bp = sim.bp
 
     constants: dict = {}  # vehicle -> its (fp, bp), built once: a rebuilt tuple is keyed afresh by the dispatch
@@ -621,7 +630,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
                 if rates is None:
                     yield v, loop, None
                     return
-                m = step_metrics(t, np.r_[0.0, rates[:, axis] - twin[:, axis]], amp)
+                m = step_metrics(t, np.concatenate(([0.0], rates[:, axis] - twin[:, axis])), amp)
                 yield v, loop, {"overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
     finally:
         sim.set_excitation(None)

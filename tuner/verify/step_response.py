@@ -28,33 +28,36 @@ class StepMetrics:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
 
 
-def _first_reach(t: np.ndarray, r: np.ndarray, level: float) -> float | None:
-    idx = np.flatnonzero(r >= level)
-    if not idx.size:
-        return None
-    i = int(idx[0])
-    if i == 0:
-        return float(t[0])
-    return float(t[i - 1] + (level - r[i - 1]) / (r[i] - r[i - 1]) * (t[i] - t[i - 1]))
+def _first_reach(t: list, r: list, level: float) -> float | None:
+    for i, v in enumerate(r):
+        if v >= level:
+            if i == 0:
+                return t[0]
+            return t[i - 1] + (level - r[i - 1]) / (r[i] - r[i - 1]) * (t[i] - t[i - 1])
+    return None
 
 
 def step_metrics(t_s, y, amplitude: float, band: float = SETTLE_BAND) -> StepMetrics:
     """Figures of the response y(t) to a setpoint step of ``amplitude`` at t = 0 (t_s >= 0, y relative
-    to its value before the step; same units as the amplitude)."""
+    to its value before the step; same units as the amplitude).
+
+    The searches in plain floats (the same IEEE arithmetic as numpy's): the quick check reads ~6 steps of
+    ~60 samples a candidate, where numpy's per-call cost was most of the time."""
     t = np.asarray(t_s, dtype=float)
     r = np.asarray(y, dtype=float) / float(amplitude)
     if not np.all(np.isfinite(r)) or len(r) < 2:
         return StepMetrics(None, math.inf, None, math.nan, math.nan, math.nan)
-    t10, t90 = _first_reach(t, r, 0.1), _first_reach(t, r, 0.9)
+    tl, rl = t.tolist(), r.tolist()
+    t10, t90 = _first_reach(tl, rl, 0.1), _first_reach(tl, rl, 0.9)
     rise = t90 - t10 if t10 is not None and t90 is not None else None
-    k = int(np.argmax(r))
-    out = np.flatnonzero(np.abs(r - 1.0) > band)
-    if not out.size:
-        settle = float(t[0])
-    elif out[-1] == len(r) - 1:
+    k = max(range(len(rl)), key=rl.__getitem__)  # the first of the largest, as numpy.argmax
+    last_out = next((i for i in range(len(rl) - 1, -1, -1) if abs(rl[i] - 1.0) > band), None)
+    if last_out is None:
+        settle = tl[0]
+    elif last_out == len(rl) - 1:
         settle = None
     else:
-        settle = float(t[out[-1] + 1])
+        settle = tl[last_out + 1]
     tail = r[-max(1, len(r) // 10):]
-    return StepMetrics(rise_time_s=rise, overshoot_pct=max(0.0, float(r[k]) - 1.0) * 100.0, settling_time_s=settle,
-                       peak_time_s=float(t[k]), peak=float(r[k]), final=float(np.mean(tail)))
+    return StepMetrics(rise_time_s=rise, overshoot_pct=max(0.0, rl[k] - 1.0) * 100.0, settling_time_s=settle,
+                       peak_time_s=tl[k], peak=rl[k], final=float(np.add.reduce(tail) / len(tail)))  # numpy.mean's sum
