@@ -186,3 +186,20 @@ def test_the_api_refuses_bad_values_with_one_line():
         verify_params({"MC_ROLL_P": float("nan")})
     with pytest.raises(TunerError, match="NOT_A_PARAM"):
         verify_params({"NOT_A_PARAM": 1.0})
+
+
+def test_the_effective_parameters_are_a_fresh_stores_and_no_call_leaks_into_the_next():
+    """tuner.verify.check._effective validates the airframe's values once per process (a cached store it
+    copies): what it returns is what a store built afresh holds, whatever was asked before, and an override
+    that fails validation leaves nothing behind."""
+    from sitl.params.store import ParamStore
+    from sitl.vehicle.airframe import load_airframe
+    from tuner.errors import TunerError
+    from tuner.verify.check import _effective
+
+    ref = ParamStore(load_airframe("x500").params).as_dict()
+    assert _effective({"MC_ROLLRATE_P": 0.2}, "x500") == {**ref, "MC_ROLLRATE_P": 0.2}
+    with pytest.raises(TunerError):
+        _effective({"MC_ROLLRATE_P": 0.3, "MC_PITCHRATE_P": math.nan}, "x500")
+    assert _effective({}, "x500") == ref
+    assert _effective({"MC_ROLLRATE_P": 0.25}, "x500") == {**ref, "MC_ROLLRATE_P": 0.25}

@@ -140,18 +140,36 @@ def _vehicle_name(vehicle) -> str:
 def _effective(params: dict, vehicle) -> dict[str, float]:
     """Every parameter of the vehicle as flown with ``params`` (table defaults, airframe, overrides)."""
     from sitl.params.physical import check_physical
-    from sitl.params.store import ParamStore
     from sitl.vehicle.airframe import load_airframe
     from sitl.errors import SitlError
 
     af = load_airframe(vehicle)
-    store = ParamStore(af.params, source=af.source)
+    store = _airframe_store(af).copy()
     try:
         store.update(params)
         check_physical(store, af.source)
     except SitlError as exc:
         raise TunerError(str(exc)) from None
     return store.as_dict()
+
+
+# id(airframe) -> (the airframe, a ParamStore of the table defaults and its values, validated): an Airframe is
+# immutable, and load_airframe hands out one per vehicle file, so its ~50 values are validated once per
+# process, not on every quick check (~70 us). The airframe is held, so its id names no other while it is here.
+_AIRFRAME_STORES: dict = {}
+
+
+def _airframe_store(af):
+    """The validated ParamStore of airframe ``af`` (never written: callers copy it)."""
+    from sitl.params.store import ParamStore
+
+    held = _AIRFRAME_STORES.get(id(af))
+    if held is None or held[0] is not af:
+        held = (af, ParamStore(af.params, source=af.source))
+        if len(_AIRFRAME_STORES) >= 8:  # airframes built from mappings are new objects each time
+            _AIRFRAME_STORES.clear()
+        _AIRFRAME_STORES[id(af)] = held
+    return held[1]
 
 
 # --- measuring one vehicle -------------------------------------------------------------------------

@@ -23,6 +23,7 @@ settled there with the set's own gains; the hover flight takes off from the grou
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -108,6 +109,15 @@ def hover_mission(alt_m: float) -> dict:
                       {"type": "waypoint", "x": 0.0, "y": 0.0, "z": alt_m, "hold_s": 1.0e5}]}
 
 
+@functools.lru_cache(maxsize=8)
+def _hover_mission(alt_m: float):
+    """:func:`hover_mission` as a Mission, parsed once per height (a Mission is immutable; ~50 us a parse, twice
+    a quick check)."""
+    from sitl.mission.mission import load_mission
+
+    return load_mission(hover_mission(alt_m))
+
+
 def climb(sim, alt_m: float, max_climb_s: float, chunk_s: float = 0.5) -> None:
     """Fly ``sim`` (on :func:`hover_mission`) until it reaches the hover point; FlightFailed if it does not."""
     chunk = int(round(chunk_s / sim.dt_s))
@@ -154,7 +164,7 @@ def hover_equilibrium(params: dict, vehicle, alt_m: float, max_climb_s: float = 
     out = None
     try:
         sim = Simulation(vehicle=vehicle, params=other, wind=False, full_record=True)
-        sim.set_mission(hover_mission(alt_m))
+        sim.set_mission(_hover_mission(alt_m))
         _arm(sim)
         climb(sim, alt_m, max_climb_s)
         settle(sim, (0.0, 0.0, -alt_m))
@@ -193,7 +203,7 @@ def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = H
     from sitl.sim.simulation import Simulation
 
     sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
-    sim.set_mission(hover_mission(alt_m))
+    sim.set_mission(_hover_mission(alt_m))
     _arm(sim)
     start = (hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM and not from_climb
              else None)
