@@ -153,3 +153,47 @@ def test_a_restore_brings_back_the_setpoints_a_slower_loop_holds(vehicle):
     sim.set_excitation(None)
     sim.restore(snap)
     assert np.array_equal(first, stretch())
+
+
+def test_switching_between_excitation_tables_flies_as_setting_each_afresh():
+    """GIVEN one hover that switches between no excitation and tables of two shapes (set_excitation hands the
+    state back it held for a shape, its table written in place) and a twin that rebuilds the state at every
+    switch, WHEN both fly the same schedule THEN their records are identical, and the first did reuse its
+    states."""
+    a, b = _hover(), _hover()
+    for s in (a, b):
+        s.step(1500)
+    rng = np.random.default_rng(5)
+    states = []
+    for n in (40, 0, 60, 0, 40, 0, 60, 40):
+        sig = rng.normal(size=(n, 6)) * 0.01 if n else None
+        for s in (a, b):
+            if s is b:
+                s._states_by_table = {}  # nothing held: rebuilt each time
+            s.set_excitation(sig, s.steps + 5)
+            s.step(80)
+        states.append(a.state)
+    ra, rb = a.record(), b.record()
+    assert all(np.array_equal(ra.arrays[k], rb.arrays[k], equal_nan=True) for k in ra.arrays)
+    assert states[1] is states[3] is states[5]  # no table: the same state each time
+
+
+def test_still_air_skips_the_turbulence_draws_but_not_the_stream():
+    """GIVEN a vehicle in still air (its flights draw no turbulence noise: the kernel reads none there), WHEN
+    turbulence is switched on after 300 steps, or a snapshot taken in still air is restored after it, THEN the
+    turbulence noise is the stream's rows from step 300 on: where drawing every step's row would have left it."""
+    from sitl.wind.dryden_filter import DRYDEN_INIT_NOISE_SIZE, wind_noise_generator
+
+    sim = _hover()
+    sim.step(250)
+    snap = sim.snapshot()
+    sim.step(50)
+    sim.wind = True
+    sim.rebind()
+    rng = wind_noise_generator(int(sim.params["SIM_SEED"]))
+    rng.standard_normal(DRYDEN_INIT_NOISE_SIZE)  # the filter's stationary start
+    stream = rng.standard_normal((400, 3))
+    assert np.array_equal(sim._kernel_args(100)[5], stream[300:400])
+    sim.step(30)
+    sim.restore(snap)  # from still air, the turbulence now on
+    assert np.array_equal(sim._kernel_args(100)[5], stream[250:350])

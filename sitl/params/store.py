@@ -94,6 +94,11 @@ def vehicle_values(values: Mapping) -> dict[str, float]:
     return {str(k): validate(str(k), v, as_float32=True) for k, v in values.items()}
 
 
+# Every table entry at its default, in table order: what a new store starts from (a copy; ~20 us to build afresh,
+# and a simulation builds one per vehicle, a tuner's readiness check two).
+_DEFAULTS: dict[str, float] = {d.name: float(d.default) for d in PARAMS.values()}
+
+
 class ParamStore:
     """All parameter values of one vehicle, in table order.
 
@@ -103,7 +108,7 @@ class ParamStore:
     """
 
     def __init__(self, values: Mapping[str, float] | None = None, source: str = "", *, float32: bool = False):
-        self._values: dict[str, float] = {d.name: float(d.default) for d in PARAMS.values()}
+        self._values: dict[str, float] = dict(_DEFAULTS)
         self.float32 = False
         if values:
             self.update(values, source=source)
@@ -165,8 +170,9 @@ class ParamStore:
         return PARAMS[name]
 
     def copy(self) -> "ParamStore":
-        s = ParamStore(float32=self.float32)
+        s = ParamStore.__new__(ParamStore)  # the values are this store's: no defaults to fill in first
         s._values = dict(self._values)
+        s.float32 = self.float32
         return s
 
     def diff_from_defaults(self) -> dict[str, float]:

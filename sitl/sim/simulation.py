@@ -8,6 +8,7 @@ backend all drive this class, so they fly the same numbers.
 from __future__ import annotations
 
 import copy
+import operator
 from collections import ChainMap
 from pathlib import Path
 
@@ -28,7 +29,10 @@ from sitl.sim.record import (FIELDS, GROW_ROWS, LEAN_FIELDS, MAX_RECORD_BYTES, F
                              grow_buffers, max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.vehicle.imu import draw_imu_noise, imu_noise_generator, initial_rotor_phases, noise_columns
-from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
+from sitl.wind.dryden_filter import (DRYDEN_NOISE_SIZE, DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state,
+                                   wind_noise_generator)
+
+HELD_STATES = 4  # states set_excitation keeps, one per table shape
 
 END_NAMES = {END_NONE: "running", END_COMPLETE: "complete", END_CRASH: "crashed",
              END_STALLED: "stalled"}
@@ -153,6 +157,7 @@ class Simulation:
         self._rng = wind_noise_generator(int(self.params["SIM_SEED"]))
         self.state.wind_filter[:] = new_dryden_state(self._rng)
         self._pending_noise = np.zeros((0, 3))
+        self._skipped_noise = 0  # turbulence rows flown past in still air, not drawn (_kernel_args)
         self._imu_rng = imu_noise_generator(int(self.params["SIM_SEED"]))
         self.state.rotor_phase[:] = initial_rotor_phases(self._imu_rng)
         self._pending_imu = np.zeros((0, 0))
@@ -161,6 +166,7 @@ class Simulation:
         self._scratch = new_scratch()
         self._held = _held_arrays(self._scratch)  # what a snapshot copies and a restore puts back
         self._targets = None  # (state, scratch, the arrays a restore writes): _restore_targets
+        self._states_by_table = {}  # excitation table shape -> the last state with one (set_excitation)
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
@@ -189,21 +195,30 @@ class Simulation:
                 raise SitlError(f"excitation: expected finite (n, {EXCITATION_COLUMNS}) signals, got shape {sig.shape}")
             start = int(nav_field(self.state.nav, "steps")) if start_step is None else int(start_step)
         shape = (start + (0 if sig is None else sig.shape[0]), EXCITATION_COLUMNS)
-        held = self.state.excitation
-        if held.shape == shape and held.flags.writeable and start >= 0:
-            # into the table the state holds: the state tuple is kept (a rebuilt one is keyed afresh by the
-            # AOT dispatch, ~0.1 ms; a readiness check sets one per experiment, mostly of the same shape), and
-            # no table of every step since the reset is built to be copied in
-            held[:start] = 0.0
+        # Into a table of this shape the vehicle holds, its own or that of a state it held before with the same
+        # arrays but the table (a readiness check switches between none and one per experiment): the state tuple
+        # is one the AOT dispatch has seen (a rebuilt one is keyed afresh, ~50 us), and no table of every step
+        # since the reset is built to be copied in.
+        old = self.state
+        state = old if old.excitation.shape == shape else self._states_by_table.get(shape)
+        if (state is not None and state.excitation.flags.writeable and start >= 0
+                and (state is old or _same_but_excitation(state, old))):
+            state.excitation[:start] = 0.0
             if sig is not None:
-                held[start:] = sig
-            return
-        table = np.zeros(shape)
-        if sig is not None:
-            table[start:] = sig
-        old, self.state = self.state, self.state._replace(excitation=table)
-        if self._targets is not None and self._targets[0] is old:  # the table is not among a restore's arrays
-            self._targets = (self.state,) + self._targets[1:]
+                state.excitation[start:] = sig
+        else:
+            table = np.zeros(shape)
+            if sig is not None:
+                table[start:] = sig
+            state = old._replace(excitation=table)
+        by_shape = self._states_by_table
+        for held in (old, state):  # the one left and the one set, each the last of its shape
+            if held.excitation.shape not in by_shape and len(by_shape) >= HELD_STATES:
+                by_shape.pop(next(iter(by_shape)))
+            by_shape[held.excitation.shape] = held
+        self.state = state
+        if state is not old and self._targets is not None and self._targets[0] is old:
+            self._targets = (state,) + self._targets[1:]  # the table is not among a restore's arrays
 
     def snapshot(self) -> "Snapshot":
         """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), of the
@@ -219,9 +234,10 @@ class Simulation:
         record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
         for dst, src in zip(self._restore_targets(), snap.arrays):
             dst[...] = src
-        rng_state, pending, imu_state, pending_imu = snap.noise
+        rng_state, pending, skipped, imu_state, pending_imu = snap.noise
         self._rng.bit_generator.state = rng_state
         self._pending_noise = pending.copy()
+        self._skipped_noise = skipped
         self._imu_rng.bit_generator.state = imu_state
         self._pending_imu = pending_imu.copy()
 
@@ -322,10 +338,14 @@ class Simulation:
         self._reserve(self._rows + n_steps)
         # Noise drawn for steps that did not run stays queued for the next call, so the
         # turbulence is a function of simulated time only, whatever the chunking.
-        short = n_steps - self._pending_noise.shape[0]
-        if short > 0:
-            self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
-        noise = self._pending_noise[:n_steps]
+        if self.fp.wind_on:
+            self._draw_skipped_noise()
+            short = n_steps - self._pending_noise.shape[0]
+            if short > 0:
+                self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
+            noise = self._pending_noise[:n_steps]
+        else:  # still air: the kernel reads no turbulence noise (sitl.sim.kernel.run_steps, under fp.wind_on only)
+            noise = np.zeros((n_steps, DRYDEN_NOISE_SIZE))
         if self.fp.imu.noise_on:  # the IMU's normals, their own array (sitl.sim.kernel.run_steps): no copy
             cols = noise_columns(self.fp.substeps)
             if self._pending_imu.shape[1] != cols:  # SIM_SUBSTEPS changed: the queued draws no longer fit
@@ -336,8 +356,19 @@ class Simulation:
         return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, noise, self._pending_imu[:n_steps],
                 self._buf, self._rows, self._scratch, self.full_record)
 
+    def _draw_skipped_noise(self) -> None:
+        """Draw (and drop) the turbulence rows flown past in still air: the stream is then where drawing every
+        step's row would have left it (successive draws continue it row by row, sitl.wind.dryden_filter), so
+        turbulence switched on later, or a snapshot's, is the same noise. Still air skips ~18 us of normals a
+        chunk (a readiness check flies ~12 chunks, all still air)."""
+        if self._skipped_noise:
+            draw_dryden_noise(self._rng, self._skipped_noise)
+            self._skipped_noise = 0
+
     def _advance(self, done: int) -> None:
         """The kernel ran ``done`` steps: their noise is used, their rows are recorded."""
+        if not self.fp.wind_on:  # the queued rows first (drawn earlier, the stream's next), the rest not drawn
+            self._skipped_noise += max(0, done - self._pending_noise.shape[0])
         self._pending_noise = self._pending_noise[done:]
         self._pending_imu = self._pending_imu[done:]
         self._rows += done
@@ -445,7 +476,7 @@ def _arrays(x) -> list:
 
 
 def _noise_position(sim) -> tuple:
-    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(),
+    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(), sim._skipped_noise,
             copy.deepcopy(sim._imu_rng.bit_generator.state), sim._pending_imu.copy())
 
 
@@ -465,6 +496,12 @@ def _copy_state(x):
     if isinstance(x, tuple):
         return type(x)(*(_copy_state(v) for v in x))
     return x
+
+
+def _same_but_excitation(a, b) -> bool:
+    """Whether two kernel states hold the same objects but for their excitation tables."""
+    i = type(a)._fields.index("excitation")
+    return type(a) is type(b) and all(map(operator.is_, a[:i] + a[i + 1:], b[:i] + b[i + 1:]))
 
 
 def _held_arrays(scratch) -> list:
