@@ -351,3 +351,30 @@ def test_growth_needs_the_later_window_still_louder():
     assert not is_growing(1.3e-3, 1.7e-3, 9.9e-4, floor)  # the m300 transient above: decayed below the first window
     assert not is_growing(2e-4, 2.8e-4, 2.9e-4, floor)  # the hover's own noise jitter
     assert not is_growing(1.7e-3, 1.3e-3, 1.9e-3, floor)  # quieter in the second window: not even a candidate
+
+
+@pytest.mark.parametrize("vehicle", [None, "x500"])
+def test_a_check_flown_on_the_last_checks_simulation_reads_as_on_a_new_one(vehicle, crit):
+    """GIVEN three sets (checked to the end, its takeoff screened; stopped early; on the x500 a crash and a limit
+    cycle), WHEN they are
+    checked one after the other on a thread (each check flies the last one's Simulation again:
+    flights.hover_sim reuse) in either order, and each alone on a new Simulation THEN every result is the same,
+    figure for figure, and the checks did share one Simulation."""
+    from tuner.verify import quick as Q
+
+    slow = {**ZN, "MC_ROLLRATE_P": 0.3, "MC_PITCHRATE_P": 0.3, "MC_ROLLRATE_D": 0.0, "MC_PITCHRATE_D": 0.0}
+    sets = [(ZN, None), ({**ZN, "MC_ROLL_P": 9.0, "MC_PITCH_P": 9.0}, 0.01), (slow, None)]
+
+    def alone(params, above):
+        Q._LAST.sim = None
+        return quick_margins(params, vehicle, crit, above).to_dict()
+
+    fresh = [alone(p, a) for p, a in sets]
+    for order in ((0, 1, 2), (2, 1, 0)):
+        Q._LAST.sim = None
+        got, sims = {}, set()
+        for i in order:
+            got[i] = quick_margins(sets[i][0], vehicle, crit, sets[i][1]).to_dict()
+            sims.add(id(Q._LAST.sim))
+        assert [got[i] for i in range(3)] == fresh
+        assert len(sims) == 1

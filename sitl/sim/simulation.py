@@ -66,14 +66,25 @@ class Simulation:
         self.full_record = bool(full_record)
         self._fields = FIELDS if self.full_record else LEAN_FIELDS
         self.airframe = load_airframe(vehicle)
-        # The airframe's values were validated when its file was read (and stay as it gives them);
-        # ``params`` and every later write are validated once here, as float32 with ``float32_params``.
-        self.params = ParamStore(float32=float32_params)
-        self.params.restore(self.airframe.params)
-        self.param_warnings: list[str] = []  # a whole PX4 file's skipped names and out-of-range values
+        self.params, self.param_warnings = self._load_params(params, seed, float32_params)
+        self.wind = bool(wind)
+        self.surrogate = load_surrogate(self.airframe.rotor.surrogate_path)
+        self.mission: Mission = Mission(items=())
+        self._stall_timeout_s = 5.0
+        self._bind()
+        self.reset()
+
+    # --- parameters -----------------------------------------------------------
+    def _load_params(self, params, seed: int | None, float32_params: bool) -> tuple[ParamStore, list[str]]:
+        """The store: the table defaults, the airframe's values (validated when its file was read, kept as it
+        gives them), then ``params`` validated once, as float32 with ``float32_params`` (as every later write);
+        and the warnings. ParamError before either is stored."""
+        store = ParamStore(float32=float32_params)
+        store.restore(self.airframe.params)
+        warnings: list[str] = []  # a whole PX4 file's skipped names and out-of-range values
         if is_px4_params_file(params):
-            loaded = read_px4_params(params, over=self.params)
-            self.param_warnings = loaded.warnings()
+            loaded = read_px4_params(params, over=store)
+            warnings = loaded.warnings()
             params = loaded
         if isinstance(params, Px4ParamsFile):  # validated as it was read (its warnings said what)
             checked = params.stored(float32_params)
@@ -83,21 +94,24 @@ class Simulation:
             checked = load_params(params, as_float32=float32_params, out_of_range=outside)
             if outside:
                 where = f"{params}: " if isinstance(params, (str, Path)) else ""
-                self.param_warnings.append(f"{where}{len(outside)} values outside PX4's range, used as given "
-                                           f"(PX4 accepts them): {', '.join(outside)}")
+                warnings.append(f"{where}{len(outside)} values outside PX4's range, used as given "
+                                f"(PX4 accepts them): {', '.join(outside)}")
         from_file = isinstance(params, (str, Path)) and any(n in checked for n in PHYSICAL_NAMES)
-        check_physical(ChainMap(checked, self.params), str(params) if from_file else self.airframe.source)
-        self.params.store_checked(checked)
+        check_physical(ChainMap(checked, store), str(params) if from_file else self.airframe.source)
+        store.store_checked(checked)
         if seed is not None:
-            self.params.set("SIM_SEED", int(seed))
-        self.wind = bool(wind)
-        self.surrogate = load_surrogate(self.airframe.rotor.surrogate_path)
-        self.mission: Mission = Mission(items=())
-        self._stall_timeout_s = 5.0
-        self._bind()
-        self.reset()
+            store.set("SIM_SEED", int(seed))
+        return store, warnings
 
-    # --- parameters -----------------------------------------------------------
+    def reload(self, params) -> None:
+        """The constructor's parameter steps again: the store rebuilt with ``params`` over the airframe, validated
+        as ``Simulation(this airframe, params, these options)`` validates them (the same errors, before anything
+        changes), its warnings, the constants bound. State, mission, record and noise streams are left as they
+        are: :meth:`reset` or :meth:`restore` next (a readiness check's hover starts the next candidate from a
+        snapshot on the same vehicle, its arrays and state tuple kept: tuner.verify.flights.hover_sim)."""
+        self.params, self.param_warnings = self._load_params(params, None, self.params.float32)
+        self._bind()
+
     def _bind(self):
         self.fp, self.bp = bind(self.params, self.airframe, wind_on=self.wind,
                                 stall_timeout_s=self._stall_timeout_s)

@@ -195,24 +195,45 @@ def _arm(sim) -> None:
 
 
 def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = HOVER_ALT_M,
-              chunk_s: float = 0.5, from_climb: bool = False, full_record: bool = True):
+              chunk_s: float = 0.5, from_climb: bool = False, full_record: bool = True, reuse=None):
     """A Simulation of ``params`` settled in still-air hover at the hover point ``alt_m`` (m) up: from the
     converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else (or ``from_climb``) from its
     own climb (``chunk_s`` a look). FlightFailed if it does not get there or does not settle. ``full_record``
-    False: a lean record (sitl.sim.record.LEAN_FIELDS; the same flight)."""
+    False: a lean record (sitl.sim.record.LEAN_FIELDS; the same flight).
+
+    ``reuse``: a Simulation this function made before, for a caller done with it (its record and state are
+    overwritten): where it is of the same vehicle and record and the start is the converged hover, it flies
+    this one (Simulation.reload, then the snapshot restored: every value the flight reads is then the
+    snapshot's or the parameters', as in a new one), its arrays and state tuple kept (~0.5 ms a quick check)."""
     from sitl.sim.simulation import Simulation
 
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
-    sim.set_mission(_hover_mission(alt_m))
-    _arm(sim)
+    if reuse is not None and reuse.airframe is _airframe(vehicle) and reuse.full_record == bool(full_record):
+        sim = reuse
+        sim.reload(params)  # validated as a new one's would be, before anything is flown
+    else:
+        sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
     start = (hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM and not from_climb
              else None)
+    if sim is reuse:
+        if start is None:
+            sim.reset()  # landed at home, as a new one
+        else:  # all the restore does not put back: no excitation, no record
+            sim.set_excitation(None)
+            sim.clear_record()
+    sim.set_mission(_hover_mission(alt_m))
+    _arm(sim)
     if start is not None:
         sim.restore(start)  # this set's gains from here on; settle() holds it to the same test
     else:
         climb(sim, alt_m, max_climb_s, chunk_s)
     settle(sim, (0.0, 0.0, -alt_m))
     return sim
+
+
+def _airframe(vehicle):
+    from sitl.vehicle.airframe import load_airframe
+
+    return load_airframe(vehicle)
 
 
 def takeoff_screen(params: dict, vehicle, alt_m: float = HOVER_ALT_M, max_climb_s: float = 30.0,

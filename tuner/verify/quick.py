@@ -68,6 +68,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +114,11 @@ PERTURBED_LOOPS = ("roll_rate", "pitch_rate")  # yaw: the rotors' reaction torqu
 # run: 33-41 deg where tuner verify read 25-33). The other factors held there (within 0.8 dB / 3 deg).
 FLOWN_PERTURBED = ("inertia_-30",)
 PERTURBED_WARMUP_PERIODS = 2  # one: within 1 deg on 6 of 7 sets, 3 deg and 3 dB high on the 7th
+
+
+# Per thread, the last check's Simulation, which the next check on that thread flies again (flights.hover_sim
+# ``reuse``; checks run on threads beside flights, each thread its own).
+_LAST = threading.local()
 
 
 @dataclass
@@ -222,9 +228,11 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
 
     try:  # from the converged hover (flights.hover_equilibrium), as tuner verify's experiments start
         sim = hover_sim(params, vehicle, max_climb_s=CLIMB_S, alt_m=HOVER_ALT_M, chunk_s=CLIMB_LOOK_S,
-                        full_record=False)  # what it reads is in the lean record: the same flight, ~20 % faster
+                        full_record=False,  # what it reads is in the lean record: the same flight, ~20 % faster
+                        reuse=getattr(_LAST, "sim", None))
     except FlightFailed as exc:
         return fail(str(exc))
+    _LAST.sim = sim  # nothing of it outlives this check: the next one on this thread may fly it again
     # The steps are flown from here, the settled hover before any excitation: after the identification and
     # the tail the roll/pitch steps overshoot 2-30 points more than tuner verify's from a fresh hover
     # (measured; the yaw step does not change), from here they agree with it.
