@@ -240,7 +240,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     hover_acc_sp = last_acc_sp(sim)
     window = min(sim.rows, int(round(JITTER_WINDOW_S / sim.dt_s)))
     # the settled hover's roll/pitch attitude jitter (0 on a vehicle without sensor noise: no floor change)
-    jitter = (_detrended_rms(np.asarray(sim.record(copy=False).euler_rad[sim.rows - window:sim.rows, :2]))
+    jitter = (_detrended_rms(sim.view("euler_rad", sim.rows - window, sim.rows)[:, :2])
               if _noisy(sim) else 0.0)
     from tuner.errors import TunerError
     from tuner.verify.check import _effective
@@ -442,9 +442,8 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple 
     sim.step(n)
     if sim.crashed:
         return f"crashed during the identification ({sim.crash_reason})"
-    rec = sim.record(copy=False)
     a, b = row0 + warmup * period_steps, row0 + n
-    rates = np.asarray(rec.rates_body_rad_s[a:b])
+    rates = sim.view("rates_body_rad_s", a, b)  # the record's rows, read in place (no FlightRecord and its meta)
     if not np.all(np.isfinite(rates)) or np.max(np.abs(rates)) > MAX_RATE_RAD_S:
         return f"body rates beyond {MAX_RATE_RAD_S:g} rad/s under small-signal excitation (a limit cycle)"
     margins, responses, second = {}, {}, {}
@@ -453,14 +452,14 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple 
     # one period, -U_c/U at each line (the excitation's own DFT cancels).
     cols = [BREAKS[lp] for lp in ex]
     d = table[a - row0:b - row0][:, [c for c, _, _ in cols]]
-    u = np.stack([np.asarray(getattr(rec, field)[a:b, axis]) for _, axis, field in cols], axis=1)
+    u = np.stack([sim.view(field, a, b)[:, axis] for _, axis, field in cols], axis=1)
     per = lambda x: x.reshape(PERIODS, period_steps, x.shape[1]).mean(axis=0)  # noqa: E731
     D, U = np.fft.rfft(per(d), axis=0), np.fft.rfft(per(u), axis=0)
-    for j, (lp, ms) in enumerate(ex.items()):
-        lines = np.asarray(ms.lines, dtype=int)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            response = -(U[lines, j] - D[lines, j]) / U[lines, j]
-        f_hz = lines / (period_steps * sim.dt_s)
+    lines = [np.asarray(ms.lines, dtype=int) for ms in ex.values()]
+    with np.errstate(divide="ignore", invalid="ignore"):  # entered once for all breaks
+        loop_responses = [-(U[k, j] - D[k, j]) / U[k, j] for j, k in enumerate(lines)]
+    for lp, k, response in zip(ex, lines, loop_responses):
+        f_hz = k / (period_steps * sim.dt_s)
         try:
             m = loop_margins(f_hz, response, sensitivity=False)  # the search reads GM, PM and crossovers
         except ValueError as exc:
@@ -546,7 +545,7 @@ def _free_growth(sim, jitter_rad: float = 0.0) -> str | None:
         return f"crashed after the identification ({sim.crash_reason})"
 
     def window(j: int) -> float:  # about a straight line: the slow drift back to the hover point is not an oscillation
-        return _detrended_rms(np.asarray(sim.record(copy=False).euler_rad[k0 + j * w:k0 + (j + 1) * w, :2]))
+        return _detrended_rms(sim.view("euler_rad", k0 + j * w, k0 + (j + 1) * w)[:, :2])
 
     # floor: above GROWTH_FLOOR_RAD and above NOISE_JITTER_FACTOR x the settled hover's own attitude jitter
     # (gyro noise and vibration keep a noisy vehicle's attitude moving ~1e-3 rad; windows of that
