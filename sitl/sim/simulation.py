@@ -8,6 +8,7 @@ backend all drive this class, so they fly the same numbers.
 from __future__ import annotations
 
 import copy
+import operator
 from collections import ChainMap
 from pathlib import Path
 
@@ -28,7 +29,10 @@ from sitl.sim.record import (FIELDS, GROW_ROWS, LEAN_FIELDS, MAX_RECORD_BYTES, F
                              grow_buffers, max_rows, record_bytes)
 from sitl.vehicle.airframe import load_airframe
 from sitl.vehicle.imu import draw_imu_noise, imu_noise_generator, initial_rotor_phases, noise_columns
-from sitl.wind.dryden_filter import DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state, wind_noise_generator
+from sitl.wind.dryden_filter import (DRYDEN_NOISE_SIZE, DRYDEN_STATE_SIZE, draw_dryden_noise, new_dryden_state,
+                                   wind_noise_generator)
+
+HELD_STATES = 4  # states set_excitation keeps, one per table shape
 
 END_NAMES = {END_NONE: "running", END_COMPLETE: "complete", END_CRASH: "crashed",
              END_STALLED: "stalled"}
@@ -62,14 +66,25 @@ class Simulation:
         self.full_record = bool(full_record)
         self._fields = FIELDS if self.full_record else LEAN_FIELDS
         self.airframe = load_airframe(vehicle)
-        # The airframe's values were validated when its file was read (and stay as it gives them);
-        # ``params`` and every later write are validated once here, as float32 with ``float32_params``.
-        self.params = ParamStore(float32=float32_params)
-        self.params.restore(self.airframe.params)
-        self.param_warnings: list[str] = []  # a whole PX4 file's skipped names and out-of-range values
+        self.params, self.param_warnings = self._load_params(params, seed, float32_params)
+        self.wind = bool(wind)
+        self.surrogate = load_surrogate(self.airframe.rotor.surrogate_path)
+        self.mission: Mission = Mission(items=())
+        self._stall_timeout_s = 5.0
+        self._bind()
+        self.reset()
+
+    # --- parameters -----------------------------------------------------------
+    def _load_params(self, params, seed: int | None, float32_params: bool) -> tuple[ParamStore, list[str]]:
+        """The store: the table defaults, the airframe's values (validated when its file was read, kept as it
+        gives them), then ``params`` validated once, as float32 with ``float32_params`` (as every later write);
+        and the warnings. ParamError before either is stored."""
+        store = ParamStore(float32=float32_params)
+        store.restore(self.airframe.params)
+        warnings: list[str] = []  # a whole PX4 file's skipped names and out-of-range values
         if is_px4_params_file(params):
-            loaded = read_px4_params(params, over=self.params)
-            self.param_warnings = loaded.warnings()
+            loaded = read_px4_params(params, over=store)
+            warnings = loaded.warnings()
             params = loaded
         if isinstance(params, Px4ParamsFile):  # validated as it was read (its warnings said what)
             checked = params.stored(float32_params)
@@ -79,21 +94,24 @@ class Simulation:
             checked = load_params(params, as_float32=float32_params, out_of_range=outside)
             if outside:
                 where = f"{params}: " if isinstance(params, (str, Path)) else ""
-                self.param_warnings.append(f"{where}{len(outside)} values outside PX4's range, used as given "
-                                           f"(PX4 accepts them): {', '.join(outside)}")
+                warnings.append(f"{where}{len(outside)} values outside PX4's range, used as given "
+                                f"(PX4 accepts them): {', '.join(outside)}")
         from_file = isinstance(params, (str, Path)) and any(n in checked for n in PHYSICAL_NAMES)
-        check_physical(ChainMap(checked, self.params), str(params) if from_file else self.airframe.source)
-        self.params.store_checked(checked)
+        check_physical(ChainMap(checked, store), str(params) if from_file else self.airframe.source)
+        store.store_checked(checked)
         if seed is not None:
-            self.params.set("SIM_SEED", int(seed))
-        self.wind = bool(wind)
-        self.surrogate = load_surrogate(self.airframe.rotor.surrogate_path)
-        self.mission: Mission = Mission(items=())
-        self._stall_timeout_s = 5.0
-        self._bind()
-        self.reset()
+            store.set("SIM_SEED", int(seed))
+        return store, warnings
 
-    # --- parameters -----------------------------------------------------------
+    def reload(self, params) -> None:
+        """The constructor's parameter steps again: the store rebuilt with ``params`` over the airframe, validated
+        as ``Simulation(this airframe, params, these options)`` validates them (the same errors, before anything
+        changes), its warnings, the constants bound. State, mission, record and noise streams are left as they
+        are: :meth:`reset` or :meth:`restore` next (a readiness check's hover starts the next candidate from a
+        snapshot on the same vehicle, its arrays and state tuple kept: tuner.verify.flights.hover_sim)."""
+        self.params, self.param_warnings = self._load_params(params, None, self.params.float32)
+        self._bind()
+
     def _bind(self):
         self.fp, self.bp = bind(self.params, self.airframe, wind_on=self.wind,
                                 stall_timeout_s=self._stall_timeout_s)
@@ -153,13 +171,16 @@ class Simulation:
         self._rng = wind_noise_generator(int(self.params["SIM_SEED"]))
         self.state.wind_filter[:] = new_dryden_state(self._rng)
         self._pending_noise = np.zeros((0, 3))
+        self._skipped_noise = 0  # turbulence rows flown past in still air, not drawn (_kernel_args)
         self._imu_rng = imu_noise_generator(int(self.params["SIM_SEED"]))
         self.state.rotor_phase[:] = initial_rotor_phases(self._imu_rng)
         self._pending_imu = np.zeros((0, 0))
         self._rows = 0
         self._buf = allocate_buffers(0)  # sized by the first step() or reserve()
         self._scratch = new_scratch()
-        self._held = _arrays(self._scratch)  # its arrays in order: what a snapshot copies and a restore puts back
+        self._held = _held_arrays(self._scratch)  # what a snapshot copies and a restore puts back
+        self._targets = None  # (state, scratch, the arrays a restore writes): _restore_targets
+        self._states_by_table = {}  # excitation table shape -> the last state with one (set_excitation)
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
@@ -181,22 +202,37 @@ class Simulation:
         """
         from sitl.sim.state import EXCITATION_COLUMNS
 
-        if signals is None or len(signals) == 0:
-            table = np.zeros((0, EXCITATION_COLUMNS))
-        else:
+        start, sig = 0, None
+        if signals is not None and len(signals) > 0:
             sig = np.asarray(signals, dtype=float)
             if sig.ndim != 2 or sig.shape[1] != EXCITATION_COLUMNS or not np.all(np.isfinite(sig)):
                 raise SitlError(f"excitation: expected finite (n, {EXCITATION_COLUMNS}) signals, got shape {sig.shape}")
             start = int(nav_field(self.state.nav, "steps")) if start_step is None else int(start_step)
-            table = np.zeros((start + sig.shape[0], EXCITATION_COLUMNS))
-            table[start:] = sig
-        held = self.state.excitation
-        if held.shape == table.shape and held.flags.writeable:
-            # into the table the state holds: the state tuple is kept (a rebuilt one is keyed afresh by the
-            # AOT dispatch, ~0.1 ms; a readiness check sets one per experiment, mostly of the same shape)
-            held[...] = table
-            return
-        self.state = self.state._replace(excitation=table)
+        shape = (start + (0 if sig is None else sig.shape[0]), EXCITATION_COLUMNS)
+        # Into a table of this shape the vehicle holds, its own or that of a state it held before with the same
+        # arrays but the table (a readiness check switches between none and one per experiment): the state tuple
+        # is one the AOT dispatch has seen (a rebuilt one is keyed afresh, ~50 us), and no table of every step
+        # since the reset is built to be copied in.
+        old = self.state
+        state = old if old.excitation.shape == shape else self._states_by_table.get(shape)
+        if (state is not None and state.excitation.flags.writeable and start >= 0
+                and (state is old or _same_but_excitation(state, old))):
+            state.excitation[:start] = 0.0
+            if sig is not None:
+                state.excitation[start:] = sig
+        else:
+            table = np.zeros(shape)
+            if sig is not None:
+                table[start:] = sig
+            state = old._replace(excitation=table)
+        by_shape = self._states_by_table
+        for held in (old, state):  # the one left and the one set, each the last of its shape
+            if held.excitation.shape not in by_shape and len(by_shape) >= HELD_STATES:
+                by_shape.pop(next(iter(by_shape)))
+            by_shape[held.excitation.shape] = held
+        self.state = state
+        if state is not old and self._targets is not None and self._targets[0] is old:
+            self._targets = (state,) + self._targets[1:]  # the table is not among a restore's arrays
 
     def snapshot(self) -> "Snapshot":
         """A copy of the vehicle's state (body, motors, controller and navigator states, delay line), of the
@@ -210,14 +246,23 @@ class Simulation:
     def restore(self, snap: "Snapshot") -> None:
         """Back to the state of ``snap`` (:meth:`snapshot`), in place, its noise streams included; the
         record keeps growing (its rows after this carry the restored time), the excitation table is the one set now."""
-        _copy_into(self.state, snap.state)
-        for dst, src in zip(self._held, snap.held):
+        for dst, src in zip(self._restore_targets(), snap.arrays):
             dst[...] = src
-        rng_state, pending, imu_state, pending_imu = snap.noise
+        rng_state, pending, skipped, imu_state, pending_imu = snap.noise
         self._rng.bit_generator.state = rng_state
         self._pending_noise = pending.copy()
+        self._skipped_noise = skipped
         self._imu_rng.bit_generator.state = imu_state
         self._pending_imu = pending_imu.copy()
+
+    def _restore_targets(self) -> list:
+        """The arrays a restore writes, in the order of a Snapshot's ``arrays``: the state's (_restored) and the
+        step scratch's. Walked once per state tuple (a reset or a new excitation shape makes another), not per
+        restore: a readiness check restores ~7 times, ~40 arrays each."""
+        held = self._targets
+        if held is None or held[0] is not self.state or held[1] is not self._scratch:
+            held = self._targets = (self.state, self._scratch, _restored(self.state) + self._held)
+        return held[2]
 
     @property
     def steps(self) -> int:
@@ -307,10 +352,14 @@ class Simulation:
         self._reserve(self._rows + n_steps)
         # Noise drawn for steps that did not run stays queued for the next call, so the
         # turbulence is a function of simulated time only, whatever the chunking.
-        short = n_steps - self._pending_noise.shape[0]
-        if short > 0:
-            self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
-        noise = self._pending_noise[:n_steps]
+        if self.fp.wind_on:
+            self._draw_skipped_noise()
+            short = n_steps - self._pending_noise.shape[0]
+            if short > 0:
+                self._pending_noise = _queue(self._pending_noise, draw_dryden_noise(self._rng, short))
+            noise = self._pending_noise[:n_steps]
+        else:  # still air: the kernel reads no turbulence noise (sitl.sim.kernel.run_steps, under fp.wind_on only)
+            noise = np.zeros((n_steps, DRYDEN_NOISE_SIZE))
         if self.fp.imu.noise_on:  # the IMU's normals, their own array (sitl.sim.kernel.run_steps): no copy
             cols = noise_columns(self.fp.substeps)
             if self._pending_imu.shape[1] != cols:  # SIM_SUBSTEPS changed: the queued draws no longer fit
@@ -321,8 +370,19 @@ class Simulation:
         return (self.state, self.fp, self.bp, self._mission_array, self.surrogate, noise, self._pending_imu[:n_steps],
                 self._buf, self._rows, self._scratch, self.full_record)
 
+    def _draw_skipped_noise(self) -> None:
+        """Draw (and drop) the turbulence rows flown past in still air: the stream is then where drawing every
+        step's row would have left it (successive draws continue it row by row, sitl.wind.dryden_filter), so
+        turbulence switched on later, or a snapshot's, is the same noise. Still air skips ~18 us of normals a
+        chunk (a readiness check flies ~12 chunks, all still air)."""
+        if self._skipped_noise:
+            draw_dryden_noise(self._rng, self._skipped_noise)
+            self._skipped_noise = 0
+
     def _advance(self, done: int) -> None:
         """The kernel ran ``done`` steps: their noise is used, their rows are recorded."""
+        if not self.fp.wind_on:  # the queued rows first (drawn earlier, the stream's next), the rest not drawn
+            self._skipped_noise += max(0, done - self._pending_noise.shape[0])
         self._pending_noise = self._pending_noise[done:]
         self._pending_imu = self._pending_imu[done:]
         self._rows += done
@@ -410,12 +470,14 @@ class Simulation:
 class Snapshot:
     """What :meth:`Simulation.snapshot` keeps: ``state`` (a copy of the kernel state), ``noise`` (the
     turbulence and IMU generators' states and their queued draws) and ``held`` (copies of the step scratch's
-    arrays: on a multi-rate vehicle a slower loop's setpoints live there until its next run)."""
+    arrays, :func:`_held_arrays`: on a multi-rate vehicle a slower loop's setpoints live there until its next run);
+    ``arrays``: what a restore copies, state and scratch, flat."""
 
-    __slots__ = ("state", "noise", "held")
+    __slots__ = ("state", "noise", "held", "arrays")
 
     def __init__(self, state, noise: tuple, held: list):
         self.state, self.noise, self.held = state, noise, held
+        self.arrays = _restored(state) + held  # what a restore copies, in Simulation._restore_targets' order
 
 
 def _arrays(x) -> list:
@@ -428,7 +490,7 @@ def _arrays(x) -> list:
 
 
 def _noise_position(sim) -> tuple:
-    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(),
+    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(), sim._skipped_noise,
             copy.deepcopy(sim._imu_rng.bit_generator.state), sim._pending_imu.copy())
 
 
@@ -450,14 +512,40 @@ def _copy_state(x):
     return x
 
 
-def _copy_into(dst, src) -> None:
-    """src's values into dst's arrays (the state's views of x stay views; the excitation table is left)."""
-    if isinstance(dst, np.record):
-        for name in dst.dtype.names:
-            dst[name] = src[name]
-    elif isinstance(dst, np.ndarray):
-        dst[...] = src
-    elif isinstance(dst, tuple):
-        for name, d, v in zip(dst._fields, dst, src):
-            if name not in ("excitation", "pos", "vel", "quat", "rate"):  # the views of x come with x
-                _copy_into(d, v)
+def _same_but_excitation(a, b) -> bool:
+    """Whether two kernel states hold the same objects but for their excitation tables."""
+    i = type(a)._fields.index("excitation")
+    return type(a) is type(b) and all(map(operator.is_, a[:i] + a[i + 1:], b[:i] + b[i + 1:]))
+
+
+def _held_arrays(scratch) -> list:
+    """The step scratch's arrays a snapshot keeps (a slower loop's setpoints live there between its runs), but
+    the rotor surrogate's work buffers (``aero_work``: 250 kB, allocated empty, and written before they are read
+    in every call of sitl.aero.surrogate.surrogate_loads_batch_into: nothing is held there)."""
+    return [a for name, v in zip(scratch._fields, scratch) if name != "aero_work" for a in _arrays(v)]
+
+
+def _restored(state) -> list:
+    """The arrays of a kernel state that a restore writes, in order: all but the excitation table (the one set
+    now) and the views of x (they come with x); the navigator's record as the bytes of its one row (a
+    snapshot holds it as a 0-d array): one assignment copies every field, where field by field took ~7 us."""
+    out = []
+    for name, v in zip(state._fields, state):
+        if name in ("excitation", "pos", "vel", "quat", "rate"):
+            continue
+        if isinstance(v, np.record):
+            v = _record_array(v)
+        if isinstance(v, np.ndarray):
+            out.append(v.reshape(1).view(np.uint8) if v.dtype.names else v)
+        elif isinstance(v, tuple):
+            out.extend(_arrays(v))
+    return out
+
+
+def _record_array(rec: np.record) -> np.ndarray:
+    """The one-row array whose row ``rec`` is (sitl.control.nav_state.new_nav: a record of a one-row recarray),
+    as a plain ndarray: writing it writes the record."""
+    base = rec.base
+    if not (isinstance(base, np.ndarray) and base.shape == (1,) and base.dtype == rec.dtype):
+        raise SitlError("snapshot/restore: the navigator record is not the row of a one-row array")
+    return base.view(np.ndarray)

@@ -23,6 +23,7 @@ settled there with the set's own gains; the hover flight takes off from the grou
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -92,8 +93,12 @@ def _unsteadiness(sim, target_ned_m: np.ndarray, window: int) -> tuple[float, fl
     v = sim.view("velocity_ned_m_s", sim.rows - window, sim.rows)
     x = sim.view("position_ned_m", sim.rows - window, sim.rows)
     # the drift (the window's mean velocity), not the largest sample: on a noisy vehicle the velocity
-    # jitters by more than the threshold in a hover that does not move (m300, noise x3)
-    return float(np.linalg.norm(np.mean(v, axis=0))), float(np.max(np.linalg.norm(x - target_ned_m, axis=1)))
+    # jitters by more than the threshold in a hover that does not move (m300, noise x3). numpy.mean's and
+    # numpy.linalg.norm's own operations without their per-call checks (a settle looks every half second):
+    # the sum / n; sqrt(v . v); the rows' sqrt(sum of squares), the largest (sqrt is monotonic)
+    mean = np.add.reduce(v, axis=0) / len(v)
+    d = x - target_ned_m
+    return math.sqrt(mean.dot(mean)), math.sqrt(np.max(np.add.reduce(d * d, axis=1)))
 
 
 def hover_mission(alt_m: float) -> dict:
@@ -102,6 +107,15 @@ def hover_mission(alt_m: float) -> dict:
             "stall_timeout_s": 1.0e5,
             "items": [{"type": "takeoff", "alt": alt_m},
                       {"type": "waypoint", "x": 0.0, "y": 0.0, "z": alt_m, "hold_s": 1.0e5}]}
+
+
+@functools.lru_cache(maxsize=8)
+def _hover_mission(alt_m: float):
+    """:func:`hover_mission` as a Mission, parsed once per height (a Mission is immutable; ~50 us a parse, twice
+    a quick check)."""
+    from sitl.mission.mission import load_mission
+
+    return load_mission(hover_mission(alt_m))
 
 
 def climb(sim, alt_m: float, max_climb_s: float, chunk_s: float = 0.5) -> None:
@@ -150,7 +164,7 @@ def hover_equilibrium(params: dict, vehicle, alt_m: float, max_climb_s: float = 
     out = None
     try:
         sim = Simulation(vehicle=vehicle, params=other, wind=False, full_record=True)
-        sim.set_mission(hover_mission(alt_m))
+        sim.set_mission(_hover_mission(alt_m))
         _arm(sim)
         climb(sim, alt_m, max_climb_s)
         settle(sim, (0.0, 0.0, -alt_m))
@@ -181,24 +195,45 @@ def _arm(sim) -> None:
 
 
 def hover_sim(params: dict, vehicle, max_climb_s: float = 30.0, alt_m: float = HOVER_ALT_M,
-              chunk_s: float = 0.5, from_climb: bool = False, full_record: bool = True):
+              chunk_s: float = 0.5, from_climb: bool = False, full_record: bool = True, reuse=None):
     """A Simulation of ``params`` settled in still-air hover at the hover point ``alt_m`` (m) up: from the
     converged hover (:func:`hover_equilibrium`, :data:`START_AT_EQUILIBRIUM`), else (or ``from_climb``) from its
     own climb (``chunk_s`` a look). FlightFailed if it does not get there or does not settle. ``full_record``
-    False: a lean record (sitl.sim.record.LEAN_FIELDS; the same flight)."""
+    False: a lean record (sitl.sim.record.LEAN_FIELDS; the same flight).
+
+    ``reuse``: a Simulation this function made before, for a caller done with it (its record and state are
+    overwritten): where it is of the same vehicle and record and the start is the converged hover, it flies
+    this one (Simulation.reload, then the snapshot restored: every value the flight reads is then the
+    snapshot's or the parameters', as in a new one), its arrays and state tuple kept (~0.5 ms a quick check)."""
     from sitl.sim.simulation import Simulation
 
-    sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
-    sim.set_mission(hover_mission(alt_m))
-    _arm(sim)
+    if reuse is not None and reuse.airframe is _airframe(vehicle) and reuse.full_record == bool(full_record):
+        sim = reuse
+        sim.reload(params)  # validated as a new one's would be, before anything is flown
+    else:
+        sim = Simulation(vehicle=vehicle, params=params, wind=False, full_record=full_record)
     start = (hover_equilibrium(params, vehicle, alt_m, max_climb_s) if START_AT_EQUILIBRIUM and not from_climb
              else None)
+    if sim is reuse:
+        if start is None:
+            sim.reset()  # landed at home, as a new one
+        else:  # all the restore does not put back: no excitation, no record
+            sim.set_excitation(None)
+            sim.clear_record()
+    sim.set_mission(_hover_mission(alt_m))
+    _arm(sim)
     if start is not None:
         sim.restore(start)  # this set's gains from here on; settle() holds it to the same test
     else:
         climb(sim, alt_m, max_climb_s, chunk_s)
     settle(sim, (0.0, 0.0, -alt_m))
     return sim
+
+
+def _airframe(vehicle):
+    from sitl.vehicle.airframe import load_airframe
+
+    return load_airframe(vehicle)
 
 
 def takeoff_screen(params: dict, vehicle, alt_m: float = HOVER_ALT_M, max_climb_s: float = 30.0,

@@ -68,6 +68,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,6 +114,11 @@ PERTURBED_LOOPS = ("roll_rate", "pitch_rate")  # yaw: the rotors' reaction torqu
 # run: 33-41 deg where tuner verify read 25-33). The other factors held there (within 0.8 dB / 3 deg).
 FLOWN_PERTURBED = ("inertia_-30",)
 PERTURBED_WARMUP_PERIODS = 2  # one: within 1 deg on 6 of 7 sets, 3 deg and 3 dB high on the 7th
+
+
+# Per thread, the last check's Simulation, which the next check on that thread flies again (flights.hover_sim
+# ``reuse``; checks run on threads beside flights, each thread its own).
+_LAST = threading.local()
 
 
 @dataclass
@@ -222,9 +228,11 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
 
     try:  # from the converged hover (flights.hover_equilibrium), as tuner verify's experiments start
         sim = hover_sim(params, vehicle, max_climb_s=CLIMB_S, alt_m=HOVER_ALT_M, chunk_s=CLIMB_LOOK_S,
-                        full_record=False)  # what it reads is in the lean record: the same flight, ~20 % faster
+                        full_record=False,  # what it reads is in the lean record: the same flight, ~20 % faster
+                        reuse=getattr(_LAST, "sim", None))
     except FlightFailed as exc:
         return fail(str(exc))
+    _LAST.sim = sim  # nothing of it outlives this check: the next one on this thread may fly it again
     # The steps are flown from here, the settled hover before any excitation: after the identification and
     # the tail the roll/pitch steps overshoot 2-30 points more than tuner verify's from a fresh hover
     # (measured; the yaw step does not change), from here they agree with it.
@@ -232,7 +240,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     hover_acc_sp = last_acc_sp(sim)
     window = min(sim.rows, int(round(JITTER_WINDOW_S / sim.dt_s)))
     # the settled hover's roll/pitch attitude jitter (0 on a vehicle without sensor noise: no floor change)
-    jitter = (_detrended_rms(np.asarray(sim.record(copy=False).euler_rad[sim.rows - window:sim.rows, :2]))
+    jitter = (_detrended_rms(sim.view("euler_rad", sim.rows - window, sim.rows)[:, :2])
               if _noisy(sim) else 0.0)
     from tuner.errors import TunerError
     from tuner.verify.check import _effective
@@ -434,9 +442,8 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple 
     sim.step(n)
     if sim.crashed:
         return f"crashed during the identification ({sim.crash_reason})"
-    rec = sim.record(copy=False)
     a, b = row0 + warmup * period_steps, row0 + n
-    rates = np.asarray(rec.rates_body_rad_s[a:b])
+    rates = sim.view("rates_body_rad_s", a, b)  # the record's rows, read in place (no FlightRecord and its meta)
     if not np.all(np.isfinite(rates)) or np.max(np.abs(rates)) > MAX_RATE_RAD_S:
         return f"body rates beyond {MAX_RATE_RAD_S:g} rad/s under small-signal excitation (a limit cycle)"
     margins, responses, second = {}, {}, {}
@@ -445,14 +452,14 @@ def _identify(sim, crit: dict, effective: dict, period_steps: int, order: tuple 
     # one period, -U_c/U at each line (the excitation's own DFT cancels).
     cols = [BREAKS[lp] for lp in ex]
     d = table[a - row0:b - row0][:, [c for c, _, _ in cols]]
-    u = np.stack([np.asarray(getattr(rec, field)[a:b, axis]) for _, axis, field in cols], axis=1)
+    u = np.stack([sim.view(field, a, b)[:, axis] for _, axis, field in cols], axis=1)
     per = lambda x: x.reshape(PERIODS, period_steps, x.shape[1]).mean(axis=0)  # noqa: E731
     D, U = np.fft.rfft(per(d), axis=0), np.fft.rfft(per(u), axis=0)
-    for j, (lp, ms) in enumerate(ex.items()):
-        lines = np.asarray(ms.lines, dtype=int)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            response = -(U[lines, j] - D[lines, j]) / U[lines, j]
-        f_hz = lines / (period_steps * sim.dt_s)
+    lines = [np.asarray(ms.lines, dtype=int) for ms in ex.values()]
+    with np.errstate(divide="ignore", invalid="ignore"):  # entered once for all breaks
+        loop_responses = [-(U[k, j] - D[k, j]) / U[k, j] for j, k in enumerate(lines)]
+    for lp, k, response in zip(ex, lines, loop_responses):
+        f_hz = k / (period_steps * sim.dt_s)
         try:
             m = loop_margins(f_hz, response, sensitivity=False)  # the search reads GM, PM and crossovers
         except ValueError as exc:
@@ -507,13 +514,22 @@ def _noisy(sim) -> bool:
 
 
 def _detrended_rms(a: np.ndarray) -> float:
-    """Largest per-column RMS about a straight line (the slow drift back to the hover point is not an oscillation)."""
+    """Largest per-column RMS about a straight line (the slow drift back to the hover point is not an oscillation).
+    The means as numpy.mean takes them (its sum, then / n), without its per-call checks."""
     n = len(a)
-    k = np.arange(n, dtype=float) - 0.5 * (n - 1)  # centred: the least-squares line in closed form
-    a = a - a.mean(axis=0)
-    slope = (k @ a) / (k @ k) if n > 1 else np.zeros(a.shape[1])
-    a = a - np.outer(k, slope)
-    return float(np.sqrt(np.mean(a ** 2, axis=0)).max())
+    k, kk = _centred_steps(n)
+    a = a - np.add.reduce(a, axis=0) / n
+    slope = (k @ a) / kk if n > 1 else np.zeros(a.shape[1])
+    a = a - k[:, None] * slope  # numpy.outer(k, slope)'s products
+    return float(np.sqrt(np.add.reduce(a ** 2, axis=0) / n).max())
+
+
+@functools.lru_cache(maxsize=16)
+def _centred_steps(n: int) -> tuple[np.ndarray, float]:
+    """0..n-1 centred (the least-squares line in closed form) and its square sum (read-only: once per window length)."""
+    k = np.arange(n, dtype=float) - 0.5 * (n - 1)
+    k.flags.writeable = False
+    return k, k @ k
 
 
 def _free_growth(sim, jitter_rad: float = 0.0) -> str | None:
@@ -529,7 +545,7 @@ def _free_growth(sim, jitter_rad: float = 0.0) -> str | None:
         return f"crashed after the identification ({sim.crash_reason})"
 
     def window(j: int) -> float:  # about a straight line: the slow drift back to the hover point is not an oscillation
-        return _detrended_rms(np.asarray(sim.record(copy=False).euler_rad[k0 + j * w:k0 + (j + 1) * w, :2]))
+        return _detrended_rms(sim.view("euler_rad", k0 + j * w, k0 + (j + 1) * w)[:, :2])
 
     # floor: above GROWTH_FLOOR_RAD and above NOISE_JITTER_FACTOR x the settled hover's own attitude jitter
     # (gyro noise and vibration keep a noisy vehicle's attitude moving ~1e-3 rad; windows of that
@@ -579,7 +595,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
     n = int(round(st["rate_window_s"] / sim.dt_s))
     nominal = sim.fp
     acro = bench(nominal, acro=True)
-    t = np.r_[0.0, np.arange(1, n + 1) * sim.dt_s]
+    t = np.concatenate(([0.0], np.arange(1, n + 1) * sim.dt_s))
     nominal_bp = sim.bp
 
     constants: dict = {}  # vehicle -> its (fp, bp), built once: a rebuilt tuple is keyed afresh by the dispatch
@@ -621,7 +637,7 @@ def _rate_steps(sim, crit: dict, snap, noisy: bool, held_acc_sp):
                 if rates is None:
                     yield v, loop, None
                     return
-                m = step_metrics(t, np.r_[0.0, rates[:, axis] - twin[:, axis]], amp)
+                m = step_metrics(t, np.concatenate(([0.0], rates[:, axis] - twin[:, axis])), amp)
                 yield v, loop, {"overshoot_pct": m.overshoot_pct, "rise_time_s": m.rise_time_s}
     finally:
         sim.set_excitation(None)
