@@ -74,10 +74,10 @@ def test_deficit_room_puts_the_told_value_above_the_bound_once_rounded():
 
 def test_the_real_quick_check_stopped_past_its_room_reports_a_lower_bound():
     """GIVEN ZN (paper_quad: short of the limits on several loops) THEN the check stopped at a room below its
-    deficit reports a partial deficit above the room and at most the whole one; with room above the whole
-    deficit it is the whole check, reading for reading."""
+    deficit (and below UNFLYABLE) reports a partial deficit above the room and at most the whole one; with room
+    above the whole deficit, or at least UNFLYABLE, it is the whole check, reading for reading."""
     from tuner.verify import criteria as C
-    from tuner.verify.quick import quick_margins
+    from tuner.verify.quick import UNFLYABLE, quick_margins
     from conftest import CONFIGS
     from sitl.params.store import read_params_file
 
@@ -85,11 +85,13 @@ def test_the_real_quick_check_stopped_past_its_room_reports_a_lower_bound():
     zn = read_params_file(CONFIGS / "baselines" / "zn_paper_quad.params")
     full = quick_margins(zn, None, crit)
     assert full.deficit > 1.0 and not full.partial and full.error is None
-    for room in (0.0, 0.5 * full.deficit):
+    for room in (0.0, 0.5 * min(full.deficit, UNFLYABLE)):
         r = quick_margins(zn, None, crit, deficit_above=room)
         assert r.partial and room < r.deficit <= full.deficit + 1e-12
         assert r.to_dict()["partial"] is True
     assert quick_margins(zn, None, crit, deficit_above=full.deficit + 0.1).to_dict() == full.to_dict()
+    if full.deficit > UNFLYABLE:
+        assert quick_margins(zn, None, crit, deficit_above=UNFLYABLE).to_dict() == full.to_dict()
 
 
 def test_skipped_readiness_only_above_the_bound():
@@ -304,14 +306,17 @@ class _Passes:
         return {"passed": True, "criteria": []}
 
 
-@pytest.mark.parametrize("name", ["zn", "growing"])
+@pytest.mark.parametrize("name", ["zn", "growing", "takeoff"])
 def test_a_stopped_check_tells_what_the_whole_check_would_wherever_it_matters(name):
     """GIVEN ZN (short of margin, flyable) and a set whose closed loop grows in the tail (deficit UNFLYABLE) while its
     rate steps alone read ~280 (tests/data/tc1_growing_overshooting.params) WHEN checked with rooms on both sides of
     their whole deficit and of UNFLYABLE (below it the rate steps go first, at or above it the identification
     and the tail) THEN at or below the room it is the whole check, reading for reading, and above it the stopped
     check is above the room too: the search sees the same whatever the order. Fails when the steps go first at a
-    room above UNFLYABLE (the growing set then stops on its ~280 where the whole check tells 10)."""
+    room above UNFLYABLE (the growing set then stops on its ~280 where the whole check tells 10). The same for a
+    set whose margins and steps sum ~45 and that finds no steady hover from its own takeoff, the last experiment
+    (tests/data/tc1_takeoff_unsettled.params): fails when a check stops at a room between 10 and ~45 (it then
+    tells ~45 where the whole check tells 10: tc1 diverged so at generation 1 with the checks in cost order)."""
     from tuner.verify import criteria as C
     from tuner.verify.quick import UNFLYABLE, quick_margins
     from conftest import CONFIGS, REPO
@@ -320,10 +325,15 @@ def test_a_stopped_check_tells_what_the_whole_check_would_wherever_it_matters(na
     crit = C.load_criteria(None)
     params = (read_params_file(CONFIGS / "baselines" / "zn_paper_quad.params") if name == "zn"
               else read_params_file(REPO / "tests" / "data" / "tc1_growing_overshooting.params"))
+    if name == "takeoff":
+        params = read_params_file(REPO / "tests" / "data" / "tc1_takeoff_unsettled.params")
     full = quick_margins(params, None, crit)
     if name == "growing":
         assert full.deficit == UNFLYABLE and "growing" in full.error
-    for room in (0.05, 0.5 * full.deficit, full.deficit + 0.01, 0.99 * UNFLYABLE, UNFLYABLE + 2.0, 300.0):
+    if name == "takeoff":
+        assert full.deficit == UNFLYABLE and "own takeoff" in full.error
+        assert quick_margins(params, None, crit, deficit_above=9.99).deficit > 9.99  # its other readings alone
+    for room in (0.05, 0.5 * full.deficit, full.deficit + 0.01, 0.99 * UNFLYABLE, UNFLYABLE + 2.0, 20.6, 300.0):
         r = quick_margins(params, None, crit, deficit_above=room)
         if full.deficit <= room:
             assert r.to_dict() == full.to_dict(), room

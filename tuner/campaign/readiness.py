@@ -147,7 +147,8 @@ def check_values(cfg, params: dict) -> dict:
 # its leaders and of the generation's values known so far; the generation checked lowest cost first,
 # tuner.campaign.check_order, so that it is known early) is not checked, since the penalised value is
 # cost * (1 + penalty * deficit) >= cost; one whose deficit so far already puts that value above the bound stops
-# there (``partial``: the deficit a lower bound). Either is told a lower bound of its value, above the bound:
+# there where that bound is below the unflyable deficit (``partial``: its value known to be above the bound;
+# tuner.verify.quick.quick_margins says why not above it). Either is told a lower bound of its value, above the bound:
 # never a leader, never the best so far. After the search, recommendation_order() checks in full any such
 # candidate that reaches the first verify.candidates places before the order is used, so the order tried is
 # exactly the one with every check.

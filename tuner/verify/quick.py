@@ -257,10 +257,12 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     # Each experiment starts from the snapshot ``hover`` (its held setpoints and noise streams included), so
     # the order they are flown in moves no reading: a check flown to its end reads figure for figure what it
     # read in any order. The deficit so far is summed as the readings come in, and once it is above
-    # ``deficit_above`` the rest is not flown. A set found unflyable (a limit cycle, a growing tail, a crash)
-    # has the deficit UNFLYABLE whatever else it reads, so where ``deficit_above`` is at least UNFLYABLE, a
-    # check stopped on other readings could tell a value that one flown in another order would not: there
-    # the identification and the tail go first. Below it, any unflyable verdict is itself past the bound, and
+    # ``deficit_above`` the rest is not flown -- where ``deficit_above`` is below UNFLYABLE only. A set found
+    # unflyable (a crash, a growing tail, no steady hover from its own takeoff, the last experiment) has the
+    # deficit UNFLYABLE whatever else it reads, so above it no sum so far bounds the check's value from below:
+    # tc1 candidate #16 summed 44.6 on its margins and steps against a room of 20.6, and its whole check tells 10
+    # (the takeoff screen; tests/data/tc1_takeoff_unsettled.params). There the check flies to its end, the
+    # identification and the tail first. Below it, any unflyable verdict is itself past the bound, and
     # the cheap experiments go first, each where it most often decides a stopped check (the rate steps, ~600
     # control steps: a third of test case 3's checks then fly no identification; the margins before the tail):
     # ~4100 control steps a check of test case 3's 234 against ~4600, and the search is the same, candidate for
@@ -273,7 +275,7 @@ def quick_margins(params: dict, vehicle=None, criteria: dict | None = None,
     covered = False
 
     def stop() -> bool:
-        return deficit_above is not None and known > deficit_above
+        return cheap_first and known > deficit_above
 
     def partial() -> QuickResult:  # the margins only where they are the check's (not a first pass flown again)
         return QuickResult(margins=margins if covered else {}, deficit=known, steps=steps.get("nominal", {}),
