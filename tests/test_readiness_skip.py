@@ -107,6 +107,16 @@ def _history(run):
     return [json.loads(x) for x in (run / "history.jsonl").read_text().splitlines()]
 
 
+def _fake_check(params, vehicle, criteria, deficit_above=None):
+    """The quick check faked: a deficit that grows with the rate gain; stopped early (a lower bound above the
+    room) once past the room it is given."""
+    d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
+    out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
+    if deficit_above is not None and d > deficit_above:
+        out.update(deficit=0.5 * (deficit_above + d), partial=True)
+    return out
+
+
 def test_a_skipped_check_changes_nothing_the_search_does_and_never_makes_a_set_look_good(tmp_path, monkeypatch):
     """GIVEN a small GWO (local backend, packs of 4) whose quick check is faked (a deficit that grows with the
     rate gain; stopped early, a lower bound, once it is past the room it is given), flown once checking every
@@ -118,14 +128,7 @@ def test_a_skipped_check_changes_nothing_the_search_does_and_never_makes_a_set_l
     import tuner.backends.evaluation as ev
     from test_readiness import Result, campaign, run_campaign
 
-    def fake(params, vehicle, criteria, deficit_above=None):
-        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
-        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
-        if deficit_above is not None and d > deficit_above:  # stopped early: a lower bound above the room
-            out.update(deficit=0.5 * (deficit_above + d), partial=True)
-        return out
-
-    monkeypatch.setattr(ev, "quick_readiness", fake)
+    monkeypatch.setattr(ev, "quick_readiness", _fake_check)
     runs = {}
     for skip in (False, True):
         monkeypatch.setattr(R, "SKIP_IRRELEVANT", skip)
@@ -272,14 +275,7 @@ def test_the_bounds_and_what_they_skip_do_not_depend_on_the_order_results_come_b
     from tuner.campaign.config import load_campaign
     from tuner.campaign.loop import Campaign
 
-    def fake(params, vehicle, criteria, deficit_above=None):
-        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
-        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
-        if deficit_above is not None and d > deficit_above:
-            out.update(deficit=0.5 * (deficit_above + d), partial=True)
-        return out
-
-    monkeypatch.setattr(ev, "quick_readiness", fake)
+    monkeypatch.setattr(ev, "quick_readiness", _fake_check)
     cfg_path = campaign(tmp_path, "validation: false\n", name="order", budget=24)
     lines = {}
     for order in (None, 1, 2):
@@ -407,14 +403,7 @@ def test_a_run_interrupted_mid_generation_resumes_to_the_same_history_checks_inc
     from tuner.campaign.config import load_campaign
     from tuner.campaign.loop import Campaign, _Loop
 
-    def fake(params, vehicle, criteria, deficit_above=None):
-        d = max(0.0, params["MC_ROLLRATE_P"] - 0.12) * 20.0
-        out = {"deficit": d, "margins": {}, "steps": {}, "error": None, "wall_s": 0.0}
-        if deficit_above is not None and d > deficit_above:
-            out.update(deficit=0.5 * (deficit_above + d), partial=True)
-        return out
-
-    monkeypatch.setattr(ev, "quick_readiness", fake)
+    monkeypatch.setattr(ev, "quick_readiness", _fake_check)
     cfg_path = campaign(tmp_path, "validation: false\n", name="resume", budget=16)
     cfg = load_campaign(cfg_path).with_overrides(workers=2)
 
