@@ -56,10 +56,9 @@ class EvalSetup:
     wind: bool = True
     vehicle: str | None = None
     fixed_params: dict = field(default_factory=dict)
-    # The search's readiness constraint: {"criteria": overrides of configs/verify.yaml or None, "penalty": the
-    # campaign's verify.penalty} to run the quick margin check (tuner.verify.quick) after each flight where it is
-    # flown in-process (the local backend's workers, in parallel); None: not run there (the campaign runs it
-    # itself where needed).
+    # {"criteria": overrides of configs/verify.yaml or None} to run the quick margin check (tuner.verify.quick) in
+    # full after each flight where it is flown in-process (the local backend's workers, in parallel): a
+    # multi-objective campaign's `flyable` constraint; None: not run there (the campaign asks for it where needed).
     readiness: dict | None = None
     # A whole PX4 parameter file the in-process vehicle boots with (a sitl.params.px4_file.Px4ParamsFile:
     # read, validated and warned about once, values outside PX4's range kept, as PX4 keeps them), under
@@ -73,13 +72,6 @@ class EvalRequest:
     params: dict  # PX4 name -> value
     want_record: bool = False  # return the flight record and SWL too (for logging the best flight)
     seed: int | None = None  # turbulence seed of this flight (None: the setup's); robust scoring flies several
-    # The readiness check is skipped when the plain cost comes out above this, and stopped once the value to be
-    # told is known to be (the optimizer's irrelevant_above() when the candidate was submitted; None: always run
-    # in full): tuner.campaign.readiness.
-    readiness_bound: float | None = None
-    # False: fly and score only, even where the setup has the readiness check (the campaign then asks for the
-    # check itself, with submit_check, once it knows the bound: tuner.campaign.check_order).
-    check: bool = True
 
 
 @dataclass

@@ -159,14 +159,10 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
         # The vehicle refuses the values (NaN, PX4 hard limits): this candidate cannot be flown.
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
     res = score_flight(setup, req, rec, reason, t0)
-    checked = setup.readiness is not None and req.check and res.ok and math.isfinite(res.cost)
-    if checked:
-        res.readiness = skipped_readiness(res.cost, req.readiness_bound)
-    if res.readiness is None and checked:
+    if setup.readiness is not None and res.ok and math.isfinite(res.cost):
         flown = rec.meta["params"]
         held = {k: flown[k] for k in {**setup.fixed_params, **req.params} if k in flown}
-        room = deficit_room(res.cost, req.readiness_bound, setup.readiness.get("penalty"))
-        res.readiness = quick_readiness(held, setup.vehicle, setup.readiness.get("criteria"), room)
+        res.readiness = quick_readiness(held, setup.vehicle, setup.readiness.get("criteria"))
     return res
 
 

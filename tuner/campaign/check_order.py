@@ -19,7 +19,8 @@ import math
 
 
 class GenerationChecks:
-    """One generation's members (candidate ids, in asking order) through flight and quick check.
+    """The candidates one ask handed out (ids in asking order: a generational optimizer's generation) through
+    flight and quick check.
 
     ``bound_of(told)``: the optimizer's irrelevant_above for ``told`` (id -> value of members already resolved).
     Feed it :meth:`flown` for each member, :meth:`known` for one resolved before (a resumed run's history), and

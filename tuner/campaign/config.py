@@ -125,13 +125,15 @@ class CampaignConfig:
     def eval_setup(self):
         from tuner.backends.base import EvalSetup
 
-        from tuner.campaign.readiness import quick_check_needed
+        from tuner.campaign.readiness import quick_check_needed, search_constraint_on
 
-        # Flown in the workers only where one request is one flight (robust scoring flies several per candidate;
-        # the campaign then checks the candidate once itself).
+        # Flown in the workers beside each flight only where it needs no bound (a multi-objective campaign's
+        # `flyable` constraint: every check in full) and one request is one flight (robust scoring flies several
+        # per candidate; the campaign then checks the candidate once itself). Under the single-objective penalty
+        # the campaign asks for each check once its generation has flown (tuner.campaign.check_order).
         one_flight = not (self.flight_seeds or self.robust_vehicles)
-        ready = ({"criteria": copy.deepcopy(self.verify.get("criteria")), "penalty": self.verify.get("penalty")}
-                 if quick_check_needed(self) and one_flight else None)
+        ready = ({"criteria": copy.deepcopy(self.verify.get("criteria"))}
+                 if quick_check_needed(self) and one_flight and not search_constraint_on(self) else None)
         return EvalSetup(mission=copy.deepcopy(self.mission), cost=self.cost(), seed=self.flight_seed, wind=self.wind,
                          vehicle=self.vehicle, fixed_params=dict(self.fixed_params), readiness=ready)
 

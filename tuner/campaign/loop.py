@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from collections.abc import Mapping
 from concurrent.futures import FIRST_COMPLETED, wait
 from pathlib import Path
 
@@ -200,24 +199,6 @@ class Campaign:
         write_best_params(self.cfg, self.space, self.paths, entry, path=path)
 
 
-class _ToldBelow(Mapping):
-    """The told values of the candidates with ids below ``limit`` (what a candidate's readiness bound may read)."""
-
-    def __init__(self, values: dict, limit: int) -> None:
-        self._values, self._limit = values, limit
-
-    def __getitem__(self, i: int) -> float:
-        if i >= self._limit:
-            raise KeyError(i)
-        return self._values[i]
-
-    def __iter__(self):
-        return (i for i in self._values if i < self._limit)
-
-    def __len__(self) -> int:
-        return sum(1 for _ in self)
-
-
 def _pending_points(state: dict, where) -> dict:
     """Candidate id -> point of the candidates an optimizer state has out (asked, not told)."""
     import numpy as np
@@ -260,15 +241,12 @@ class _Loop:
         self.constrained = search_constraint_on(self.cfg)  # single objective: the penalised value is told
         self.quick = quick_check_needed(self.cfg)  # the quick check runs (the penalty, or a `flyable` constraint)
         self.best = min((told_cost(e) for e in history), default=math.inf)
-        self.bounds: dict[int, float | None] = {}  # candidate id -> its request's readiness_bound
-        self.told = {int(e["index"]): told_cost(e) for e in history}  # candidate id -> the value it is told
-        # A candidate's bound reads the values of candidates at least this many ids before it, each recorded
-        # before it is submitted: the same bound however the flights' times fall (a resume, a loaded machine).
-        self.bound_lag = max(1, int(self.cfg.workers))
-        # A generational optimizer's quick checks wait for the whole generation's flights and go in the order of
-        # their plain costs (tuner.campaign.check_order): the same leaders, fewer and shorter checks.
-        self.ordered = self.constrained and bool(getattr(opt, "batch_independent", False))
-        self.open_checks: list = []  # GenerationChecks of the generations out, oldest first
+        self.bounds: dict[int, float | None] = {}  # candidate id -> the bound its quick check was given
+        # Under the penalty the quick checks of what one ask handed out (a generational optimizer's whole
+        # generation) wait for all of its flights and go in the order of their plain costs
+        # (tuner.campaign.check_order): the same leaders, fewer and shorter checks.
+        self.ordered = self.constrained
+        self.open_checks: list = []  # GenerationChecks of the asks out, oldest first
         self.check_of: dict = {}  # candidate id -> its GenerationChecks
         self.flown: dict[int, tuple] = {}  # candidate id -> (candidate, result): flown, its check not resolved
         self.checking: dict = {}  # check future -> candidate id
@@ -300,7 +278,6 @@ class _Loop:
 
     def run(self) -> str:
         from tuner.backends.base import EvalRequest
-        from tuner.campaign.readiness import readiness_bound
 
         opt = self.opt
         # Pending candidates whose results reached the history before the kill: tell them from there.
@@ -345,18 +322,8 @@ class _Loop:
                     if self.ordered:
                         self._open_checks([c.id for c in cands])
                     queue.extend(cands)
-                cand = queue[0]
-                bound = None
-                if self.constrained and not self.ordered:
-                    below = cand.id - self.bound_lag
-                    if any(c.id < below for c in inflight.values()) or any(c.id < below for c, _ in arrived):
-                        break  # its bound needs that value: wait for it
-                    bound = readiness_bound(self.cfg, opt, _ToldBelow(self.told, below))
-                queue.popleft()
-                params = self.c.space.to_params(cand.x)
-                self.bounds[cand.id] = bound
-                req = EvalRequest(cand.id, params, readiness_bound=bound, check=not self.ordered)
-                inflight[self.backend.submit(req)] = cand
+                cand = queue.popleft()
+                inflight[self.backend.submit(EvalRequest(cand.id, self.c.space.to_params(cand.x)))] = cand
 
         while True:
             fill()
@@ -369,8 +336,8 @@ class _Loop:
                     arrived.append((inflight.pop(fut), fut.result()))
                 else:
                     back.append((self.checking.pop(fut), fut.result()))
-            # The workers fly on while this process records what came back: where the backend flies elsewhere
-            # (MAVLink, PX4) the quick check runs here, ~10-25 ms a candidate, beside the vehicles' next flights.
+            # The workers fly on while this process records what came back (and, for a `flyable` constraint where
+            # the backend flies elsewhere, runs the quick check, ~10-25 ms a candidate, beside the next flights).
             fill()
             for cand, res in arrived:
                 if self.ordered and self._needs_check(res):
@@ -513,20 +480,15 @@ class _Loop:
         if self.quick and res.ok and math.isfinite(res.cost):
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
-            from tuner.backends.evaluation import deficit_room, skipped_readiness
             from tuner.campaign.readiness import DEFAULT_PENALTY, penalised, quick_readiness
 
-            # Flown already where the campaign asked for it (a generation's checks in cost order, on the backend's
-            # workers) or the local backend's worker flew it beside the flight; else here; not at all where the
-            # plain cost alone puts the candidate out of the optimizer's reach.
+            # Decided already under the penalty (_advance_checks: checked, stopped or not needed) or flown by the
+            # local backend's worker beside the flight (a `flyable` constraint); else flown here, in full.
             ready = res.readiness
             bound = self.bounds.get(cand.id)
             penalty = self.cfg.verify.get("penalty", DEFAULT_PENALTY)
             if ready is None:
-                ready = skipped_readiness(res.cost, bound)
-            if ready is None:
-                room = deficit_room(res.cost, bound, penalty) if self.constrained else None
-                ready = quick_readiness(self.cfg, res.params, room)
+                ready = quick_readiness(self.cfg, res.params)
             if ready.get("partial"):
                 ready = {**ready, "bound": bound}  # stopped once above it: the deficit is a lower bound
             entry["readiness"] = ready
@@ -542,7 +504,7 @@ class _Loop:
         self.writer.append(entry)
         self.history.append(entry)
         self.done_ids.add(cand.id)
-        told = self.told[cand.id] = told_cost(entry)
+        told = told_cost(entry)
         if res.ok and told < self.best:
             self.best = told
             if self.tracker is None:  # a multi-objective run's best.params is its front's knee (at the end)

@@ -156,8 +156,8 @@ SKIP_IRRELEVANT = True
 
 
 def readiness_bound(cfg, opt, told=None) -> float | None:
-    """The request's readiness_bound: the optimizer's irrelevant_above(told) where the penalised value is told
-    (``told``: id -> value for candidates of the pending generation the campaign has recorded)."""
+    """A quick check's bound: the optimizer's irrelevant_above(told) where the penalised value is told (``told``:
+    id -> value of the candidates of the pending generation its place in the order reads, tuner.campaign.check_order)."""
     if not SKIP_IRRELEVANT or not search_constraint_on(cfg):
         return None
     return opt.irrelevant_above(told)

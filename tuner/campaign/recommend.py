@@ -108,20 +108,20 @@ def recommend(cfg, paths, history: list[dict], *, status: str, tracker=None, tra
         ranked = single_objective_order(history)
         under_way = validate_on and bool(ranked)
         with Flights(cfg, 1, backend_factory=backend_factory) if under_way else contextlib.nullcontext() as flights:
-            if under_way and verify_on:
-                # The first in order of merit is known now (the full re-checks below only raise values of sets
-                # the search stopped above its bound) and mostly passes: its flights go next, while it is
-                # verified; if it fails they are not used (each flight reads the same wherever it is flown).
-                flights.submit(f"#{ranked[0]['index']}", ranked[0]["params"])
-            order = (recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on
-                     else single_objective_order(history))
+            # The first in order of merit is known now (the full re-checks below only raise values of sets the
+            # search stopped above its bound) and mostly passes: its flights go next, while it is verified; if it
+            # fails they are not used (each flight reads the same wherever it is flown).
+            ahead = ranked[0] if under_way and verify_on else None
+            if ahead is not None:
+                flights.submit(f"#{ahead['index']}", ahead["params"])
+            order = recommendation_order(cfg, history, int(cfg.verify["candidates"])) if verify_on else ranked
             best_cost = order[0] if order else None
             if checker is not None:
                 chosen = checker.first_passing(order, "best")
             else:
                 chosen = best_cost if not verify_on else None
-            if under_way and verify_on and (chosen is None or chosen["index"] != ranked[0]["index"]):
-                flights.drop(f"#{ranked[0]['index']}")
+            if ahead is not None and (chosen is None or chosen["index"] != ahead["index"]):
+                flights.drop(f"#{ahead['index']}")
             if chosen is not None:
                 roles[chosen["index"]] = ["best"]
             elif best_cost is not None:
