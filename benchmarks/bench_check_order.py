@@ -29,8 +29,11 @@ def third(pool: list[float]) -> float | None:
 
 
 def schedules(hist: list[dict], deficit: dict, population: int, lag: int, penalty: float):
-    """(id order, cost order): each a list of (params, room) of the checks it flies, and the leaders each gives."""
+    """(id order, cost order): each a list of (params, room) of the checks it flies, and the leaders each gives.
+    The cost order is the campaign's own (tuner.campaign.check_order.GenerationChecks); the id order the one it
+    replaced, each candidate's bound reading the values of the ids ``lag`` or more before it."""
     from tuner.backends.evaluation import deficit_room
+    from tuner.campaign.check_order import GenerationChecks
     from tuner.campaign.readiness import penalised
 
     def told(e):
@@ -44,20 +47,24 @@ def schedules(hist: list[dict], deficit: dict, population: int, lag: int, penalt
         leaders: list[float] = []
         for g in (ids[k:k + population] for k in range(0, len(ids), population)):
             members = [by_id[i] for i in g if by_id[i].get("cost") is not None]
-            if name == "cost":
-                members.sort(key=lambda e: (e["cost"], e["index"]))
-            values: list[float] = []  # in schedule order
-            for k, e in enumerate(members):
-                if name == "id":
-                    settled = [v for m, v in zip(members, values) if m["index"] < e["index"] - lag]
-                else:
-                    settled = values[:max(0, k - lag + 1)]
-                bound = third(leaders + settled)
-                if bound is not None and e["cost"] > bound:
-                    values.append(e["cost"])  # not checked: a lower bound of its value, above three known ones
-                    continue
-                checks.append((e["params"], deficit_room(e["cost"], bound, penalty)))
-                values.append(told(e))
+            if name == "id":
+                values: dict[int, float] = {}
+                for e in members:
+                    bound = third(leaders + [v for i, v in values.items() if i < e["index"] - lag])
+                    if bound is not None and e["cost"] > bound:
+                        values[e["index"]] = e["cost"]  # not checked: a lower bound above three known ones
+                        continue
+                    checks.append((e["params"], deficit_room(e["cost"], bound, penalty)))
+                    values[e["index"]] = told(e)
+            else:
+                order = GenerationChecks([e["index"] for e in members], lag,
+                                         lambda got, known=tuple(leaders): third(list(known) + list(got.values())))
+                for e in members:
+                    order.flown(e["index"], e["cost"])
+                while not order.done():
+                    for i, bound in order.advance()[0]:
+                        checks.append((by_id[i]["params"], deficit_room(by_id[i]["cost"], bound, penalty)))
+                        order.checked(i, told(by_id[i]))
             leaders = sorted(leaders + [told(e) for e in members])[:3]
             leaders_seen.append(leaders)
     return out

@@ -54,12 +54,12 @@ rate-step overshoot 25-63 %, extra-delay GM 2.8 dB). The limits are moved inward
 :data:`SEARCH_MARGIN`, so that a search converging onto the boundary lands inside tuner verify's.
 
 A search needs the deficit only as far as it decides something (tuner.campaign.readiness):
-``deficit_above`` stops the check once the deficit summed so far exceeds it (after each experiment), and a
-closed loop found growing in the tail ends the check there (it is unflyable whatever the rest reads). Every
-experiment starts from the same snapshot (held setpoints included), so the order moves no reading and a check
-flown to its end reads figure for figure what it reads in any order. Where the bound is below UNFLYABLE the
-rate steps go first, then the identification, its margins, the tail and the low band; else the
-identification and the tail go first (why: :func:`quick_margins`). Last, a check flown to its end screens the takeoff
+``deficit_above``, where it is below UNFLYABLE, stops the check once the deficit summed so far exceeds it
+(after each experiment), and a closed loop found growing in the tail ends the check there (it is unflyable
+whatever the rest reads). Every experiment starts from the same snapshot (held setpoints included), so the
+order moves no reading and a check flown to its end reads figure for figure what it reads in any order. Below
+UNFLYABLE the rate steps go first, then the identification, its margins, the tail and the low band; at or above
+it the check flies to its end, the identification and the tail first (why: :func:`quick_margins`). Last, a check flown to its end screens the takeoff
 (:func:`tuner.verify.flights.takeoff_screen`: the steady hover reached from the set's own climb, which the
 converged start does not test), ~4 ms of a full check's ~24 ms.
 """
