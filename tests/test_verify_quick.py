@@ -378,3 +378,23 @@ def test_a_check_flown_on_the_last_checks_simulation_reads_as_on_a_new_one(vehic
             sims.add(id(Q._LAST.sim))
         assert [got[i] for i in range(3)] == fresh
         assert len(sims) == 1
+
+
+def test_the_excitation_is_periodic_from_any_warm_up():
+    """GIVEN a multisine design WHEN its table is built with a warm-up of whole periods or of part of one THEN the
+    measured rows are whole periods of the signal (the same rows either way) and the warm-up continues it: the
+    low band's warm-up is half its own period (the first identification's 8.2 s), and its margins are read on
+    the same periodic excitation as with whole periods."""
+    from tuner.verify.flights import LOOPS as BREAKS
+    from tuner.verify.check import _effective
+    from tuner.verify.quick import PERIOD_STEPS, PERIODS, WARMUP_PERIODS, design, excitation_table
+
+    p = 4 * PERIOD_STEPS
+    ex = design(0.008, C.load_criteria(None), _effective(ZN, None), p)
+    whole = excitation_table(ex, 2 * p, p)
+    part = excitation_table(ex, WARMUP_PERIODS * PERIOD_STEPS, p)
+    assert len(whole) == (2 + PERIODS) * p and len(part) == WARMUP_PERIODS * PERIOD_STEPS + PERIODS * p
+    assert np.array_equal(whole[-PERIODS * p:], part[-PERIODS * p:])
+    assert np.array_equal(part, whole[len(whole) - len(part):])  # the warm-up is the signal's own last steps
+    for lp, ms in ex.items():
+        assert np.array_equal(part[-p:, BREAKS[lp][0]], ms.signal(1))
