@@ -269,13 +269,19 @@ def test_the_bounds_and_what_they_skip_do_not_depend_on_the_order_results_come_b
     """GIVEN the faked quick check of the test above and 2 workers whose results come back in order, and in two
     scrambled orders (flights and quick checks) THEN every history line (bounds, skips, stopped checks, told
     values) is the same: a check's bound reads only the values of the places two or more before it in its
-    generation's cost order (tuner.campaign.check_order), each waited for."""
+    generation's cost order (tuner.campaign.check_order), each waited for, and one handed out while the last
+    flight flies (early) is one the order gives the same bound."""
     import tuner.backends.evaluation as ev
     from test_readiness import campaign
     from tuner.campaign.config import load_campaign
     from tuner.campaign.loop import Campaign
 
+    from tuner.campaign.check_order import GenerationChecks
+
     monkeypatch.setattr(ev, "quick_readiness", _fake_check)
+    handed_early = []
+    early = GenerationChecks.early
+    monkeypatch.setattr(GenerationChecks, "early", lambda self: handed_early.extend(out := early(self)) or out)
     cfg_path = campaign(tmp_path, "validation: false\n", name="order", budget=24)
     lines = {}
     for order in (None, 1, 2):
@@ -292,6 +298,7 @@ def test_the_bounds_and_what_they_skip_do_not_depend_on_the_order_results_come_b
     came = [[e["index"] for e in _history(tmp_path / f"run-{k}")] for k in (1, 2)]
     assert all(c != sorted(c) for c in came), "the results came back in order: the test does not test the order"
     assert any(R.skipped(e) for e in lines[None])
+    assert handed_early, "no check was handed out before its generation had flown: the test does not test that"
     assert lines[1] == lines[None] and lines[2] == lines[None]
 
 
@@ -369,6 +376,39 @@ def test_a_generation_is_checked_lowest_cost_first_each_bound_reading_only_settl
     g.checked(10, 6.0)  # place 4 (#12, 9.0) reads places 0-2
     assert g.advance() == ([], [(12, 4.5)])
     assert g.done()
+
+
+def test_a_member_sure_of_a_first_place_is_checked_while_the_last_flight_flies_with_the_orders_bound():
+    """GIVEN a generation of four checked two at a time, leaders 1, 2, 7 WHEN three have flown THEN the cheapest of
+    them is handed out early, with the leaders' bound (its place is 0 or 1 whatever the last one costs), once;
+    with two unflown nothing is; the order then hands out the rest as it would have, never that one again, and
+    the places after it wait for its value: the same bounds and skips as without the early check."""
+    from tuner.campaign.check_order import GenerationChecks
+
+    def run(early: bool):
+        g = GenerationChecks(range(10, 14), 2, _third_best([1.0, 2.0, 7.0]))
+        out = []
+        g.flown(10, 5.0)
+        g.flown(11, 3.0)
+        assert g.early() == []  # two unflown: #11 could still be third
+        g.flown(12, 9.0)
+        if early:
+            assert g.early() == [(11, 7.0)] and g.early() == []
+            out.append((11, 7.0))
+        g.flown(13, 2.0)
+        assert g.early() == []
+        check, skip = g.advance()  # order 13, 11, 10, 12
+        out += check
+        assert skip == [] and (11, 7.0) in out and (13, 7.0) in out
+        g.checked(13, 2.5)
+        check, skip = g.advance()  # place 2 (#10) reads place 0: 2.5, below its 5.0; place 3 waits for #11
+        assert (check, skip) == ([], [(10, 2.5)])
+        assert not g.done()
+        g.checked(11, 4.0)
+        assert g.advance() == ([], [(12, 2.5)]) and g.done()
+        return sorted(out)
+
+    assert run(True) == run(False)
 
 
 def test_a_generation_resumed_keeps_the_places_and_values_of_what_it_recorded_and_a_cut_one_orders_what_flew():

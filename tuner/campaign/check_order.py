@@ -11,7 +11,10 @@ The leaders, and so the search, are the same as with every candidate checked in 
 
 The bound of the check at place k of the order reads the values of the places before k - window + 1 only
 (``window``: the checks that fly at once, the backend's workers): it is the same however the checks' times fall,
-and on a resume, where the members already in the history keep their places and values.
+and on a resume, where the members already in the history keep their places and values. The places below
+``window`` read none of the generation's values, so a member sure to take one of them is checked while the
+generation's last flights still fly (``early``): with 2 workers, the cheapest flown one while one flight is out,
+on the worker that would otherwise wait for it (test case 3's generations left ~0.3 s so, of ~6 s of search).
 """
 from __future__ import annotations
 
@@ -24,7 +27,8 @@ class GenerationChecks:
 
     ``bound_of(told)``: the optimizer's irrelevant_above for ``told`` (id -> value of members already resolved).
     Feed it :meth:`flown` for each member, :meth:`known` for one resolved before (a resumed run's history), and
-    :meth:`checked` for each check's value; :meth:`advance` hands out what may be decided now."""
+    :meth:`checked` for each check's value; :meth:`advance` hands out what may be decided now, :meth:`early` what
+    may be checked before the last flights are back."""
 
     def __init__(self, ids, window: int, bound_of) -> None:
         self.ids = [int(i) for i in ids]
@@ -35,6 +39,7 @@ class GenerationChecks:
         self._order: list[int] | None = None  # checkable members, lowest plain cost first (ties: lower id)
         self._next = 0  # first place of the order not handed out
         self._out: set[int] = set()  # handed out for a check, not back
+        self._early: set[int] = set()  # handed out before the whole generation had flown (early)
 
     def flown(self, i: int, cost: float | None) -> None:
         """Member ``i`` flew: its plain cost (None or not finite: no check, e.g. a failed flight)."""
@@ -60,6 +65,28 @@ class GenerationChecks:
     def done(self) -> bool:
         return self.all_flown() and self._order is not None and self._next >= len(self._order) and not self._out
 
+    def early(self) -> list[tuple[int, float | None]]:
+        """Members to check now, each with its bound, while the generation's last flights still fly: a flown member
+        ranked r among the flown (cost order) with m members unflown is at place r + m or less in the order, so
+        where r + m < window its place is one whose bound reads nothing of the generation (the leaders' alone):
+        it is checked with the bound the order would give it, on a worker the last flights leave idle. Nothing
+        once every member has flown (then :meth:`advance`)."""
+        if self.all_flown():
+            return []
+        unflown = len(self.ids) - len(self._cost)
+        ranked = sorted((i for i in self._cost if self._cost[i] is not None), key=lambda i: (self._cost[i], i))
+        out = []
+        for r, i in enumerate(ranked[:max(0, self.window - unflown)]):
+            if i in self._value or i in self._out:
+                continue
+            bound = self.bound_of({})
+            if bound is not None and self._cost[i] > bound:
+                continue  # the order decides it without a check, on the same bound
+            out.append((i, bound))
+            self._out.add(i)
+            self._early.add(i)
+        return out
+
     def advance(self) -> tuple[list[tuple[int, float | None]], list[tuple[int, float]]]:
         """(members to check now, each with its bound), (members decided without a check: their plain cost lies
         above their bound). Nothing before every member has flown."""
@@ -75,7 +102,7 @@ class GenerationChecks:
                 break
             i = self._order[k]
             self._next += 1
-            if i in self._value:  # resolved before (a resume)
+            if i in self._value or i in self._early:  # resolved before (a resume), or handed out early
                 continue
             bound = self.bound_of({j: self._value[j] for j in settled})
             if bound is not None and self._cost[i] > bound:

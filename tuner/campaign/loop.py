@@ -393,6 +393,7 @@ class _Loop:
         penalty = self.cfg.verify.get("penalty", DEFAULT_PENALTY)
         for g in list(self.open_checks):
             check, skip = g.advance()
+            check += g.early()
             for i, bound in skip:
                 cand, res = self.flown.pop(i)
                 self.bounds[i] = bound
