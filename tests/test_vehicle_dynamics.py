@@ -69,3 +69,46 @@ def test_motor_lag_is_exact_first_order():
     for _ in range(10):
         w = motor_lag(w, 100.0, 0.005, 0.05)
     assert w == pytest.approx(100.0 * (1 - math.exp(-1.0)))
+
+
+def test_a_state_diverged_past_a_finite_quaternion_norm_ends_as_nan_not_an_exception():
+    """GIVEN a state whose quaternion the step's update makes infinite (or zero) THEN rk4_step leaves it NaN, which
+    the kernel's finite test ends as a crash: divided by an infinite norm it was a finite zero, and the next
+    division by its norm raised ZeroDivisionError out of the flight kernel (a whole campaign stopped)."""
+    bp = make_body_params(1.0, np.diag([0.01, 0.01, 0.02]), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    work = np.zeros((5, 13))
+    for q in ((1e300, 1e300, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)):
+        x = np.zeros(13)
+        x[6:10] = q
+        rk4_step(x, 0.0025, 0.0, np.zeros(3), np.zeros(3), np.zeros(3), bp, work)
+        assert np.all(np.isnan(x[6:10])), (q, x[6:10])
+    x = np.zeros(13)
+    x[6] = 2.0  # an ordinary norm is divided out as before
+    rk4_step(x, 0.0025, 0.0, np.zeros(3), np.zeros(3), np.zeros(3), bp, work)
+    assert np.array_equal(x[6:10], [1.0, 0.0, 0.0, 0.0])
+
+
+# An x500 candidate of a GWO run (tune_x500.yaml, seed 1, #24-#35): on the ground with one rotor spun down and one
+# at full command its state diverged within one control step at 3.75 s of composite_train (seed 0, turbulence).
+X500_DIVERGING = {"MPC_XY_P": 0.3233493622819628, "MPC_Z_P": 1.064058299223635, "MPC_XY_VEL_P_ACC": 1.2,
+                  "MPC_XY_VEL_I_ACC": 34.13916235396583, "MPC_XY_VEL_D_ACC": 1.5460070299045923,
+                  "MPC_Z_VEL_P_ACC": 3.0, "MPC_Z_VEL_I_ACC": 1.19428023044522, "MPC_Z_VEL_D_ACC": 1.3368998457229295,
+                  "MC_ROLL_P": 2.820848320516487, "MC_ROLLRATE_P": 0.38566696042958315, "MC_ROLLRATE_I": 0.672816,
+                  "MC_ROLLRATE_D": 0.000334416, "IMU_GYRO_CUTOFF": 58.563133234506694, "IMU_DGYRO_CUTOFF": 10.0}
+
+
+def test_a_flight_whose_state_diverges_is_a_crash_the_campaign_scores():
+    """GIVEN that set flown as the campaign flies it THEN the flight ends as a crash ("diverged") and is scored
+    (the abort penalty), where it raised ZeroDivisionError out of the kernel and stopped the campaign."""
+    from conftest import CONFIGS
+    from tuner.backends.base import EvalRequest
+    from tuner.backends.evaluation import evaluate_in_process
+    from tuner.campaign.config import load_campaign
+
+    cfg = load_campaign(CONFIGS / "campaigns" / "tune_x500.yaml").with_overrides(backend="local")
+    over = dict(X500_DIVERGING)
+    for k in [k for k in over if "ROLL" in k]:
+        over[k.replace("ROLL", "PITCH")] = over[k]
+    res = evaluate_in_process(cfg.eval_setup(), EvalRequest(0, over))
+    assert res.ok and math.isfinite(res.cost), res.error
+    assert "diverged" in str(res.metrics.get("end_reason", "")) or "diverged" in str(res.metrics), res.metrics

@@ -91,8 +91,14 @@ def rk4_step(x, dt, thrust_N, moment_body_Nm, h_rotor_body, air_vel_ned, bp, wor
     for i in range(STATE_SIZE):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     n = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    for i in range(6, 10):
-        x[i] /= n
+    if 0.0 < n < math.inf:
+        for i in range(6, 10):
+            x[i] /= n
+    else:  # a diverged state: NaN, which the step's finite test ends as a crash. Divided by an infinite norm the
+        # quaternion was zero, finite, and a later division by its norm raised ZeroDivisionError out of the kernel
+        # (x500, GWO seed 1: a rotor spun down on the ground, body rates at 1e129 rad/s within one control step)
+        for i in range(6, 10):
+            x[i] = math.nan
 
 
 def make_body_params(mass_kg, inertia, drag_lin, damp_quad, g_m_s2=9.81, damp_lin=(0.0, 0.0, 0.0)) -> BodyParams:

@@ -158,6 +158,9 @@ def evaluate_in_process(setup: EvalSetup, req: EvalRequest) -> EvalResult:
     except SitlError as exc:
         # The vehicle refuses the values (NaN, PX4 hard limits): this candidate cannot be flown.
         return EvalResult.failure(req, str(exc), time.perf_counter() - t0)
+    except ArithmeticError as exc:  # a numeric fault out of a flight kernel: this candidate, not the campaign
+        return EvalResult.failure(req, f"the flight raised {type(exc).__name__} ({exc}): not flown to its end",
+                                  time.perf_counter() - t0)
     res = score_flight(setup, req, rec, reason, t0)
     if setup.readiness is not None and res.ok and math.isfinite(res.cost):
         flown = rec.meta["params"]
