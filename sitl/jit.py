@@ -21,8 +21,10 @@ import os
 import sys
 import threading
 
+import numpy as np
+
 from sitl import aot
-from sitl.aot import argkey, complete_args, kernel_by_id, kernel_id, type_key
+from sitl.aot import _SCALARS, _WRITEABLE_ALIGNED, argkey, complete_args, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -42,6 +44,50 @@ def _large(x: tuple) -> bool:
         if total > HELD_BYTES:
             return True
     return False
+
+
+# What of an array its key reads (sitl.aot.type_key): the layout bits and the writeable and aligned flags.
+_ARRAY_FLAGS = 3 | _WRITEABLE_ALIGNED
+_ARRAY = object()  # heads an array's probe: no tuple argument holds it
+
+
+def _probes(args: tuple):
+    """What :func:`_same_types` compares a later call's arguments with, or None where an argument is of a kind
+    it does not tell apart (those go by their keys): a tuple itself (its key is fixed while it lives, as
+    AotKernel._argkey reads it), an array's dtype, ndim and flag bits, a scalar's class."""
+    out = []
+    for a in args:
+        t = type(a)
+        if t is np.ndarray:
+            out.append((_ARRAY, a.dtype, a.ndim, a.flags.num & _ARRAY_FLAGS))
+        elif isinstance(a, tuple):
+            out.append(a)
+        elif t in _SCALARS:
+            out.append(t)
+        else:
+            return None
+    return tuple(out)
+
+
+def _same_types(args: tuple, probes: tuple, _ndarray=np.ndarray, _flags=_ARRAY_FLAGS) -> bool:
+    """Whether ``args`` key as those ``probes`` were taken from do (a sufficient test, not a necessary one):
+    the same tuples, arrays alike in what their keys read, scalars of the same classes. A dtype equal to the
+    probe's but another object must hash alike too, as a dict would tell it apart."""
+    if len(args) != len(probes):
+        return False
+    for a, p in zip(args, probes):
+        if a is p:
+            continue
+        t = type(a)
+        if t is _ndarray:
+            if type(p) is not tuple or len(p) != 4 or p[0] is not _ARRAY:
+                return False
+            d, q = a.dtype, p[1]
+            if (d is not q and (d != q or hash(d) != hash(q))) or a.ndim != p[2] or a.flags.num & _flags != p[3]:
+                return False
+        elif t is not p:  # a scalar of another class, or a tuple not the probe's
+            return False
+    return True
 
 
 def _load_aot():
@@ -78,6 +124,10 @@ class AotKernel:
         # switches a vehicle's constants between its nominal and perturbed ones and back, every experiment)
         self._held: list = [None] * max(self._nargs, 1)
         self._last = None  # (the last key looked up, what the table gave for it)
+        # (_probes of the last arguments the table had a function for, that function): a call with the same
+        # tuples and alike arrays and scalars (most calls: a vehicle steps on with the same state and constants)
+        # takes it without building its key (~6 us for run_steps's 12 arguments)
+        self._fast = None
 
     def _argkey(self, args: tuple) -> tuple:
         """argkey(args), the key of a tuple argument reused while the same tuple comes back.
@@ -124,6 +174,9 @@ class AotKernel:
         the keying. A key whose parts are the last key's (its held tuples' keys, the same objects)
         or equal to them with equal hashes, as a dict tells keys apart, takes the last answer.
         """
+        fast = self._fast
+        if fast is not None and _same_types(args, fast[0]):
+            return fast[1]
         key = self._argkey(args)
         last = self._last
         if last is not None and len(key) == len(last[0]):
@@ -132,10 +185,16 @@ class AotKernel:
                     break
             else:
                 self._last = (key, last[1])  # this call's parts: the ones its held tuples' keys are
+                self._remember(args, last[1])
                 return last[1]
         fn = self._table.get(key)
         self._last = (key, fn)
+        self._remember(args, fn)
         return fn
+
+    def _remember(self, args: tuple, fn) -> None:
+        probes = _probes(args) if fn is not None else None
+        self._fast = None if probes is None else (probes, fn)
 
     def __call__(self, *args, **kwargs):
         if not kwargs:
