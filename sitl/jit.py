@@ -24,7 +24,7 @@ import threading
 import numpy as np
 
 from sitl import aot
-from sitl.aot import _SCALARS, _WRITEABLE_ALIGNED, argkey, complete_args, kernel_by_id, kernel_id, type_key
+from sitl.aot import _LAYOUT, _SCALARS, _WRITEABLE_ALIGNED, argkey, complete_args, kernel_by_id, kernel_id, type_key
 
 __all__ = ["njit", "intrinsic", "aot_active", "fall_back_to_jit"]
 
@@ -33,6 +33,7 @@ _LOCK = threading.Lock()
 _FALLEN_BACK = False
 HELD_TUPLES = 8  # tuples whose keys a kernel remembers per argument position (one, of over HELD_BYTES)
 HELD_BYTES = 1 << 20
+ANSWERS = 4  # keys looked up that a kernel remembers the answers of
 
 
 def _large(x: tuple) -> bool:
@@ -40,15 +41,54 @@ def _large(x: tuple) -> bool:
     buffers are one such tuple; the state and constants hold nested tuples of small arrays."""
     total = 0
     for v in x:
-        total += getattr(v, "nbytes", 0)  # a nested tuple has none
-        if total > HELD_BYTES:
-            return True
+        if isinstance(v, np.ndarray):  # not getattr(v, "nbytes", 0): its AttributeError on each scalar, ~6 us a FlightParams
+            total += v.nbytes
+            if total > HELD_BYTES:
+                return True
     return False
 
 
 # What of an array its key reads (sitl.aot.type_key): the layout bits and the writeable and aligned flags.
 _ARRAY_FLAGS = 3 | _WRITEABLE_ALIGNED
 _ARRAY = object()  # heads an array's probe: no tuple argument holds it
+
+
+def _key_like(x: tuple, like_key: tuple, _ndarray=np.ndarray, _scalars=_SCALARS, _layout=_LAYOUT,
+              _wa=_WRITEABLE_ALIGNED) -> tuple:
+    """type_key(x) for a tuple of the class ``like_key`` (another tuple's key) was taken from: ``like_key`` itself
+    where every item of ``x`` keys as its part says (a scalar of that class, an array of that dtype, ndim, layout
+    and flags, read now: an array's may have changed in place since, a nested tuple keyed alike), else a key with
+    ``like_key``'s parts where they hold. As costly as type_key; what it buys is the parts' identity, which
+    AotKernel._lookup compares first."""
+    parts = like_key[2]
+    if len(parts) != len(x):
+        return type_key(x)
+    out = None  # like_key's parts, made only once one differs
+    for i, (v, k) in enumerate(zip(x, parts)):
+        t = type(v)
+        if t is _ndarray:
+            n, d = v.flags.num, v.dtype
+            if (type(k) is tuple and len(k) == 5 and (k[1] is d or (k[1] == d and hash(k[1]) == hash(d)))
+                    and k[2] == v.ndim and k[3] == _layout[n & 3] and k[4] == n & _wa):
+                continue
+            kv = type_key(v)
+        elif t in _scalars:
+            kv = _scalars[t]
+            if kv == k:
+                continue
+        elif isinstance(v, tuple):
+            if type(k) is tuple and len(k) == 3 and k[0] == t.__module__ and k[1] == t.__qualname__:
+                kv = _key_like(v, k)
+                if kv is k:
+                    continue
+            else:
+                kv = type_key(v)
+        else:
+            kv = type_key(v)
+        if out is None:
+            out = list(parts)
+        out[i] = kv
+    return like_key if out is None else (like_key[0], like_key[1], tuple(out))
 
 
 def _probes(args: tuple):
@@ -123,7 +163,8 @@ class AotKernel:
         # per position: {id: (tuple, its key)} of the last HELD_TUPLES tuples passed there (a readiness check
         # switches a vehicle's constants between its nominal and perturbed ones and back, every experiment)
         self._held: list = [None] * max(self._nargs, 1)
-        self._last = None  # (the last key looked up, what the table gave for it)
+        self._newest: list = [None] * len(self._held)  # per position: (the last new tuple's class, its key)
+        self._answers: list = []  # (key, what the table gave for it) of the last ANSWERS keys looked up, newest first
         # (_probes of the last arguments the table had a function for, that function): a call with the same
         # tuples and alike arrays and scalars (most calls: a vehicle steps on with the same state and constants)
         # takes it without building its key (~6 us for run_steps's 12 arguments)
@@ -135,9 +176,9 @@ class AotKernel:
         The kernel's state and parameters travel as NamedTuples of ~150 arrays in all (130 us to
         key, per call); a tuple's items never change, and an array's dtype, ndim and layout only
         by assigning its .shape, .dtype or .strides, its writeable and aligned flags only by
-        setflags, which nothing here does to an array once it is in a kernel's argument. A tuple
-        rebuilt (``_replace``) is keyed afresh, all of it: reusing its unchanged nested tuples'
-        parts would still mean reading every array's dtype, ndim and flags, most of the cost.
+        setflags, which nothing here does to an array once it is in a kernel's argument. A new tuple
+        is keyed against the last one of its class passed there (:func:`_key_like`): its key is then
+        that one's very object where they key alike, so that keys compare by identity (``_lookup``).
         """
         held = self._held
         if len(args) > len(held):
@@ -152,7 +193,8 @@ class AotKernel:
                 if got is not None and got[0] is a:
                     parts.append(got[1])
                     continue
-                k = type_key(a)
+                like = self._newest[i]
+                k = _key_like(a, like[1]) if like is not None and like[0] is type(a) else type_key(a)
                 if h and _large(a):
                     h.clear()  # a large one (a flight record's buffers) is held alone, as the last
                 elif len(h) >= HELD_TUPLES:
@@ -161,34 +203,38 @@ class AotKernel:
                     except (StopIteration, RuntimeError):
                         pass
                 h[id(a)] = (a, k)  # the tuple itself is held, so its id names no other while it is here
+                self._newest[i] = (type(a), k)
                 parts.append(k)
             else:
                 parts.append(type_key(a))
         return tuple(parts)
 
     def _lookup(self, args: tuple):
-        """The prebuilt function for ``args``, or None: the table's, for a key found as the last one.
+        """The prebuilt function for ``args``, or None: the table's, for a key found among the last answered.
 
         The table's keys hold unpickled dtypes, other objects than the arrays' own, so a lookup
-        compares every array's dtype by value: ~20 us for run_steps's ~150 arrays, several times
-        the keying. A key whose parts are the last key's (its held tuples' keys, the same objects)
-        or equal to them with equal hashes, as a dict tells keys apart, takes the last answer.
+        hashes and compares every array's dtype by value: ~20 us for run_steps's ~150 arrays, more
+        than keying a call. A key whose parts are those of one of the last ANSWERS keys (its held tuples'
+        keys, the same objects, :meth:`_argkey`) or equal to them with equal hashes, as a dict tells keys
+        apart, takes that one's answer: a readiness check flies ~5 new constant tuples, each keyed alike.
         """
         fast = self._fast
         if fast is not None and _same_types(args, fast[0]):
             return fast[1]
         key = self._argkey(args)
-        last = self._last
-        if last is not None and len(key) == len(last[0]):
-            for p, q in zip(key, last[0]):
-                if p is not q and (p != q or hash(p) != hash(q)):
+        answers = self._answers
+        for known in answers:
+            if len(key) == len(known[0]):
+                for p, q in zip(key, known[0]):
+                    if p is not q and (p != q or hash(p) != hash(q)):
+                        break
+                else:
+                    fn = known[1]
                     break
-            else:
-                self._last = (key, last[1])  # this call's parts: the ones its held tuples' keys are
-                self._remember(args, last[1])
-                return last[1]
-        fn = self._table.get(key)
-        self._last = (key, fn)
+        else:
+            fn = self._table.get(key)
+            # this key's parts are the ones its held tuples' keys are; the oldest answer out
+            self._answers = [(key, fn)] + answers[:ANSWERS - 1]
         self._remember(args, fn)
         return fn
 

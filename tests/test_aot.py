@@ -133,6 +133,40 @@ def test_a_tuple_passed_again_reuses_its_key_and_a_new_one_is_keyed_afresh():
     assert k._argkey((t64, 2.0)) == argkey((t64, 2.0)) != argkey((t64, 2))
 
 
+@needs_build
+def test_a_new_tuple_alike_the_last_one_there_takes_its_key_object():
+    from typing import NamedTuple
+
+    from sitl.jit import AotKernel
+
+    class Inner(NamedTuple):
+        a: np.ndarray
+        s: float
+
+    class Outer(NamedTuple):
+        x: np.ndarray
+        inner: Inner
+        n: int
+
+    def kernel(state, n):
+        return n
+
+    k = AotKernel(kernel, {})
+    t = Outer(np.zeros(3), Inner(np.zeros((2, 2)), 1.0), 1)
+    first = k._argkey((t, 2))[0]
+    alike = [Outer(np.ones(3), Inner(np.ones((2, 2)), 2.5), 7), t._replace(inner=t.inner._replace(s=3.0))]
+    for other in alike:
+        assert k._argkey((other, 2))[0] is first
+    ro = np.zeros((2, 2))
+    ro.flags.writeable = False
+    different = [t._replace(x=np.zeros(3, dtype=np.float32)), t._replace(inner=Inner(ro, 1.0)),
+                 t._replace(n=1.0), t._replace(inner=Inner(np.zeros((2, 2)), 1))]
+    for other in different:
+        key = k._argkey((other, 2))
+        assert key == argkey((other, 2)) and key[0] != first
+    assert k._argkey((alike[0], 2))[0] == first
+
+
 def test_a_build_keeps_the_three_newest_other_builds(tmp_path, monkeypatch):
     import os
 

@@ -215,15 +215,21 @@ def test_constants_switched_back_and_forth_are_keyed_once_each_and_a_large_tuple
     from sitl import aot as A
 
     calls = []
-    type_key = A.type_key
+    type_key, key_like = A.type_key, jit._key_like
+    nominal, perturbed = _params(), _params()._replace(delay_steps=2)
 
     def counted(x):
-        if isinstance(x, tuple):
+        if x is nominal or x is perturbed:
             calls.append(1)
         return type_key(x)
 
+    def counted_like(x, like_key):  # a new tuple keyed against the last one of its class
+        if x is nominal or x is perturbed:
+            calls.append(1)
+        return key_like(x, like_key)
+
     monkeypatch.setattr(jit, "type_key", counted)
-    nominal, perturbed = _params(), _params()._replace(delay_steps=2)
+    monkeypatch.setattr(jit, "_key_like", counted_like)
     for t in (nominal, perturbed):
         kernel._argkey((t, 1))
     n = len(calls)
