@@ -197,3 +197,24 @@ def test_still_air_skips_the_turbulence_draws_but_not_the_stream():
     sim.step(30)
     sim.restore(snap)  # from still air, the turbulence now on
     assert np.array_equal(sim._kernel_args(100)[5], stream[250:350])
+
+
+def test_a_table_set_again_holds_zeros_before_its_signal_wherever_that_starts():
+    """GIVEN a vehicle that sets tables of one shape (start + rows) whose signals start at other steps, between
+    none and a table of another shape (set_excitation writes the table it holds for a shape in place), WHEN each
+    is set THEN the vehicle's table is zeros before the start and the signal from there, as one built afresh."""
+    sim = _hover()
+    sim.step(100)
+    rng = np.random.default_rng(7)
+    total = sim.steps + 80
+    for offset in (40, 10, 60, None, 0, 60, 30, 70):
+        if offset is None:
+            sim.set_excitation(None)
+            sim.set_excitation(rng.normal(size=(5, 6)), total + 3)
+            continue
+        start = sim.steps + offset
+        sig = rng.normal(size=(total - start, 6))
+        sim.set_excitation(sig, start)
+        expected = np.zeros((total, 6))
+        expected[start:] = sig
+        assert np.array_equal(sim.state.excitation, expected)

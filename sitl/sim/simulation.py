@@ -7,7 +7,7 @@ backend all drive this class, so they fly the same numbers.
 """
 from __future__ import annotations
 
-import copy
+import math
 import operator
 from collections import ChainMap
 from pathlib import Path
@@ -23,7 +23,7 @@ from sitl.mission.mission import Mission, load_mission
 from sitl.params.physical import PHYSICAL_NAMES, check_physical
 from sitl.params.px4_file import Px4ParamsFile, is_px4_params_file, read_px4_params
 from sitl.params.store import ParamStore, load_params
-from sitl.sim.state import new_scratch, new_state
+from sitl.sim.state import EXCITATION_COLUMNS, new_scratch, new_state
 from sitl.errors import SitlError
 from sitl.sim.record import (FIELDS, GROW_ROWS, LEAN_FIELDS, MAX_RECORD_BYTES, FlightRecord, allocate_buffers,
                              grow_buffers, max_rows, record_bytes)
@@ -181,13 +181,17 @@ class Simulation:
         self._held = _held_arrays(self._scratch)  # what a snapshot copies and a restore puts back
         self._targets = None  # (state, scratch, the arrays a restore writes): _restore_targets
         self._states_by_table = {}  # excitation table shape -> the last state with one (set_excitation)
+        self._signal_rows = {}  # excitation table shape -> (that table, the row its signal starts at: zeros above)
 
     def set_mission(self, mission) -> None:
         self.mission = load_mission(mission)
         self._stall_timeout_s = self.mission.stall_timeout_s
         # Only the stall timeout and the mission array depend on the mission: a whole _bind() is ~1 ms
-        # of parameter look-ups, once per tuner evaluation.
-        self.fp = self.fp._replace(stall_timeout_s=float(self._stall_timeout_s))
+        # of parameter look-ups, once per tuner evaluation. The bound tuple kept where it holds that timeout
+        # already (a readiness check's vehicle, rebound for the next set: a new tuple costs its AOT dispatch a key).
+        stall, bound = float(self._stall_timeout_s), self.fp.stall_timeout_s
+        if bound != stall or math.copysign(1.0, bound) != math.copysign(1.0, stall):  # -0.0 is not 0.0 here
+            self.fp = self.fp._replace(stall_timeout_s=stall)
         self._bind_mission()
         commander.write_new_mission(self.state.nav)
 
@@ -200,26 +204,30 @@ class Simulation:
         (:func:`sitl.sim.kernel.run_steps`). None or no rows: none (the flight is then bit for bit the
         one without this call). Steps after the last row have none.
         """
-        from sitl.sim.state import EXCITATION_COLUMNS
-
         start, sig = 0, None
         if signals is not None and len(signals) > 0:
             sig = np.asarray(signals, dtype=float)
-            if sig.ndim != 2 or sig.shape[1] != EXCITATION_COLUMNS or not np.all(np.isfinite(sig)):
+            if sig.ndim != 2 or sig.shape[1] != EXCITATION_COLUMNS or not _all_finite(sig):
                 raise SitlError(f"excitation: expected finite (n, {EXCITATION_COLUMNS}) signals, got shape {sig.shape}")
             start = int(nav_field(self.state.nav, "steps")) if start_step is None else int(start_step)
         shape = (start + (0 if sig is None else sig.shape[0]), EXCITATION_COLUMNS)
         # Into a table of this shape the vehicle holds, its own or that of a state it held before with the same
         # arrays but the table (a readiness check switches between none and one per experiment): the state tuple
         # is one the AOT dispatch has seen (a rebuilt one is keyed afresh, ~50 us), and no table of every step
-        # since the reset is built to be copied in.
+        # since the reset is built to be copied in. Of a table set before, only the rows from its signal's start
+        # to this one's are zeroed: the rows above were zeroed then (a check's experiments start ~6600 steps
+        # after the reset, and zeroing those rows each time was ~10 % of its CPU).
         old = self.state
         state = old if old.excitation.shape == shape else self._states_by_table.get(shape)
         if (state is not None and state.excitation.flags.writeable and start >= 0
                 and (state is old or _same_but_excitation(state, old))):
-            state.excitation[:start] = 0.0
+            table = state.excitation
+            known = self._signal_rows.get(shape)
+            zero_to = known[1] if known is not None and known[0] is table else 0  # the rows before it are zeros
+            if zero_to < start:
+                table[zero_to:start] = 0.0
             if sig is not None:
-                state.excitation[start:] = sig
+                table[start:] = sig
         else:
             table = np.zeros(shape)
             if sig is not None:
@@ -228,8 +236,9 @@ class Simulation:
         by_shape = self._states_by_table
         for held in (old, state):  # the one left and the one set, each the last of its shape
             if held.excitation.shape not in by_shape and len(by_shape) >= HELD_STATES:
-                by_shape.pop(next(iter(by_shape)))
+                self._signal_rows.pop(by_shape.pop(next(iter(by_shape))).excitation.shape, None)
             by_shape[held.excitation.shape] = held
+        self._signal_rows[shape] = (table, start)
         self.state = state
         if state is not old and self._targets is not None and self._targets[0] is old:
             self._targets = (state,) + self._targets[1:]  # the table is not among a restore's arrays
@@ -490,8 +499,9 @@ def _arrays(x) -> list:
 
 
 def _noise_position(sim) -> tuple:
-    return (copy.deepcopy(sim._rng.bit_generator.state), sim._pending_noise.copy(), sim._skipped_noise,
-            copy.deepcopy(sim._imu_rng.bit_generator.state), sim._pending_imu.copy())
+    # A bit generator's .state is a new dict (of ints, for the PCG64 of default_rng) at each read: nothing to copy.
+    return (sim._rng.bit_generator.state, sim._pending_noise.copy(), sim._skipped_noise,
+            sim._imu_rng.bit_generator.state, sim._pending_imu.copy())
 
 
 def _queue(pending: np.ndarray, drawn: np.ndarray) -> np.ndarray:
@@ -510,6 +520,12 @@ def _copy_state(x):
     if isinstance(x, tuple):
         return type(x)(*(_copy_state(v) for v in x))
     return x
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """Whether every value of ``a`` is finite: its sum is (an inf or NaN makes it inf or NaN), else each is tested
+    (a sum of finite values may overflow)."""
+    return math.isfinite(np.add.reduce(a, axis=None)) or bool(np.all(np.isfinite(a)))
 
 
 def _same_but_excitation(a, b) -> bool:
