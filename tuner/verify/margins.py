@@ -100,9 +100,13 @@ def loop_margins(f_hz, response, sensitivity: bool = True) -> Margins:
     f = np.asarray(f_hz, dtype=float)
     L = np.asarray(response, dtype=complex)
     absL = np.abs(L)
-    keep = np.isfinite(L) & (f > 0) & (absL > 0)  # |L| = 0: no dB value to interpolate
-    if not keep.all():
-        f, L, absL = f[keep], L[keep], absL[keep]
+    # Every line kept (the usual case) where every f > 0 and 0 < |L| < inf (a finite |L| has finite parts), tested on
+    # plain floats: the mask's four array operations were a sixth of the call.
+    inf = math.inf
+    if not (all(x > 0.0 for x in f.tolist()) and all(0.0 < x < inf for x in absL.tolist())):
+        keep = np.isfinite(L) & (f > 0) & (absL > 0)  # |L| = 0: no dB value to interpolate
+        if not keep.all():
+            f, L, absL = f[keep], L[keep], absL[keep]
     if len(f) < 2:
         raise ValueError("margins: need at least two finite lines of the frequency response")
     lf = np.log(f)

@@ -45,12 +45,14 @@ def step_metrics(t_s, y, amplitude: float, band: float = SETTLE_BAND) -> StepMet
     ~60 samples a candidate, where numpy's per-call cost was most of the time."""
     t = np.asarray(t_s, dtype=float)
     r = np.asarray(y, dtype=float) / float(amplitude)
-    if not np.all(np.isfinite(r)) or len(r) < 2:
+    rl = r.tolist()
+    inf = math.inf
+    if len(rl) < 2 or not all(-inf < v < inf for v in rl):  # NaN fails both comparisons
         return StepMetrics(None, math.inf, None, math.nan, math.nan, math.nan)
-    tl, rl = t.tolist(), r.tolist()
+    tl = t.tolist()
     t10, t90 = _first_reach(tl, rl, 0.1), _first_reach(tl, rl, 0.9)
     rise = t90 - t10 if t10 is not None and t90 is not None else None
-    k = max(range(len(rl)), key=rl.__getitem__)  # the first of the largest, as numpy.argmax
+    k = rl.index(max(rl))  # the first of the largest, as numpy.argmax (all finite: max keeps the first of equals)
     last_out = next((i for i in range(len(rl) - 1, -1, -1) if abs(rl[i] - 1.0) > band), None)
     if last_out is None:
         settle = tl[0]
