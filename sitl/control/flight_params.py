@@ -151,7 +151,7 @@ def physical_rotor_positions(p, airframe) -> np.ndarray:
     """
     pos = np.array(airframe.rotor_positions_m, dtype=float)
     for axis, name in ((1, "SIH_L_ROLL"), (0, "SIH_L_PITCH")):
-        own = float(np.max(np.abs(pos[:, axis])))
+        own = max(abs(v) for v in pos[:, axis].tolist())  # numpy.max(numpy.abs(...))'s value, on four plain floats
         if own > 0.0 and np.float32(own) != np.float32(p[name]):
             pos[:, axis] *= p[name] / own
     return pos

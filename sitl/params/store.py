@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from types import MappingProxyType
 from typing import Iterable, Mapping
 
 import numpy as np
@@ -132,6 +133,11 @@ class ParamStore:
 
     def get(self, name: str, default=None):
         return self._values.get(name, default)
+
+    def view(self) -> Mapping[str, float]:
+        """The values as a read-only mapping, live: its look-ups skip __getitem__'s Python frame (binding the
+        flight constants reads ~160 of them), and an unknown name is a KeyError there, not a ParamError."""
+        return MappingProxyType(self._values)
 
     def checked(self, values: Mapping[str, float], source: str = "") -> dict[str, float]:
         """``values`` as this store would hold them, each validated once; ParamError on the first bad one."""

@@ -113,7 +113,7 @@ class Simulation:
         self._bind()
 
     def _bind(self):
-        self.fp, self.bp = bind(self.params, self.airframe, wind_on=self.wind,
+        self.fp, self.bp = bind(self.params.view(), self.airframe, wind_on=self.wind,
                                 stall_timeout_s=self._stall_timeout_s)
         self._bind_mission()
 

@@ -15,6 +15,7 @@ is), so a flight is the same whatever the chunking, in the SITL process and in-p
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -39,14 +40,27 @@ class ImuParams(NamedTuple):
 
 def imu_params(p, rotor_positions_m, blades: int) -> ImuParams:
     """ImuParams from a ParamStore-like mapping and the airframe's rotor positions (4, 3), body FRD m."""
-    pos = np.asarray(rotor_positions_m, dtype=float)[:, :2]
-    norm = np.hypot(pos[:, 0], pos[:, 1])
-    arm_dir = pos / np.where(norm > 0, norm, 1.0)[:, None]
+    arm_dir = (_arm_directions(rotor_positions_m).copy() if isinstance(rotor_positions_m, tuple)  # an airframe's
+               else _arm_directions_of(rotor_positions_m))
     vib = np.array([p["SIM_VIB_GYR_1P"], p["SIM_VIB_GYR_BP"], p["SIM_VIB_ACC_1P"], p["SIM_VIB_ACC_BP"]], dtype=float)
     gn, an = float(p["SIM_GYRO_NOISE"]), float(p["SIM_ACC_NOISE"])
-    return ImuParams(gyro_noise_rad_s=gn, acc_noise_m_s2=an, vib=vib, arm_dir=np.ascontiguousarray(arm_dir),
+    return ImuParams(gyro_noise_rad_s=gn, acc_noise_m_s2=an, vib=vib, arm_dir=arm_dir,
                      blades=float(blades), omega_max_rad_s=float(p["SIM_RPM_MAX"]) * math.pi / 30.0,
-                     noise_on=gn > 0.0 or an > 0.0, vib_on=bool(np.any(vib != 0.0)))
+                     noise_on=gn > 0.0 or an > 0.0, vib_on=any(v != 0.0 for v in vib.tolist()))
+
+
+def _arm_directions_of(rotor_positions_m) -> np.ndarray:
+    """(4, 2) unit vectors from the centre to each rotor, body x/y (C-contiguous, its own array)."""
+    pos = np.asarray(rotor_positions_m, dtype=float)[:, :2]
+    norm = np.hypot(pos[:, 0], pos[:, 1])
+    return np.ascontiguousarray(pos / np.where(norm > 0, norm, 1.0)[:, None])
+
+
+@functools.lru_cache(maxsize=16)
+def _arm_directions(rotor_positions_m: tuple) -> np.ndarray:
+    """_arm_directions_of an airframe's positions (a tuple, immutable), once per layout in a process: every
+    rebind asks for it (a readiness check's ~15 us); callers get a copy."""
+    return _arm_directions_of(rotor_positions_m)
 
 
 def noise_columns(substeps: int) -> int:
