@@ -120,7 +120,9 @@ M300_UNSETTLED = REPO / "tests/data/m300_takeoff_unsettled.params"
 def test_a_set_stable_only_at_rest_fails_the_takeoff_screen(crit, monkeypatch):
     """GIVEN an m300 set whose small-signal loops pass from rest but which never settles after its own takeoff
     WHEN the quick check and tuner verify judge it THEN both fail it on its takeoff, in one line, where the
-    small-signal readings from the converged hover alone would have passed it."""
+    small-signal readings from the converged hover alone would not call it unflyable (a measured deficit: its
+    lightly damped attitude mode reads by how long the identification warms up, attitude PM 52 deg after 41 s,
+    18-24 deg after the low band's 10 s, 1-3 deg in tuner verify's own identification)."""
     from tuner.verify.check import verify_params
     from tuner.verify.quick import UNFLYABLE
 
@@ -131,6 +133,7 @@ def test_a_set_stable_only_at_rest_fails_the_takeoff_screen(crit, monkeypatch):
         F.takeoff_screen(params, "m300")
     r = verify_params(params, "m300", robust=False)
     assert not r.passed and r.errors["nominal"].startswith("from its own takeoff"), r.errors
-    # from rest alone, the quick check finds nothing short of the search's limits
+    # from rest alone, the quick check measures it: only the takeoff screen tells it unflyable
     monkeypatch.setattr(F, "takeoff_screen", lambda *a, **k: None)
-    assert quick_margins(params, "m300", crit).deficit == 0.0
+    rest = quick_margins(params, "m300", crit)
+    assert rest.error is None and rest.deficit < UNFLYABLE, rest.to_dict()
