@@ -4,8 +4,8 @@ Why: under the readiness constraint a generational optimizer (GWO) is told cost 
 update reads only the three best values of (leaders, generation) (``Optimizer.irrelevant_above``). A candidate whose
 plain cost already lies above three known values needs no check, and a check stops once its deficit puts it there
 (tuner.campaign.readiness). Checked best cost first, the bound tightens from the first checks of the generation on,
-so fewer candidates are checked and more checks stop early: test case 3 (GWO-300, 2 workers) checks 208 candidates
-in 651 thousand control steps against 234 in 824 thousand in id order, about 11 % less CPU
+so fewer candidates are checked and more checks stop early: test case 3 (GWO-300, 2 workers) checks 220 candidates
+in 541 thousand control steps against 237 in 672 thousand in id order, about 14 % less CPU
 (``benchmarks/bench_check_order.py``).
 The leaders, and so the search, are the same as with every candidate checked in full.
 
