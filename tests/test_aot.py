@@ -89,6 +89,28 @@ print(json.dumps({"numba": "numba" in sys.modules, "scipy": "scipy" in sys.modul
     assert not run["numba"] and not run["scipy"] and run["t"] > 1.0
 
 
+@needs_build
+def test_a_vehicle_switched_to_loiter_keeps_its_prebuilt_kernels():
+    """GIVEN a vehicle on the prebuilt kernels WHEN the commander switches it to LOITER (a tuner evaluation that ends
+    airborne: hold_if_airborne) THEN it holds where it is and numba is never imported: the hold was a kernel
+    called from Python with argument types no prebuilt entry point has, and the process fell back to the JIT
+    (10-20 s of compiling while its MAVLink peers waited: a demo evaluation's record fetch stalled and failed)."""
+    script = """
+import json, sys
+import numpy as np
+from sitl.control import commander, nav_state
+from sitl.sim.simulation import Simulation
+sim = Simulation()
+sim.step(10)
+commander.write_mode(sim.state.nav, np.array([1.0, 2.0, -3.0]), nav_state.MODE_LOITER)
+sim.step(10)
+n = sim.state.nav
+print(json.dumps({"numba": "numba" in sys.modules, "hold": [float(n.hold_n), float(n.hold_e), float(n.hold_d)]}))
+"""
+    run = _run(script, jit=False)
+    assert not run["numba"] and run["hold"] == [1.0, 2.0, -3.0]
+
+
 def test_argument_keys_tell_apart_what_numba_types_apart():
     a = np.zeros((3, 4))
     assert argkey((a,)) == argkey((np.ones((3, 4)),))

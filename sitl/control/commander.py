@@ -40,7 +40,11 @@ def write_armed(nav, armed: bool) -> None:
 def write_mode(nav, pos, mode: int) -> None:
     """Switch the flight mode; a new LOITER holds where the vehicle is."""
     if int(mode) == S.MODE_LOITER and nav.mode != S.MODE_LOITER:
-        set_hold_here(nav, pos)
+        # The kernel's Python body: called from here with argument types no prebuilt entry point has (the AOT
+        # workload never switches a vehicle to LOITER), the compiled kernel made the whole process fall back to
+        # numba's JIT, compiling for 10-20 s while MAVLink waited (a demo evaluation that ended airborne: its
+        # record fetch stalled three times and the evaluation failed).
+        set_hold_here.py_func(nav, pos)
     nav.mode = int(mode)
     nav.anchored = False
     nav.rtl_phase = 0
