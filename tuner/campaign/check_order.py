@@ -71,15 +71,16 @@ class GenerationChecks:
         where r + m < window its place is one whose bound reads nothing of the generation (the leaders' alone):
         it is checked with the bound the order would give it, on a worker the last flights leave idle. Nothing
         once every member has flown (then :meth:`advance`)."""
-        if self.all_flown():
-            return []
         unflown = len(self.ids) - len(self._cost)
+        if unflown == 0 or unflown >= self.window:  # all flown (advance's), or no place sure yet: nothing to sort
+            return []
         ranked = sorted((i for i in self._cost if self._cost[i] is not None), key=lambda i: (self._cost[i], i))
+        sure = ranked[:self.window - unflown]
+        bound = self.bound_of({}) if sure else None
         out = []
-        for r, i in enumerate(ranked[:max(0, self.window - unflown)]):
+        for i in sure:
             if i in self._value or i in self._out:
                 continue
-            bound = self.bound_of({})
             if bound is not None and self._cost[i] > bound:
                 continue  # the order decides it without a check, on the same bound
             out.append((i, bound))

@@ -478,7 +478,7 @@ class _Loop:
             entry["retried"] = list(res.retried)
         if res.per_seed is not None:
             entry["per_seed"] = res.per_seed
-        if self.quick and res.ok and math.isfinite(res.cost):
+        if self._needs_check(res):
             # The search's readiness constraint: the quick margin check of this candidate (a deterministic
             # still-air flight, so a resumed run tells the same value), kept beside the plain cost.
             from tuner.campaign.readiness import DEFAULT_PENALTY, penalised, quick_readiness
