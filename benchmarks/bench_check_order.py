@@ -81,13 +81,13 @@ def main() -> None:
     one_blas_thread()
     import sitl.sim.simulation as S
     from tuner.campaign.config import load_campaign
-    from tuner.campaign.readiness import quick_readiness
+    from tuner.campaign.readiness import DEFAULT_PENALTY, quick_readiness
 
     run = Path(args.run)
     snap = json.loads((run / "campaign.json").read_text())
     cfg = load_campaign(args.config or REPO / "configs" / "campaigns" / f"{snap.get('name')}.yaml")
     population = int((cfg.optimizer_options.get("gwo") or {}).get("population", 30))
-    penalty = float(cfg.verify.get("penalty", 10.0))
+    penalty = float(cfg.verify.get("penalty", DEFAULT_PENALTY))
     hist = [json.loads(line) for line in open(run / "history.jsonl")]
     hist = [e for e in hist if e.get("ok")]
     quick_readiness(cfg, hist[0]["params"], None)  # imports and kernels loaded

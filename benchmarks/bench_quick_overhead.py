@@ -24,10 +24,12 @@ def jobs(run_dir: Path, campaign: str):
     """(campaign config, [(candidate params, its check's room), ...]) of the run's searched candidates."""
     from tuner.backends.evaluation import deficit_room
     from tuner.campaign.config import load_campaign
+    from tuner.campaign.readiness import DEFAULT_PENALTY
 
     cfg = load_campaign(campaign).with_overrides(backend="local")
+    penalty = cfg.verify.get("penalty", DEFAULT_PENALTY)  # the campaign's, as its loop gave the rooms
     hist = sorted(map(json.loads, open(run_dir / "history.jsonl")), key=lambda e: e["index"])
-    return cfg, [(e["params"], deficit_room(e["cost"], (e.get("readiness") or {}).get("bound"), 10.0)) for e in hist
+    return cfg, [(e["params"], deficit_room(e["cost"], (e.get("readiness") or {}).get("bound"), penalty)) for e in hist
                  if (e.get("readiness") or {}).get("wall_s") is not None and not e["readiness"].get("checked_after_search")]
 
 
